@@ -1,0 +1,197 @@
+"""The robot model: Pinocchio kinematics of the iiwa 14 arm with its WSG-50 gripper.
+
+Frames: every pose is ``T_world_<frame>`` (4x4 homogeneous, world frame, metres). The robot's base
+(``iiwa_link_0``) sits at ``T_world_base``, identity by default. Velocities of a frame are those of
+its origin, expressed in the world frame (Pinocchio's LOCAL_WORLD_ALIGNED): linear [m/s] and angular
+[rad/s]. Jacobians are (6, 7): rows vx, vy, vz, wx, wy, wz; columns the arm's joints 1-7.
+
+The planning model has the seven arm joints only; the fingers are fixed at a chosen gap, which does
+not move the ``tcp`` frame (it hangs from the flange, midway between the pads).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from flipopt.errors import InvalidValueError, RobotDescriptionError, UnknownNameError
+from flipopt.resources import robot_dir
+from flipopt.robot.limits import JointLimits
+
+ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+FINGER_JOINTS = ("wsg_finger_left_joint", "wsg_finger_right_joint")
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Files and names of one robot description in ``robots/``.
+
+    Attributes:
+        name: the robot's name, as written in exported files.
+        urdf_path: the URDF (position, velocity and effort limits inside).
+        limits_path: the TOML file with acceleration and jerk limits.
+        arm_joints: the arm's joints in chain order.
+        finger_joints: the gripper's two prismatic joints (left, right); gap = sum of both.
+        link7_frame, flange_frame, tcp_frame: names of the frames the planners use.
+    """
+
+    name: str
+    urdf_path: Path
+    limits_path: Path
+    arm_joints: tuple[str, ...] = ARM_JOINTS
+    finger_joints: tuple[str, str] = FINGER_JOINTS
+    link7_frame: str = "iiwa_link_7"
+    flange_frame: str = "flange"
+    tcp_frame: str = "tcp"
+
+    @classmethod
+    def load(cls, robot: str = "iiwa14_wsg50") -> "RobotDescription":
+        """The description in ``robots/<robot>/`` (``<robot>.urdf`` and ``limits.toml``)."""
+        folder = robot_dir(robot)
+        urdf, limits = folder / f"{robot}.urdf", folder / "limits.toml"
+        for path in (urdf, limits):
+            if not path.is_file():
+                raise RobotDescriptionError(f"robot {robot!r}: {path} is missing")
+        return cls(name=robot, urdf_path=urdf, limits_path=limits)
+
+
+class RobotModel:
+    """Forward kinematics, Jacobians and frame velocities of the arm, on Pinocchio.
+
+    Args:
+        description: which robot; the default is flipopt's iiwa 14 + WSG-50.
+        T_world_base: pose of the robot's base in the world (4x4), identity by default.
+        finger_gap: gap between the pads [m] at which the fingers are fixed in the planning model.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription | None = None,
+        T_world_base: np.ndarray | None = None,
+        finger_gap: float = 0.0,
+    ):
+        self.description = description or RobotDescription.load()
+        self.T_world_base = np.eye(4) if T_world_base is None else _checked_transform(T_world_base, "T_world_base")
+        try:
+            full = pin.buildModelFromUrdf(str(self.description.urdf_path))
+        except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError
+            raise RobotDescriptionError(f"Pinocchio cannot load {self.description.urdf_path}: {exc}") from exc
+        self.full_model = full
+        for name in (*self.description.arm_joints, *self.description.finger_joints):
+            if not full.existJointName(name):
+                raise UnknownNameError("joint", name, list(full.names)[1:])
+        self.limits = JointLimits.from_files(
+            self.description.urdf_path, self.description.limits_path, self.description.arm_joints
+        )
+        stroke = float(sum(full.upperPositionLimit[full.joints[full.getJointId(n)].idx_q]
+                           for n in self.description.finger_joints))
+        if not 0 <= finger_gap <= stroke:
+            raise InvalidValueError(f"finger_gap must lie in [0, {stroke}] m, got {finger_gap}")
+        self.finger_stroke = stroke
+        q_ref = pin.neutral(full)
+        for name in self.description.finger_joints:
+            q_ref[full.joints[full.getJointId(name)].idx_q] = 0.5 * finger_gap
+        locked = [full.getJointId(n) for n in self.description.finger_joints]
+        self.model = pin.buildReducedModel(full, locked, q_ref)
+        self._place_base(pin.SE3(self.T_world_base))
+        if self.model.nq != len(self.description.arm_joints):
+            raise RobotDescriptionError(
+                f"{self.description.urdf_path}: expected {len(self.description.arm_joints)} arm joints after "
+                f"fixing the fingers, found {self.model.nq}; flipopt plans for serial arms of revolute joints"
+            )
+        self.data = self.model.createData()
+        self.frame_names = tuple(f.name for f in self.model.frames)
+
+    def _place_base(self, M_world_base: pin.SE3) -> None:
+        """Move everything attached to the universe (joint 1 and the base's frames) by T_world_base."""
+        for jid in range(1, self.model.njoints):
+            if self.model.parents[jid] == 0:
+                self.model.jointPlacements[jid] = M_world_base * self.model.jointPlacements[jid]
+        for frame in self.model.frames:
+            if frame.parentJoint == 0 and frame.name != "universe":
+                frame.placement = M_world_base * frame.placement
+
+    # --- names -----------------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        """The robot's name."""
+        return self.description.name
+
+    @property
+    def dof(self) -> int:
+        """Number of arm joints (7)."""
+        return self.model.nq
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio's index of ``frame``; an unknown name raises UnknownNameError listing the frames."""
+        if frame not in self.frame_names or frame == "universe":
+            raise UnknownNameError("frame", frame, [n for n in self.frame_names if n != "universe"])
+        return self.model.getFrameId(frame)
+
+    # --- configurations --------------------------------------------------------------------------
+    def check_configuration(self, q) -> np.ndarray:
+        """q as a float array of shape (7,) [rad]; raises InvalidValueError otherwise."""
+        arr = np.asarray(q, dtype=float).reshape(-1)
+        if arr.shape != (self.dof,) or not np.all(np.isfinite(arr)):
+            raise InvalidValueError(f"a configuration must be {self.dof} finite joint angles [rad], got {q!r}")
+        return arr
+
+    def random_configuration(self, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
+        """A configuration drawn uniformly within the position limits shrunk by ``margin`` [rad]."""
+        return rng.uniform(self.limits.lower + margin, self.limits.upper - margin)
+
+    def within_position_limits(self, q, tol: float = 0.0) -> bool:
+        """Whether every joint of q lies within its position limits (widened by ``tol`` [rad])."""
+        q = self.check_configuration(q)
+        return bool(np.all(q >= self.limits.lower - tol) and np.all(q <= self.limits.upper + tol))
+
+    # --- kinematics ------------------------------------------------------------------------------
+    def frame_pose(self, q, frame: str) -> np.ndarray:
+        """T_world_frame (4x4) at configuration q [rad]."""
+        fid = self.frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
+        return self.data.oMf[fid].homogeneous.copy()
+
+    def frame_poses(self, q, frames) -> dict[str, np.ndarray]:
+        """T_world_frame (4x4) for several frames at one configuration, by name."""
+        ids = {name: self.frame_id(name) for name in frames}
+        pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
+        return {name: self.data.oMf[fid].homogeneous.copy() for name, fid in ids.items()}
+
+    def jacobian(self, q, frame: str) -> np.ndarray:
+        """(6, 7) Jacobian of ``frame``'s origin velocity [m/s; rad/s], world-aligned axes."""
+        fid = self.frame_id(frame)
+        q = self.check_configuration(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED).copy()
+
+    def frame_velocity(self, q, qd, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """(v, w): linear velocity of ``frame``'s origin [m/s] and angular velocity [rad/s], world frame."""
+        fid = self.frame_id(frame)
+        q, qd = self.check_configuration(q), self.check_configuration(qd)
+        pin.forwardKinematics(self.model, self.data, q, qd)
+        twist = pin.getFrameVelocity(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return twist.linear.copy(), twist.angular.copy()
+
+    def point_velocity(self, q, qd, frame: str, p_frame_point) -> np.ndarray:
+        """Velocity [m/s] in the world of a point fixed in ``frame`` at ``p_frame_point`` [m] (frame coordinates)."""
+        T = self.frame_pose(q, frame)
+        v, w = self.frame_velocity(q, qd, frame)
+        return v + np.cross(w, T[:3, :3] @ np.asarray(p_frame_point, dtype=float))
+
+    def __repr__(self) -> str:
+        return f"RobotModel({self.name!r}, dof={self.dof}, frames={len(self.frame_names)})"
+
+
+def _checked_transform(T, name: str) -> np.ndarray:
+    T = np.array(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InvalidValueError(f"{name} must be a finite 4x4 homogeneous transform")
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise InvalidValueError(f"{name} must be a homogeneous transform with a proper rotation")
+    return T
