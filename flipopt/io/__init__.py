@@ -1,0 +1,30 @@
+"""Export and import: the exchange files ``flip.csv`` (trajectory) and ``flip.json`` (metadata).
+
+See ``docs/exchange-format.md`` for the format.
+"""
+
+from flipopt.io.flipfile import (
+    CSV_HEADER,
+    SCHEMA,
+    FlipRecord,
+    PredictedLanding,
+    ReleaseState,
+    flip_paths,
+    read_flip,
+    read_trajectory_csv,
+    write_flip,
+    write_trajectory_csv,
+)
+
+__all__ = [
+    "CSV_HEADER",
+    "SCHEMA",
+    "FlipRecord",
+    "PredictedLanding",
+    "ReleaseState",
+    "flip_paths",
+    "read_flip",
+    "read_trajectory_csv",
+    "write_flip",
+    "write_trajectory_csv",
+]

@@ -1,0 +1,616 @@
+"""The exchange files of a planned flip: ``flip.csv`` (the trajectory) and ``flip.json`` (its metadata).
+
+The format is specified in ``docs/exchange-format.md``; other tools read it, so it changes only with the
+``schema`` version. Guarantees:
+
+* lossless: floats are written as ``repr(float)`` (shortest round-trip text), so reading a written file
+  gives back bit-identical numbers;
+* atomic: each file is written to a temporary file in the same directory, fsynced and moved over the
+  target with ``os.replace``; a failure before or during writing leaves the old files untouched and
+  no temporary file behind;
+* typed errors: NaN or inf is refused with a :class:`~flipopt.errors.TrajectoryFormatError` naming the
+  column and row; a malformed file raises one naming the file and the CSV line (1 = header) or the
+  json key.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError, TrajectoryFormatError
+from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
+
+SCHEMA = "flipopt.flip/1"
+"""The ``schema`` value written to and required in ``flip.json``."""
+CSV_NAME = "flip.csv"
+JSON_NAME = "flip.json"
+CSV_HEADER: tuple[str, ...] = (*NUMERIC_COLUMNS, "phase")
+"""``t,q1..q7,qd1..qd7,qdd1..qdd7,gripper,phase``: s, rad, rad/s, rad/s^2, m, label."""
+
+ORTHONORMAL_TOL = 1e-6
+"""Largest |R^T R - I| entry accepted in a rotation [-]."""
+
+
+# ----- metadata values ------------------------------------------------------------------------------
+
+
+def _vector(values, field: str, n: int, unit: str) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{field} must be {n} numbers [{unit}], got {values!r}") from exc
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InvalidValueError(f"{field} must be {n} finite numbers [{unit}], got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _finite(value, field: str, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidValueError(f"{field} must be a number [{unit}], got {value!r}")
+    if not math.isfinite(value):
+        raise InvalidValueError(f"{field} must be finite [{unit}], got {value!r}")
+    return float(value)
+
+
+def homogeneous_transform(values, field: str) -> np.ndarray:
+    """A read-only 4x4 homogeneous transform [m]: finite, last row (0, 0, 0, 1), rotation orthonormal
+    with determinant +1 (within :data:`ORTHONORMAL_TOL`); else InvalidValueError naming ``field``."""
+    try:
+        T = np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{field} must be a 4x4 homogeneous transform, got {values!r}") from exc
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InvalidValueError(
+            f"{field} must be a finite 4x4 homogeneous transform, got shape {T.shape}: {T.tolist()}"
+        )
+    if not np.allclose(T[3], [0, 0, 0, 1], rtol=0, atol=1e-12):
+        raise InvalidValueError(f"{field} must have last row [0, 0, 0, 1], got {T[3].tolist()}")
+    R = T[:3, :3]
+    deviation = float(np.abs(R.T @ R - np.eye(3)).max())
+    if deviation > ORTHONORMAL_TOL or np.linalg.det(R) <= 0:
+        raise InvalidValueError(
+            f"{field} rotation must be orthonormal with determinant +1 (|R^T R - I| <= {ORTHONORMAL_TOL}), "
+            f"got |R^T R - I| = {deviation:.3g}, det = {np.linalg.det(R):.6g}"
+        )
+    T.setflags(write=False)
+    return T
+
+
+def _json_dict(value, field: str) -> dict | None:
+    """A detached copy of a JSON-serialisable dict with finite numbers, or None."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise InvalidValueError(f"{field} must be a dict or None, got {type(value).__name__}")
+    try:
+        return json.loads(json.dumps(value, allow_nan=False))
+    except (TypeError, ValueError) as exc:
+        raise InvalidValueError(f"{field} must be JSON-serialisable with finite numbers: {exc}") from exc
+
+
+class _ArrayFieldsEq:
+    """Dataclass equality that compares numpy array fields by value."""
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        for f in fields(self):  # type: ignore[arg-type]
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                if not np.array_equal(a, b):
+                    return False
+            elif a != b:
+                return False
+        return True
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class ReleaseState(_ArrayFieldsEq):
+    """The box's state at release, world frame.
+
+    Attributes:
+        position: the box centre [m], shape (3,).
+        velocity: the box centre's linear velocity [m/s], shape (3,).
+        angular_velocity: the box's angular velocity [rad/s], shape (3,).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name, unit in (("position", "m"), ("velocity", "m/s"), ("angular_velocity", "rad/s")):
+            object.__setattr__(self, name, _vector(getattr(self, name), f"ReleaseState.{name}", 3, unit))
+
+
+@dataclass(frozen=True, eq=False)
+class PredictedLanding(_ArrayFieldsEq):
+    """Where and how the planner's flip model predicts the box lands.
+
+    Attributes:
+        time: touchdown time on the trajectory's clock [s].
+        tilt_deg: tilt of the box's upright axis from world +z at touchdown [deg].
+        window_deg: (lo, hi) the tilts at touchdown from which the box settles upright [deg], lo <= hi.
+        xy: the box centre's world x, y at touchdown [m], shape (2,).
+    """
+
+    time: float
+    tilt_deg: float
+    window_deg: tuple[float, float]
+    xy: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "time", _finite(self.time, "PredictedLanding.time", "s"))
+        object.__setattr__(self, "tilt_deg", _finite(self.tilt_deg, "PredictedLanding.tilt_deg", "deg"))
+        lo, hi = _vector(self.window_deg, "PredictedLanding.window_deg", 2, "deg")
+        if lo > hi:
+            raise InvalidValueError(f"PredictedLanding.window_deg must be [lo, hi] with lo <= hi, got [{lo}, {hi}]")
+        object.__setattr__(self, "window_deg", (float(lo), float(hi)))
+        object.__setattr__(self, "xy", _vector(self.xy, "PredictedLanding.xy", 2, "m"))
+
+
+@dataclass(frozen=True, eq=False)
+class FlipRecord(_ArrayFieldsEq):
+    """The metadata of a planned flip, written to ``flip.json`` beside the trajectory's ``flip.csv``.
+
+    Attributes:
+        planner: name of the planner that made the trajectory.
+        robot_name: e.g. ``"iiwa14_wsg50"`` (json ``robot.name``).
+        T_world_base: the robot base in the world, 4x4 [m] (json ``robot.base``).
+        table_height: height of the table top in the world [m].
+        box: the box (size along the box frame's x, y, z [m], mass [kg], friction, restitution).
+        box_pose: the box's initial pose on the table (x, y [m], yaw [rad]).
+        T_link7_box: the box frame in the iiwa link-7 frame at release, 4x4 [m] (json ``box_in_link7``).
+        release: the box's state at release, world frame.
+        predicted_landing: the flip model's prediction of the touchdown.
+        sim: simulation results (JSON-serialisable dict) or None.
+        timings: planning timings (JSON-serialisable dict, seconds) or None.
+        diagnostics: free JSON-serialisable dict or None.
+
+    The release time is the trajectory's (:attr:`Trajectory.release_time`), not stored here.
+    """
+
+    planner: str
+    robot_name: str
+    T_world_base: np.ndarray
+    table_height: float
+    box: Box
+    box_pose: BoxPose
+    T_link7_box: np.ndarray
+    release: ReleaseState
+    predicted_landing: PredictedLanding
+    sim: dict | None = None
+    timings: dict | None = None
+    diagnostics: dict | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("planner", "robot_name"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value:
+                raise InvalidValueError(f"FlipRecord.{name} must be a non-empty str, got {value!r}")
+        object.__setattr__(self, "T_world_base", homogeneous_transform(self.T_world_base, "FlipRecord.T_world_base"))
+        object.__setattr__(self, "T_link7_box", homogeneous_transform(self.T_link7_box, "FlipRecord.T_link7_box"))
+        object.__setattr__(self, "table_height", _finite(self.table_height, "FlipRecord.table_height", "m"))
+        for name, kind in (("box", Box), ("box_pose", BoxPose), ("release", ReleaseState),
+                           ("predicted_landing", PredictedLanding)):
+            if not isinstance(getattr(self, name), kind):
+                raise InvalidValueError(
+                    f"FlipRecord.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}"
+                )
+        for name in ("sim", "timings", "diagnostics"):
+            object.__setattr__(self, name, _json_dict(getattr(self, name), f"FlipRecord.{name}"))
+
+
+# ----- paths and atomic writing ---------------------------------------------------------------------
+
+
+def flip_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    """(csv path, json path) for a directory (``flip.csv``, ``flip.json`` in it), a ``.csv`` path
+    (the ``.json`` of the same stem beside it) or a ``.json`` path (the ``.csv`` beside it)."""
+    p = Path(path)
+    if p.suffix.lower() == ".csv":
+        return p, p.with_suffix(".json")
+    if p.suffix.lower() == ".json":
+        return p.with_suffix(".csv"), p
+    return p / CSV_NAME, p / JSON_NAME
+
+
+def _write_temp(target: Path, chunks: Iterable[str]) -> Path:
+    """Write ``chunks`` to a new fsynced temporary file beside ``target``; on failure remove it and re-raise."""
+    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    temp = Path(name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            for chunk in chunks:
+                f.write(chunk)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(temp, 0o644)
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    return temp
+
+
+def _fsync_directory(directory: Path) -> None:
+    with contextlib.suppress(OSError):  # not every platform can open a directory
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def write_atomically(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
+    """Write every (path, text chunks) pair: all to temporary files first, then each moved over its
+    target with ``os.replace``. If producing or writing any chunk fails, no target is touched and no
+    temporary file remains."""
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for target, chunks in files:
+            temps.append((_write_temp(target, chunks), target))
+        for temp, target in temps:
+            os.replace(temp, target)
+        for directory in {target.parent for _, target in temps}:
+            _fsync_directory(directory)
+    finally:
+        for temp, _ in temps:
+            temp.unlink(missing_ok=True)
+
+
+# ----- CSV ------------------------------------------------------------------------------------------
+
+
+def _format_row(values: np.ndarray, label: str, row: int) -> str:
+    """One CSV line; TrajectoryFormatError naming the column and row for NaN, inf or a bad label."""
+    for column, value in zip(NUMERIC_COLUMNS, values):
+        if not math.isfinite(value):
+            raise TrajectoryFormatError(
+                f"cannot write {column} at row {row} = {float(value)!r}: every value must be finite"
+            )
+    check_phase_label(label, row)
+    return ",".join(repr(float(v)) for v in values) + "," + label + "\n"
+
+
+def _csv_lines(trajectory: Trajectory) -> Iterator[str]:
+    table = trajectory.as_table()
+    if table.shape[1] != len(NUMERIC_COLUMNS) or len(trajectory.phase) != len(table):
+        raise TrajectoryFormatError(
+            f"cannot write a trajectory with {table.shape[1]} numeric columns and {len(trajectory.phase)} "
+            f"phase labels for {len(table)} samples; the format needs {len(NUMERIC_COLUMNS)} and one a sample"
+        )
+    yield ",".join(CSV_HEADER) + "\n"
+    for row, (values, label) in enumerate(zip(table, trajectory.phase)):
+        yield _format_row(values, label, row)
+
+
+def write_trajectory_csv(path: str | os.PathLike, trajectory: Trajectory) -> Path:
+    """Write ``trajectory`` to the CSV file ``path`` atomically; returns the path."""
+    target = Path(path)
+    write_atomically([(target, _csv_lines(trajectory))])
+    return target
+
+
+def _parse_float(text: str, path: Path, line: int, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise TrajectoryFormatError(f"{path}: line {line}, column {column}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise TrajectoryFormatError(f"{path}: line {line}, column {column}: {text!r} is not finite")
+    return value
+
+
+def _parse_rows(path: Path, lines: list[str]) -> tuple[np.ndarray, tuple[str, ...]]:
+    rows, phases = [], []
+    for line_no, line in enumerate(lines, start=2):
+        fields_ = line.split(",")
+        if len(fields_) != len(CSV_HEADER):
+            raise TrajectoryFormatError(
+                f"{path}: line {line_no} has {len(fields_)} fields, the header has {len(CSV_HEADER)}"
+            )
+        rows.append([_parse_float(v, path, line_no, c) for c, v in zip(NUMERIC_COLUMNS, fields_)])
+        phases.append(fields_[-1])
+    return np.array(rows, dtype=float).reshape(-1, len(NUMERIC_COLUMNS)), tuple(phases)
+
+
+def _csv_lines_of(path: Path) -> list[str]:
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            text = f.read()
+    except OSError as exc:
+        raise TrajectoryFormatError(f"cannot read trajectory file {path}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise TrajectoryFormatError(f"{path}: not UTF-8 text: {exc}") from exc
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()  # the final newline
+    return [line[:-1] if line.endswith("\r") else line for line in lines]
+
+
+def _read_csv_table(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    lines = _csv_lines_of(path)
+    if not lines or lines[0] != ",".join(CSV_HEADER):
+        found = lines[0] if lines else "(empty file)"
+        raise TrajectoryFormatError(f"{path}: line 1 must be the header {','.join(CSV_HEADER)!r}, got {found!r:.200}")
+    table, phases = _parse_rows(path, lines[1:])
+    if len(table) < 2:
+        raise TrajectoryFormatError(f"{path}: needs at least 2 samples after the header, got {len(table)}")
+    return table, phases
+
+
+def _trajectory_of(path: Path, table: np.ndarray, phases: tuple[str, ...], release_time: float | None) -> Trajectory:
+    """The Trajectory of a parsed CSV; a sample's validation error names the file, line and column."""
+    try:
+        return Trajectory.from_table(table, phases, release_time)
+    except InvalidSampleError as exc:
+        raise TrajectoryFormatError(f"{path}: line {exc.row + 2}, column {exc.column}: {exc}") from exc
+    except InvalidValueError as exc:
+        raise TrajectoryFormatError(f"{path}: {exc}") from exc
+
+
+def read_trajectory_csv(path: str | os.PathLike, release_time: float | None = None) -> Trajectory:
+    """Read a trajectory CSV (see :data:`CSV_HEADER`). The CSV has no release time: pass it, or get
+    None (``read_flip`` takes it from the json)."""
+    path = Path(path)
+    table, phases = _read_csv_table(path)
+    return _trajectory_of(path, table, phases, release_time)
+
+
+# ----- JSON -----------------------------------------------------------------------------------------
+
+
+def _matrix(T: np.ndarray) -> list[list[float]]:
+    return [[float(v) for v in row] for row in T]
+
+
+def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
+    """The ``flip.json`` document of ``record`` with the trajectory's ``release_time`` [s]."""
+    doc: dict[str, Any] = {
+        "schema": SCHEMA,
+        "planner": record.planner,
+        "robot": {"name": record.robot_name, "base": _matrix(record.T_world_base)},
+        "table_height": record.table_height,
+        "box": {
+            "size": list(record.box.size), "mass": float(record.box.mass),
+            "friction": float(record.box.friction), "restitution": float(record.box.restitution),
+        },
+        "box_pose": {"x": record.box_pose.x, "y": record.box_pose.y, "yaw": record.box_pose.yaw},
+        "release_time": float(release_time),
+        "box_in_link7": _matrix(record.T_link7_box),
+        "release": {
+            "position": record.release.position.tolist(),
+            "velocity": record.release.velocity.tolist(),
+            "angular_velocity": record.release.angular_velocity.tolist(),
+        },
+        "predicted_landing": {
+            "time": record.predicted_landing.time,
+            "tilt_deg": record.predicted_landing.tilt_deg,
+            "window_deg": list(record.predicted_landing.window_deg),
+            "xy": record.predicted_landing.xy.tolist(),
+        },
+        "sim": record.sim,
+        "timings": record.timings,
+    }
+    if record.diagnostics is not None:
+        doc["diagnostics"] = record.diagnostics
+    return doc
+
+
+class _JsonReader:
+    """Typed access to a parsed ``flip.json``; every failure names the file and the dotted key."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def error(self, key: str, problem: str) -> TrajectoryFormatError:
+        return TrajectoryFormatError(f"{self.path}: key '{key}' {problem}")
+
+    def get(self, obj: dict, key: str, prefix: str = "") -> Any:
+        if key not in obj:
+            raise self.error(prefix + key, "is missing")
+        return obj[key]
+
+    def mapping(self, obj: dict, key: str, prefix: str = "") -> dict:
+        value = self.get(obj, key, prefix)
+        if not isinstance(value, dict):
+            raise self.error(prefix + key, f"must be an object, got {type(value).__name__}")
+        return value
+
+    def optional_mapping(self, obj: dict, key: str) -> dict | None:
+        value = obj.get(key)
+        if value is not None and not isinstance(value, dict):
+            raise self.error(key, f"must be an object or null, got {type(value).__name__}")
+        return value
+
+    def string(self, obj: dict, key: str, prefix: str = "") -> str:
+        value = self.get(obj, key, prefix)
+        if not isinstance(value, str):
+            raise self.error(prefix + key, f"must be a string, got {type(value).__name__}")
+        return value
+
+    def number(self, obj: dict, key: str, prefix: str = "", default: float | None = None) -> float:
+        if default is not None and key not in obj:
+            return default
+        value = self.get(obj, key, prefix)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(prefix + key, f"must be a number, got {type(value).__name__} {value!r}")
+        return float(value)
+
+    def numbers(self, obj: dict, key: str, n: int, prefix: str = "") -> list[float]:
+        value = self.get(obj, key, prefix)
+        if not isinstance(value, list) or len(value) != n or not all(_is_number(v) for v in value):
+            raise self.error(prefix + key, f"must be a list of {n} numbers, got {value!r:.200}")
+        return [float(v) for v in value]
+
+    def matrix4(self, obj: dict, key: str, prefix: str = "") -> list[list[float]]:
+        value = self.get(obj, key, prefix)
+        if not (isinstance(value, list) and len(value) == 4
+                and all(isinstance(r, list) and len(r) == 4 and all(_is_number(v) for v in r) for r in value)):
+            raise self.error(prefix + key, f"must be a 4x4 list of lists of numbers, got {value!r:.200}")
+        return [[float(v) for v in r] for r in value]
+
+    @contextlib.contextmanager
+    def building(self, key: str) -> Iterator[None]:
+        """Turn a value's validation error into a TrajectoryFormatError naming ``key``."""
+        try:
+            yield
+        except InvalidValueError as exc:
+            raise self.error(key, f"is invalid: {exc}") from exc
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _load_json(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TrajectoryFormatError(f"cannot read metadata file {path}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise TrajectoryFormatError(f"{path}: not UTF-8 text: {exc}") from exc
+    try:
+        doc = json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise TrajectoryFormatError(f"{path}: line {exc.lineno}: invalid JSON: {exc.msg}") from exc
+    except ValueError as exc:
+        raise TrajectoryFormatError(f"{path}: {exc}") from exc
+    if not isinstance(doc, dict):
+        raise TrajectoryFormatError(f"{path}: the document must be a JSON object, got {type(doc).__name__}")
+    return doc
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number; flip.json holds finite numbers only")
+
+
+def _check_schema(reader: _JsonReader, doc: dict) -> None:
+    schema = reader.string(doc, "schema")
+    if schema != SCHEMA:
+        raise reader.error("schema", f"is {schema!r}; this flipopt reads {SCHEMA!r}")
+
+
+def _box_of(reader: _JsonReader, doc: dict) -> Box:
+    box = reader.mapping(doc, "box")
+    size = reader.numbers(box, "size", 3, "box.")
+    mass = reader.number(box, "mass", "box.")
+    friction = reader.number(box, "friction", "box.")
+    restitution = reader.number(box, "restitution", "box.", default=0.0)
+    with reader.building("box"):
+        return Box(size=tuple(size), mass=mass, friction=friction, restitution=restitution)
+
+
+def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
+    pose = reader.mapping(doc, "box_pose")
+    values = {k: reader.number(pose, k, "box_pose.") for k in ("x", "y", "yaw")}
+    with reader.building("box_pose"):
+        return BoxPose(**values)
+
+
+def _release_of(reader: _JsonReader, doc: dict) -> ReleaseState:
+    release = reader.mapping(doc, "release")
+    values = {k: reader.numbers(release, k, 3, "release.") for k in ("position", "velocity", "angular_velocity")}
+    with reader.building("release"):
+        return ReleaseState(**values)
+
+
+def _landing_of(reader: _JsonReader, doc: dict) -> PredictedLanding:
+    landing = reader.mapping(doc, "predicted_landing")
+    p = "predicted_landing."
+    values = dict(
+        time=reader.number(landing, "time", p), tilt_deg=reader.number(landing, "tilt_deg", p),
+        window_deg=tuple(reader.numbers(landing, "window_deg", 2, p)), xy=reader.numbers(landing, "xy", 2, p),
+    )
+    with reader.building("predicted_landing"):
+        return PredictedLanding(**values)
+
+
+def record_from_json(doc: dict, path: str | os.PathLike = "flip.json") -> tuple[FlipRecord, float]:
+    """(FlipRecord, release_time [s]) from a parsed ``flip.json``; errors name ``path`` and the key."""
+    reader = _JsonReader(Path(path))
+    _check_schema(reader, doc)
+    robot = reader.mapping(doc, "robot")
+    base = reader.matrix4(robot, "base", "robot.")
+    box_in_link7 = reader.matrix4(doc, "box_in_link7")
+    with reader.building("robot.base"):
+        T_world_base = homogeneous_transform(base, "robot.base")
+    with reader.building("box_in_link7"):
+        T_link7_box = homogeneous_transform(box_in_link7, "box_in_link7")
+    record = FlipRecord(
+        planner=reader.string(doc, "planner"),
+        robot_name=reader.string(robot, "name", "robot."),
+        T_world_base=T_world_base,
+        table_height=reader.number(doc, "table_height"),
+        box=_box_of(reader, doc),
+        box_pose=_box_pose_of(reader, doc),
+        T_link7_box=T_link7_box,
+        release=_release_of(reader, doc),
+        predicted_landing=_landing_of(reader, doc),
+        sim=reader.optional_mapping(doc, "sim"),
+        timings=reader.optional_mapping(doc, "timings"),
+        diagnostics=reader.optional_mapping(doc, "diagnostics"),
+    )
+    return record, reader.number(doc, "release_time")
+
+
+# ----- the pair -------------------------------------------------------------------------------------
+
+
+def _pretty_json(value: Any, level: int = 0) -> str:
+    """JSON indented by two spaces, with lists of scalars (vectors, matrix rows) on one line."""
+    pad, inner = "  " * level, "  " * (level + 1)
+    if isinstance(value, dict) and value:
+        items = [f"{inner}{json.dumps(str(k))}: {_pretty_json(v, level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value):
+        return "[\n" + ",\n".join(inner + _pretty_json(v, level + 1) for v in value) + "\n" + pad + "]"
+    return json.dumps(value, allow_nan=False, separators=(", ", ": "))
+
+
+def _json_chunks(doc: dict) -> Iterator[str]:
+    yield _pretty_json(doc) + "\n"
+
+
+def write_flip(
+    path: str | os.PathLike, trajectory: Trajectory, record: FlipRecord
+) -> tuple[Path, Path]:
+    """Write ``flip.csv`` and ``flip.json`` (see :func:`flip_paths` for ``path``); returns their paths.
+
+    The trajectory must have a release time; it is written as the json's ``release_time``. Both files
+    are written to temporary files first and only then moved over the targets.
+    """
+    if trajectory.release_time is None:
+        raise InvalidValueError("write_flip needs a trajectory with a release_time [s], got None")
+    csv_path, json_path = flip_paths(path)
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    doc = record_to_json(record, trajectory.release_time)
+    write_atomically([(csv_path, _csv_lines(trajectory)), (json_path, _json_chunks(doc))])
+    return csv_path, json_path
+
+
+def read_flip(path: str | os.PathLike) -> tuple[Trajectory, FlipRecord]:
+    """Read the pair written by :func:`write_flip` (``path``: directory, ``.csv`` or ``.json``)."""
+    csv_path, json_path = flip_paths(path)
+    record, release_time = record_from_json(_load_json(json_path), json_path)
+    table, phases = _read_csv_table(csv_path)
+    t_first, t_last = float(table[0, 0]), float(table[-1, 0])
+    if not (t_first <= release_time <= t_last):
+        raise TrajectoryFormatError(
+            f"{json_path}: key 'release_time' = {release_time!r} s lies outside the trajectory's "
+            f"[{t_first!r}, {t_last!r}] s in {csv_path}"
+        )
+    return _trajectory_of(csv_path, table, phases, release_time), record

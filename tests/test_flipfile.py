@@ -1,0 +1,464 @@
+"""The exchange files flip.csv + flip.json: lossless round trip, atomic writes, typed errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import flipopt.io.flipfile as flipfile
+from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError, TrajectoryFormatError
+from flipopt.io import (
+    CSV_HEADER,
+    SCHEMA,
+    FlipRecord,
+    PredictedLanding,
+    ReleaseState,
+    read_flip,
+    read_trajectory_csv,
+    write_flip,
+    write_trajectory_csv,
+)
+from flipopt.trajectory import NUMERIC_COLUMNS, Trajectory
+
+HEADER = (
+    "t,q1,q2,q3,q4,q5,q6,q7,qd1,qd2,qd3,qd4,qd5,qd6,qd7,qdd1,qdd2,qdd3,qdd4,qdd5,qdd6,qdd7,gripper,phase"
+)
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def transform(angle: float, p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = rotation_z(angle)
+    T[:3, 3] = p
+    return T
+
+
+def make_trajectory(n: int = 20, seed: int = 0) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.001, 0.1, n)) / 3.0  # awkward binary fractions
+    phases = tuple(("approach", "grasp", "toss", "release")[min(3, 4 * k // n)] for k in range(n))
+    return Trajectory(
+        t=t, q=rng.normal(size=(n, 7)) / 7.0, qd=rng.normal(size=(n, 7)) * 1e-7, qdd=rng.normal(size=(n, 7)) * 1e5,
+        gripper=rng.uniform(0, 0.11, n), phase=phases, release_time=float(t[2 * n // 3]),
+    )
+
+
+def make_record(**changes) -> FlipRecord:
+    values = dict(
+        planner="casadi_nlp",
+        robot_name="iiwa14_wsg50",
+        T_world_base=transform(0.1, [0.0, 0.0, 0.02]),
+        table_height=0.74,
+        box=Box(size=(0.2, 0.05, 0.08), mass=0.2, friction=0.8, restitution=0.1),
+        box_pose=BoxPose(0.6, -0.1, 0.3),
+        T_link7_box=transform(math.pi / 3, [0.0, 0.0, 0.21]),
+        release=ReleaseState([0.5, 0.1, 1.1], [0.3, 0.0, 1.7], [0.0, -9.5, 0.0]),
+        predicted_landing=PredictedLanding(time=0.9, tilt_deg=4.5, window_deg=(-12.0, 15.0), xy=[0.72, 0.1]),
+        sim={"upright": True, "final_tilt_deg": 1.25, "engine": "pybullet"},
+        timings={"build_s": 0.01, "solve_s": 1.5},
+    )
+    values.update(changes)
+    return FlipRecord(**values)
+
+
+def temp_files(directory: Path) -> list[str]:
+    return [p.name for p in directory.iterdir() if p.name.endswith(".tmp")]
+
+
+def assert_same_trajectory(a: Trajectory, b: Trajectory) -> None:
+    assert np.array_equal(a.as_table(), b.as_table())
+    assert a.phase == b.phase and a.release_time == b.release_time
+
+
+# ----- round trip -----------------------------------------------------------------------------------
+
+
+def test_round_trip_is_exact(tmp_path):
+    traj, record = make_trajectory(), make_record()
+    csv_path, json_path = write_flip(tmp_path, traj, record)
+    assert (csv_path.name, json_path.name) == ("flip.csv", "flip.json")
+    back, back_record = read_flip(tmp_path)
+    assert_same_trajectory(back, traj)
+    assert back_record == record
+    assert back_record.box == record.box and back_record.sim == record.sim
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flip.csv", "flip.json"]
+
+
+def test_csv_layout_is_the_exchange_format(tmp_path):
+    traj = make_trajectory(n=3)
+    path = write_trajectory_csv(tmp_path / "only.csv", traj)
+    lines = path.read_text(encoding="utf-8").split("\n")
+    assert lines[0] == HEADER == ",".join(CSV_HEADER)
+    assert len(lines) == 1 + 3 + 1 and lines[-1] == ""  # header, rows, final newline
+    fields = lines[2].split(",")
+    assert [float(v) for v in fields[:-1]] == traj.as_table()[1].tolist() and fields[-1] == traj.phase[1]
+    assert fields[0] == repr(float(traj.t[1]))
+
+
+def test_json_has_the_documented_keys(tmp_path):
+    _, json_path = write_flip(tmp_path, make_trajectory(), make_record(timings=None))
+    doc = json.loads(json_path.read_text())
+    assert set(doc) == {
+        "schema", "planner", "robot", "table_height", "box", "box_pose", "release_time", "box_in_link7",
+        "release", "predicted_landing", "sim", "timings",
+    }
+    assert doc["schema"] == SCHEMA and doc["timings"] is None
+    assert set(doc["robot"]) == {"name", "base"} and np.array(doc["robot"]["base"]).shape == (4, 4)
+    assert set(doc["release"]) == {"position", "velocity", "angular_velocity"}
+    assert set(doc["predicted_landing"]) == {"time", "tilt_deg", "window_deg", "xy"}
+    assert doc["release_time"] == make_trajectory().release_time
+    assert doc["box_pose"] == {"x": 0.6, "y": -0.1, "yaw": 0.3}
+
+
+@pytest.mark.parametrize("given_as", ["dir", "csv", "json"])
+def test_paths_given_as_directory_csv_or_json(tmp_path, given_as):
+    traj = make_trajectory()
+    csv_path, json_path = write_flip(tmp_path / "toss_01.csv", traj, make_record())
+    assert json_path == tmp_path / "toss_01.json"
+    target = {"dir": None, "csv": csv_path, "json": json_path}[given_as]
+    if target is None:
+        write_flip(tmp_path / "new_dir", traj, make_record())
+        target = tmp_path / "new_dir"
+    back, _ = read_flip(target)
+    assert_same_trajectory(back, traj)
+
+
+def test_csv_alone_reads_without_a_release(tmp_path):
+    traj = make_trajectory()
+    path = write_trajectory_csv(tmp_path / "play.csv", traj)
+    alone = read_trajectory_csv(path)
+    assert alone.release_time is None and np.array_equal(alone.as_table(), traj.as_table())
+    assert read_trajectory_csv(path, release_time=traj.release_time).release_time == traj.release_time
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+label_char = st.one_of(st.characters(categories=["L", "M", "N", "P", "S"], exclude_characters=',"'), st.just(" "))
+
+
+@st.composite
+def trajectories(draw) -> Trajectory:
+    n = draw(st.integers(2, 12))
+    t = sorted(draw(st.lists(st.floats(-1e9, 1e9, allow_nan=False), min_size=n, max_size=n, unique=True)))
+    rows = st.lists(st.lists(finite, min_size=7, max_size=7), min_size=n, max_size=n)
+    release = draw(st.sampled_from(t)) if draw(st.booleans()) else 0.5 * (t[0] + t[-1])
+    return Trajectory(
+        t=t, q=draw(rows), qd=draw(rows), qdd=draw(rows),
+        gripper=draw(st.lists(st.floats(0.0, 1e300), min_size=n, max_size=n)),
+        phase=tuple(draw(st.lists(st.text(label_char, max_size=6), min_size=n, max_size=n))),
+        release_time=release,
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(traj=trajectories())
+def test_round_trip_of_random_trajectories_is_exact(traj):
+    with tempfile.TemporaryDirectory() as directory:
+        write_flip(directory, traj, make_record())
+        back, record = read_flip(directory)
+    assert np.array_equal(back.as_table(), traj.as_table())
+    signs = np.signbit(traj.as_table())  # -0.0 stays -0.0
+    assert np.array_equal(np.signbit(back.as_table()), signs)
+    assert back.phase == traj.phase and back.release_time == traj.release_time and record == make_record()
+
+
+# ----- refusing NaN and inf -------------------------------------------------------------------------
+
+
+def corrupted(traj: Trajectory, column: str, row: int, value: float) -> Trajectory:
+    """``traj`` with one value replaced behind the validation's back (as a buggy caller could)."""
+    table = traj.as_table()
+    table[row, NUMERIC_COLUMNS.index(column)] = value
+    bad = object.__new__(Trajectory)
+    for name, arr in (("t", table[:, 0]), ("q", table[:, 1:8]), ("qd", table[:, 8:15]),
+                      ("qdd", table[:, 15:22]), ("gripper", table[:, 22])):
+        object.__setattr__(bad, name, arr)
+    object.__setattr__(bad, "phase", traj.phase)
+    object.__setattr__(bad, "release_time", traj.release_time)
+    return bad
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("column", NUMERIC_COLUMNS)
+def test_non_finite_value_is_refused_naming_column_and_row(tmp_path, column, value):
+    traj = make_trajectory()
+    write_flip(tmp_path, traj, make_record())
+    good_csv, good_json = (tmp_path / "flip.csv").read_bytes(), (tmp_path / "flip.json").read_bytes()
+    with pytest.raises(TrajectoryFormatError, match=rf"\b{column} at row 13\b"):
+        write_flip(tmp_path, corrupted(traj, column, 13, value), make_record())
+    assert (tmp_path / "flip.csv").read_bytes() == good_csv and (tmp_path / "flip.json").read_bytes() == good_json
+    assert temp_files(tmp_path) == []
+    with pytest.raises(TrajectoryFormatError, match=rf"\b{column} at row 13\b"):
+        Trajectory.from_table(corrupted(traj, column, 13, value).as_table(), traj.phase, None)
+
+
+def test_non_finite_in_metadata_is_refused():
+    with pytest.raises(InvalidValueError, match=r"FlipRecord\.sim must be JSON-serialisable with finite"):
+        make_record(sim={"final_tilt_deg": math.nan})
+    with pytest.raises(InvalidValueError, match=r"ReleaseState\.velocity must be 3 finite"):
+        ReleaseState([0, 0, 0], [0, math.inf, 0], [0, 0, 0])
+
+
+# ----- atomic writes --------------------------------------------------------------------------------
+
+
+def failing_after(rows: int):
+    original = flipfile._format_row
+
+    def format_row(values, label, row):
+        if row == rows:
+            raise OSError("disk full (simulated)")
+        return original(values, label, row)
+
+    return format_row
+
+
+def test_failure_mid_csv_leaves_old_files_and_no_temporaries(tmp_path, monkeypatch):
+    write_flip(tmp_path, make_trajectory(seed=1), make_record())
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    monkeypatch.setattr(flipfile, "_format_row", failing_after(10))
+    with pytest.raises(OSError, match="disk full"):
+        write_flip(tmp_path, make_trajectory(seed=2), make_record(planner="other"))
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_failure_on_the_json_leaves_the_csv_untouched_too(tmp_path, monkeypatch):
+    write_flip(tmp_path, make_trajectory(seed=1), make_record())
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+
+    def broken_json(doc):
+        yield "{\n"
+        raise OSError("simulated failure while writing the json")
+
+    monkeypatch.setattr(flipfile, "_json_chunks", broken_json)
+    with pytest.raises(OSError, match="while writing the json"):
+        write_flip(tmp_path, make_trajectory(seed=2), make_record())
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_failed_fsync_of_a_new_file_leaves_nothing(tmp_path, monkeypatch):
+    def no_fsync(fd):
+        raise OSError("simulated fsync failure")
+
+    monkeypatch.setattr(flipfile.os, "fsync", no_fsync)
+    with pytest.raises(OSError, match="fsync"):
+        write_trajectory_csv(tmp_path / "new.csv", make_trajectory())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_written_files_are_readable_by_others(tmp_path):
+    csv_path, json_path = write_flip(tmp_path, make_trajectory(), make_record())
+    assert os.stat(csv_path).st_mode & 0o444 == 0o444 and os.stat(json_path).st_mode & 0o444 == 0o444
+
+
+def test_a_trajectory_without_release_is_not_a_flip(tmp_path):
+    traj = make_trajectory()
+    no_release = Trajectory(traj.t, traj.q, traj.qd, traj.qdd, traj.gripper, traj.phase, None)
+    with pytest.raises(InvalidValueError, match="release_time"):
+        write_flip(tmp_path, no_release, make_record())
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----- malformed CSV --------------------------------------------------------------------------------
+
+
+def good_csv_lines(n: int = 5) -> list[str]:
+    with tempfile.TemporaryDirectory() as directory:
+        path = write_trajectory_csv(Path(directory) / "x.csv", make_trajectory(n=n))
+        return path.read_text().split("\n")[:-1]
+
+
+def replace_field(line: str, column: str, text: str) -> str:
+    fields = line.split(",")
+    fields[CSV_HEADER.index(column)] = text
+    return ",".join(fields)
+
+
+def edit(lines: list[str], line_no: int, new: str) -> list[str]:
+    lines = list(lines)
+    lines[line_no - 1] = new
+    return lines
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda ls: edit(ls, 1, ls[0].replace("qd3", "qdot3")), r"line 1 must be the header"),
+        (lambda ls: edit(ls, 1, ls[0] + ",extra"), r"line 1 must be the header"),
+        (lambda ls: edit(ls, 3, ls[2] + ",x"), r"line 3 has 25 fields, the header has 24"),
+        (lambda ls: edit(ls, 4, ls[3].rsplit(",", 2)[0]), r"line 4 has 22 fields"),
+        (lambda ls: ls[:2] + [""] + ls[2:], r"line 3 has 1 fields"),
+        (lambda ls: edit(ls, 4, replace_field(ls[3], "q2", "0.1.2")), r"line 4, column q2: '0\.1\.2' is not a number"),
+        (lambda ls: edit(ls, 2, replace_field(ls[1], "t", "")), r"line 2, column t: '' is not a number"),
+        (lambda ls: edit(ls, 3, replace_field(ls[2], "qd1", "nan")), r"line 3, column qd1: 'nan' is not finite"),
+        (lambda ls: edit(ls, 6, replace_field(ls[5], "qdd7", "-inf")), r"line 6, column qdd7: '-inf' is not finite"),
+        (lambda ls: edit(ls, 4, replace_field(ls[3], "t", ls[2].split(",")[0])), r"line 4, column t: .*increasing"),
+        (lambda ls: edit(ls, 5, replace_field(ls[4], "gripper", "-0.01")), r"line 5, column gripper: .*>= 0"),
+        (lambda ls: edit(ls, 3, replace_field(ls[2], "phase", 'a"b')), r"line 3, column phase"),
+        (lambda ls: ls[:2], r"needs at least 2 samples after the header, got 1"),
+        (lambda ls: [], r"line 1 must be the header .*\(empty file\)"),
+    ],
+)
+def test_malformed_csv_names_the_file_and_line(tmp_path, make, message):
+    path = tmp_path / "bad.csv"
+    lines = make(good_csv_lines())
+    path.write_text("\n".join(lines) + "\n" if lines else "", encoding="utf-8")
+    with pytest.raises(TrajectoryFormatError, match=message) as info:
+        read_trajectory_csv(path)
+    assert str(path) in str(info.value)
+
+
+def test_crlf_line_endings_are_read(tmp_path):
+    path = tmp_path / "windows.csv"
+    path.write_bytes(("\r\n".join(good_csv_lines()) + "\r\n").encode())
+    assert len(read_trajectory_csv(path)) == 5
+
+
+def test_missing_file_is_a_format_error(tmp_path):
+    with pytest.raises(TrajectoryFormatError, match="cannot read"):
+        read_flip(tmp_path / "nothing_here")
+
+
+# ----- malformed JSON -------------------------------------------------------------------------------
+
+
+def written_json(tmp_path) -> dict:
+    write_flip(tmp_path, make_trajectory(), make_record())
+    return json.loads((tmp_path / "flip.json").read_text())
+
+
+def rewrite(tmp_path, doc) -> None:
+    (tmp_path / "flip.json").write_text(json.dumps(doc))
+
+
+REQUIRED = [
+    ("schema",), ("planner",), ("robot",), ("robot", "name"), ("robot", "base"), ("table_height",), ("box",),
+    ("box", "size"), ("box", "mass"), ("box", "friction"), ("box_pose",), ("box_pose", "yaw"), ("release_time",),
+    ("box_in_link7",), ("release",), ("release", "angular_velocity"), ("predicted_landing",),
+    ("predicted_landing", "time"), ("predicted_landing", "tilt_deg"), ("predicted_landing", "window_deg"),
+    ("predicted_landing", "xy"),
+]
+
+
+@pytest.mark.parametrize("key", REQUIRED, ids=".".join)
+def test_missing_json_key_is_named(tmp_path, key):
+    doc = written_json(tmp_path)
+    parent = doc if len(key) == 1 else doc[key[0]]
+    del parent[key[-1]]
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=rf"flip\.json: key '{'.'.join(key)}' is missing"):
+        read_flip(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        (("planner",), 3, r"key 'planner' must be a string"),
+        (("schema",), "flipopt.flip/2", r"key 'schema' is 'flipopt.flip/2'; this flipopt reads 'flipopt.flip/1'"),
+        (("table_height",), "0.7", r"key 'table_height' must be a number"),
+        (("table_height",), True, r"key 'table_height' must be a number"),
+        (("robot",), [], r"key 'robot' must be an object"),
+        (("robot", "base"), np.eye(3).tolist(), r"key 'robot.base' must be a 4x4"),
+        (("robot", "base"), np.diag([2.0, 2, 2, 1]).tolist(), r"key 'robot.base' is invalid: .*orthonormal"),
+        (("box_in_link7",), np.diag([1.0, 1, -1, 1]).tolist(), r"key 'box_in_link7' is invalid: .*determinant"),
+        (("box", "size"), [0.1, 0.2], r"key 'box.size' must be a list of 3 numbers"),
+        (("box", "mass"), -1.0, r"key 'box' is invalid: Box\.mass"),
+        (("box_pose", "x"), None, r"key 'box_pose.x' must be a number"),
+        (("release", "velocity"), [1, 2, "3"], r"key 'release.velocity' must be a list of 3 numbers"),
+        (("predicted_landing", "window_deg"), [10, -10], r"key 'predicted_landing' is invalid: .*lo <= hi"),
+        (("release_time",), 1e6, r"key 'release_time' = 1000000\.0 s lies outside"),
+        (("sim",), [1, 2], r"key 'sim' must be an object or null"),
+        (("timings",), "fast", r"key 'timings' must be an object or null"),
+    ],
+)
+def test_wrong_json_type_or_value_is_named(tmp_path, key, value, message):
+    doc = written_json(tmp_path)
+    parent = doc if len(key) == 1 else doc[key[0]]
+    parent[key[-1]] = value
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=message):
+        read_flip(tmp_path)
+
+
+def test_optional_json_keys_may_be_absent(tmp_path):
+    doc = written_json(tmp_path)
+    for key in ("sim", "timings"):
+        del doc[key]
+    del doc["box"]["restitution"]
+    rewrite(tmp_path, doc)
+    _, record = read_flip(tmp_path)
+    assert record.sim is None and record.timings is None and record.diagnostics is None
+    assert record.box.restitution == 0.0
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('{"schema": "flipopt.flip/1",\n "planner": }', r"line 2: invalid JSON"),
+        ('{"schema": NaN}', r"NaN is not a finite number"),
+        ("[1, 2]", r"must be a JSON object"),
+    ],
+)
+def test_invalid_json_text_names_the_file(tmp_path, text, message):
+    write_flip(tmp_path, make_trajectory(), make_record())
+    (tmp_path / "flip.json").write_text(text)
+    with pytest.raises(TrajectoryFormatError, match=message) as info:
+        read_flip(tmp_path)
+    assert "flip.json" in str(info.value)
+
+
+# ----- record validation ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        (dict(T_world_base=np.eye(3)), r"FlipRecord\.T_world_base must be a finite 4x4"),
+        (dict(T_link7_box=transform(0, [0, 0, 0]) + np.diag([0, 0, 0, 1e-3])), r"T_link7_box must have last row"),
+        (dict(planner=""), r"FlipRecord\.planner must be a non-empty str"),
+        (dict(table_height=math.inf), r"FlipRecord\.table_height must be finite"),
+        (dict(box=(0.2, 0.05, 0.08)), r"FlipRecord\.box must be a Box"),
+        (dict(timings=[1.0]), r"FlipRecord\.timings must be a dict or None"),
+    ],
+)
+def test_record_validation_names_the_field(changes, message):
+    with pytest.raises(InvalidValueError, match=message):
+        make_record(**changes)
+
+
+def test_record_is_frozen_and_detached():
+    sim = {"upright": True}
+    record = make_record(sim=sim)
+    sim["upright"] = False
+    assert record.sim == {"upright": True}
+    with pytest.raises(AttributeError):
+        record.planner = "x"  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        record.T_world_base[0, 3] = 1.0
+
+
+# ----- the documented example -----------------------------------------------------------------------
+
+
+def test_the_documented_example_reads(tmp_path):
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "exchange-format.md").read_text(encoding="utf-8")
+    csv_text = doc.split("```\nt,q1")[-1].split("```")[0]
+    json_text = doc.split("```json\n")[1].split("```")[0]
+    (tmp_path / "flip.csv").write_text("t,q1" + csv_text, encoding="utf-8")
+    (tmp_path / "flip.json").write_text(json_text, encoding="utf-8")
+    traj, record = read_flip(tmp_path)
+    assert len(traj) == 3 and traj.release_time == 0.8 and traj.release_index == 1
+    assert traj.phase == ("approach", "grasp", "toss") and record.planner == "casadi_nlp"
+    assert record.T_world_base[2, 3] == 0.02 and record.predicted_landing.window_deg == (-12.0, 15.0)
