@@ -1,3 +1,61 @@
-"""flipopt: plan, check, simulate and export box flips for a KUKA LBR iiwa 14 with a WSG-50 gripper."""
+"""flipopt: plan, check, simulate and export box flips for a KUKA LBR iiwa 14 with a WSG-50 gripper.
+
+The public names below are imported lazily: ``import flipopt`` loads no Pinocchio, CasADi, SciPy or
+PyBullet; the first use of a name imports the module that defines it.
+"""
+
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    # values
+    "Box": "flipopt.box",
+    "BoxPose": "flipopt.box",
+    "Scenario": "flipopt.scenario",
+    "load_scenario": "flipopt.scenario",
+    "FlipSpec": "flipopt.physics",
+    "BoxState": "flipopt.physics",
+    "JointLimits": "flipopt.robot.limits",
+    # robot
+    "RobotModel": "flipopt.robot.model",
+    "RobotDescription": "flipopt.robot.model",
+    "SymbolicKinematics": "flipopt.robot.symbolic",
+    # physics
+    "simulate_flight": "flipopt.physics",
+    "evaluate_landing": "flipopt.physics",
+    "solve_release": "flipopt.physics",
+    "best_release": "flipopt.physics",
+    "sensitivity": "flipopt.physics",
+    # trajectories and files
+    "Trajectory": "flipopt.trajectory",
+    "FlipRecord": "flipopt.io.flipfile",
+    "read_flip": "flipopt.io.flipfile",
+    "write_flip": "flipopt.io.flipfile",
+    # errors
+    "FlipoptError": "flipopt.errors",
+    "InvalidValueError": "flipopt.errors",
+    "UnknownNameError": "flipopt.errors",
+    "RobotDescriptionError": "flipopt.errors",
+    "TrajectoryFormatError": "flipopt.errors",
+    "ScenarioFileError": "flipopt.errors",
+    "InfeasibleFlipError": "flipopt.errors",
+    "PlanningError": "flipopt.errors",
+    "UnreachableError": "flipopt.errors",
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str):
+    if name in _PUBLIC:
+        value = getattr(importlib.import_module(_PUBLIC[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'flipopt' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -36,6 +36,10 @@ class TrajectoryFormatError(FlipoptError):
     """A trajectory file or value is malformed; the message names the file, line, row or column."""
 
 
+class ScenarioFileError(FlipoptError):
+    """A scenario or problem file is unreadable or has a missing or bad field (the message names both)."""
+
+
 class InfeasibleFlipError(FlipoptError):
     """The flip asked for cannot be done within the limits; the message names the binding limits."""
 

@@ -1,0 +1,81 @@
+"""The ``flipopt`` command: argument parsing and printing only; the work is the library's."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from flipopt.errors import FlipoptError
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from flipopt.demo import run_demo, write_report
+    from flipopt.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.pose)
+    report = run_demo(scenario)
+    r, land = report.release, report.simulated_landing
+    pose = scenario.box_pose
+    print(f"scenario {scenario.name!r}: box {'x'.join(f'{s:g}' for s in scenario.box.size)} m, "
+          f"{scenario.box.mass:g} kg at x={pose.x:g} m y={pose.y:g} m yaw={pose.yaw:g} rad")
+    print(f"release: {r.summary()}")
+    print(f"paper's closed form for the same rotation and height: {report.paper_spin:.4g} rad/s")
+    print(f"full flight simulation: first contact at {report.simulated_contact_time:.4g} s, tilt "
+          f"{math.degrees(land.tilt):.3g} deg -> {'lands upright' if report.lands_upright else 'misses the window'}")
+    s = report.sensitivity
+    print(f"sensitivity: {math.degrees(s.per_spin):.3g} deg per rad/s of spin, "
+          f"{math.degrees(s.per_release_time) * 1e-3:.3g} deg per ms of late release")
+    print(f"wrote {write_report(report, args.out)}")
+    return 0 if report.lands_upright else 1
+
+
+def _cmd_robot(args: argparse.Namespace) -> int:
+    from flipopt.robot.model import RobotDescription, RobotModel
+
+    robot = RobotModel(RobotDescription.load(args.robot))
+    lim = robot.limits
+    print(f"{robot.name}: {robot.dof} arm joints, URDF {robot.description.urdf_path}")
+    print(f"{'joint':14s} {'position [deg]':>16s} {'velocity [deg/s]':>17s} {'accel [rad/s^2]':>16s} {'jerk [rad/s^3]':>15s}")
+    for i, name in enumerate(lim.names):
+        print(f"{name:14s} {math.degrees(lim.lower[i]):7.1f}..{math.degrees(lim.upper[i]):<7.1f} "
+              f"{math.degrees(lim.velocity[i]):17.1f} {lim.acceleration[i]:16.2f} {lim.jerk[i]:15.1f}")
+    print(f"gripper stroke {robot.finger_stroke * 1000:.0f} mm; frames: "
+          + ", ".join(n for n in robot.frame_names if n != "universe"))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``flipopt`` command."""
+    parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="the main job on the built-in default scenario (or a scenario file)")
+    demo.add_argument("--scenario", default=None, help="scenario TOML (default: problems/default.toml)")
+    demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
+    demo.add_argument("--out", default="out", help="output directory (default: out)")
+    demo.set_defaults(run=_cmd_demo)
+
+    robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
+    robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/")
+    robot.set_defaults(run=_cmd_robot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``flipopt`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except FlipoptError as exc:
+        print(f"flipopt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def console() -> None:
+    """The console script: exits with :func:`main`'s status."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    console()
