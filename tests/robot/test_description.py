@@ -108,3 +108,18 @@ def test_collision_geometry_is_primitives_only():
         Ixx, Iyy, Izz = (float(inertia.get(k)) for k in ("ixx", "iyy", "izz"))
         assert Ixx + Iyy >= Izz and Iyy + Izz >= Ixx and Ixx + Izz >= Iyy, link.get("name")  # triangle inequality
 
+
+
+def test_yourdfpy_reads_the_same_chain_and_the_finger_coupling(robot, rng):
+    """A third URDF reader agrees, and sees the right finger as a mimic of the left one."""
+    import yourdfpy
+
+    urdf = yourdfpy.URDF.load(str(robot.description.urdf_path), load_meshes=False, build_scene_graph=True)
+    assert urdf.actuated_joint_names == [*robot.description.arm_joints, "wsg_finger_left_joint"]
+    for _ in range(20):
+        q = robot.random_configuration(rng)
+        urdf.update_cfg(np.append(q, 0.02))
+        assert np.allclose(urdf.get_transform("tcp", "iiwa_link_0"), robot.frame_pose(q, "tcp"), atol=1e-9)
+        left = urdf.get_transform("wsg_finger_left", "tcp")[:3, 3]
+        right = urdf.get_transform("wsg_finger_right", "tcp")[:3, 3]
+        assert left[1] - right[1] == pytest.approx(0.04)  # gap = q_left + q_right
