@@ -40,6 +40,10 @@ class ScenarioFileError(FlipoptError):
     """A scenario or problem file is unreadable or has a missing or bad field (the message names both)."""
 
 
+class GraspError(FlipoptError):
+    """The gripper cannot take the box as asked (too wide, too tall, no side to grip); says which and why."""
+
+
 class InfeasibleFlipError(FlipoptError):
     """The flip asked for cannot be done within the limits; the message names the binding limits."""
 

@@ -1,0 +1,49 @@
+"""Key configurations of a flip by IK: above the box, the pick, and the straight vertical line between
+them (sampled so that joint-space interpolation between the samples stays on the line)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from flipopt.grasp import Grasp
+
+DESCENT_SAMPLES = 5
+"""Configurations along the vertical line from above to the pick (both included)."""
+
+
+@dataclass(frozen=True, eq=False)
+class KeyConfigurations:
+    """Joint configurations [rad] of the key poses.
+
+    Attributes:
+        above: the tcp above the box (pre-grasp and after the lift), (7,).
+        pick: the tcp at the pick, (7,).
+        descent: (DESCENT_SAMPLES, 7) configurations from above to pick along the vertical line.
+    """
+
+    above: np.ndarray
+    pick: np.ndarray
+    descent: np.ndarray
+
+
+def key_configurations(robot, ik, grasp: Grasp, start: np.ndarray) -> KeyConfigurations:
+    """IK of the key poses, seeded from ``start`` turned towards the box (joint 1 at the box's azimuth),
+    each next pose seeded from the previous one so the solutions stay on one branch.
+
+    Raises:
+        UnreachableError: a key pose cannot be reached within the joint limits.
+    """
+    seed = np.array(start, dtype=float)
+    seed[0] = np.arctan2(grasp.box_pose.y, grasp.box_pose.x)
+    above = ik.solve(grasp.T_world_tcp_above, seed).q
+    line = []
+    q = above
+    for s in np.linspace(0.0, 1.0, DESCENT_SAMPLES):
+        T = grasp.T_world_tcp_above.copy()
+        T[:3, 3] = (1 - s) * grasp.T_world_tcp_above[:3, 3] + s * grasp.T_world_tcp_pick[:3, 3]
+        q = ik.solve(T, q).q
+        line.append(q)
+    descent = np.array(line)
+    return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)

@@ -1,0 +1,146 @@
+"""The launch condition as CasADi constraints: what the arm's state at release must satisfy for the
+held box to land inside the flip physics' window.
+
+Both the release-only programme (:mod:`flipopt.planners.release_target`) and the whole-trajectory
+programme (:mod:`flipopt.planners.optimization`) add these same constraints on their symbolic release
+configuration ``q`` and joint velocity ``qd``.
+
+Model (planar, exact for spin about a horizontal principal axis; see docs/planners.md): the box frame is
+``R_world_box = R_world_link7 R_link7_box``; its spin axis ``n`` (the grip axis) is horizontal and the
+angular velocity is ``s n`` (no component about the other two box axes). The upright axis ``a`` turns in
+the vertical plane normal to ``n`` at angle ``phi`` from vertical; upright is ``phi = k pi``. The box
+touches down at ``phi = k pi - theta`` with ``theta = aim * atan(W/H)``, when its centre is
+``h_c = H/2 cos(theta) + W/2 sin(theta)`` above the table, after the ballistic flight time ``t_f``:
+``z + vz t_f - g t_f^2 / 2 = table + h_c`` and ``phi_0 + s t_f = k pi - theta``. The centre's horizontal
+speed is cancelled (at most ``max_horizontal_speed``). The full flight simulation checks every plan.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flipopt.box import Box
+from flipopt.errors import InvalidValueError
+from flipopt.physics import GRAVITY, window_top_for_spin
+
+MAX_HORIZONTAL_SPEED_M_S = 0.05
+"""Largest horizontal speed of the box centre at release [m/s] (NOTES.md: uncancelled speed topples)."""
+
+RELEASE_ANGLE_BAND_RAD = math.radians(20.0)
+"""How far the release orientation may turn from the flip's nominal one, about the spin axis [rad]."""
+
+MIN_CLEARANCE_M = 0.15
+"""Least height of the box centre above the table at release, beyond its half diagonal [m]."""
+
+MIN_SPIN_RAD_S = 0.5
+MIN_DESCENT_SPEED_M_S = 0.5
+"""The box must be falling at least this fast at first contact [m/s] (a clean first contact)."""
+
+LANDING_RADIUS_M = (0.35, 0.85)
+"""Release (and so landing) distance from the robot's base axis [m]: clear of the base, on the table."""
+
+
+@dataclass(frozen=True, eq=False)
+class LaunchGeometry:
+    """The numbers the launch constraints need, from the box, the flip asked for and the grasp.
+
+    Attributes:
+        T_link7_box: the box frame in the link-7 frame while held [4x4].
+        spin_axis: box axis spun about (the grip axis); upright_axis: box axis that must stand.
+        third_axis: the remaining box axis (its size is W, the width in the tipping plane).
+        aim_tilt: impact tilt aimed at [rad]; window_top: atan(W/H) [rad].
+        contact_height: centre height above the table at the aimed contact [m].
+        k: number of half turns to upright; phi0: nominal release angle [rad] (``k pi - turn``).
+        table_height: [m]; min_centre_height: least centre height at release [m].
+    """
+
+    T_link7_box: np.ndarray
+    spin_axis: int
+    upright_axis: int
+    third_axis: int
+    aim_tilt: float
+    window_top: float
+    contact_height: float
+    k: int
+    phi0: float
+    table_height: float
+    min_centre_height: float
+
+    @classmethod
+    def of(cls, box: Box, spec, T_link7_box: np.ndarray, spin_axis: int, table_height: float = 0.0):
+        u = box.longest_axis
+        if spin_axis == u:
+            raise InvalidValueError(f"the spin axis {spin_axis} is the box's upright axis: the box cannot stand up")
+        third = 3 - u - spin_axis
+        top = window_top_for_spin(box, spin_axis, u)
+        aim = spec.aimed_tilt(top)
+        H, W = box.size[u], box.size[third]
+        turn = spec.upright_turn
+        k = max(1, math.ceil(turn / math.pi - 1e-12))
+        return cls(
+            T_link7_box=np.asarray(T_link7_box, dtype=float), spin_axis=spin_axis, upright_axis=u, third_axis=third,
+            aim_tilt=aim, window_top=top, contact_height=0.5 * H * math.cos(aim) + 0.5 * W * math.sin(aim),
+            k=k, phi0=k * math.pi - turn, table_height=table_height,
+            min_centre_height=table_height + 0.5 * float(np.linalg.norm(box.size)) + MIN_CLEARANCE_M,
+        )
+
+
+@dataclass(frozen=True)
+class LaunchExpressions:
+    """Symbolic quantities of the release: box centre position and velocity [m, m/s], spin [rad/s],
+    release angle phi [rad], flight time t_f [s] (a decision variable) and impact vertical speed [m/s]."""
+
+    centre: object
+    centre_velocity: object
+    omega: object
+    spin: object
+    phi: object
+    flight_time: object
+    impact_vz: object
+
+
+def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,
+                           max_horizontal_speed: float = MAX_HORIZONTAL_SPEED_M_S,
+                           angle_band: float = RELEASE_ANGLE_BAND_RAD) -> LaunchExpressions:
+    """Add the launch condition on release state (q, qd) to a ``casadi.Opti``; returns its expressions."""
+    import casadi as ca
+
+    link7 = kin.robot.description.link7_frame
+    p7, R7 = kin.frame_pose(q, link7)
+    v7, w7 = kin.frame_velocity(q, qd, link7)
+    T = geom.T_link7_box
+    R_box = R7 @ ca.DM(T[:3, :3])
+    centre = p7 + R7 @ ca.DM(T[:3, 3])
+    vc = v7 + ca.cross(w7, centre - p7)
+    n = R_box[:, geom.spin_axis]
+    a = R_box[:, geom.upright_axis]
+    z = ca.DM([0.0, 0.0, 1.0])
+    w_dir = ca.cross(n, z)
+    e0 = math.cos(geom.phi0) * z + math.sin(geom.phi0) * w_dir
+    e1 = -math.sin(geom.phi0) * z + math.cos(geom.phi0) * w_dir
+    phi_rel = ca.atan2(ca.dot(a, e1), ca.dot(a, e0))
+    spin = ca.dot(w7, n)
+    tf = opti.variable()
+    opti.set_initial(tf, 0.4)
+    # spin about the grip axis only, which is horizontal
+    opti.subject_to(ca.dot(w7, R_box[:, geom.upright_axis]) == 0)
+    opti.subject_to(ca.dot(w7, R_box[:, geom.third_axis]) == 0)
+    opti.subject_to(n[2] == 0)
+    opti.subject_to(spin >= MIN_SPIN_RAD_S)
+    # cancelled horizontal speed; release point clear of the base and the table
+    opti.subject_to(opti.bounded(-max_horizontal_speed, vc[0], max_horizontal_speed))
+    opti.subject_to(opti.bounded(-max_horizontal_speed, vc[1], max_horizontal_speed))
+    opti.subject_to(centre[2] >= geom.min_centre_height)
+    r2 = centre[0] ** 2 + centre[1] ** 2
+    opti.subject_to(opti.bounded(LANDING_RADIUS_M[0] ** 2, r2, LANDING_RADIUS_M[1] ** 2))
+    # ballistic flight to the aimed contact, turning by the rotation asked for
+    opti.subject_to(tf >= 0.05)
+    opti.subject_to(centre[2] + vc[2] * tf - 0.5 * g * tf**2 == geom.table_height + geom.contact_height)
+    impact_vz = vc[2] - g * tf
+    opti.subject_to(impact_vz <= -MIN_DESCENT_SPEED_M_S)
+    opti.subject_to(opti.bounded(-angle_band, phi_rel, angle_band))
+    opti.subject_to(geom.phi0 + phi_rel + spin * tf == geom.k * math.pi - geom.aim_tilt)
+    return LaunchExpressions(centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz)
