@@ -554,11 +554,18 @@ class Trajectory:
     # ----- checks -----------------------------------------------------------------------------------
 
     def velocity_consistency(self) -> VelocityConsistency:
-        """The largest mismatch between qd and the derivative of q (see :class:`VelocityConsistency`)."""
+        """The largest mismatch between qd and the derivative of q (see :class:`VelocityConsistency`).
+
+        Per interval, the smaller of two residuals, each exactly zero for one class of trajectories:
+        the trapezoid rule ``dq/h - mean(qd)`` (exact for constant acceleration within the interval, as
+        TOPP-RA and the ``opt`` planner produce, where qdd jumps at knots), and the same corrected by
+        ``h/12 dqdd`` (exact for positions up to quartic, smooth profiles such as Ruckig's). A qd that
+        is not the derivative of q leaves both large.
+        """
         h = np.diff(self.t)[:, None]
-        residual = (
-            np.diff(self.q, axis=0) / h - 0.5 * (self.qd[1:] + self.qd[:-1]) + h / 12.0 * np.diff(self.qdd, axis=0)
-        )
+        trapezoid = np.diff(self.q, axis=0) / h - 0.5 * (self.qd[1:] + self.qd[:-1])
+        corrected = trapezoid + h / 12.0 * np.diff(self.qdd, axis=0)
+        residual = np.where(np.abs(trapezoid) < np.abs(corrected), trapezoid, corrected)
         k, j = np.unravel_index(np.argmax(np.abs(residual)), residual.shape)
         return VelocityConsistency(
             max_error_rad_s=float(abs(residual[k, j])), joint=int(j), index=int(k), time_s=float(self.t[k])

@@ -231,10 +231,25 @@ def test_velocity_consistency_catches_velocities_that_are_not_the_derivative():
     report = bad.velocity_consistency()
     assert not report.within(1e-3)
     assert report.joint == 2 and report.index in (59, 60)
-    assert report.max_error_rad_s == pytest.approx(0.05, rel=1e-6)
+    # half the 0.1 rad/s error, within the trapezoid's truncation error h^2/12 |q'''| ~ 1e-5
+    assert report.max_error_rad_s == pytest.approx(0.05, abs=2e-5)
     assert "joint 3" in str(report)
     doubled = Trajectory(t=t, q=q, qd=2 * qd, qdd=qdd, gripper=np.zeros(101), phase="a", release_time=None)
     assert doubled.velocity_consistency().max_error_rad_s > 0.5
+
+
+def test_velocity_consistency_is_exact_for_piecewise_constant_acceleration():
+    """Knots where qdd jumps (TOPP-RA, the opt planner) are consistent; a wrong qd there is not."""
+    t = np.linspace(0, 1, 11)
+    acc = np.where(t < 0.5, 2.0, -2.0)[:, None] * np.ones(7)  # the sample at 0.5 carries the next value
+    qd = np.concatenate([[0.0], np.cumsum(acc[:-1, 0] * 0.1)])[:, None] * np.ones(7)
+    q = np.concatenate([[0.0], np.cumsum(0.1 * 0.5 * (qd[1:, 0] + qd[:-1, 0]))])[:, None] * np.ones(7)
+    traj = Trajectory(t=t, q=q, qd=qd, qdd=acc, gripper=np.zeros(11), phase="a", release_time=None)
+    assert traj.velocity_consistency().within(1e-12)
+    qd_bad = qd.copy()
+    qd_bad[5, 0] += 0.01
+    bad = Trajectory(t=t, q=q, qd=qd_bad, qdd=acc, gripper=np.zeros(11), phase="a", release_time=None)
+    assert bad.velocity_consistency().max_error_rad_s == pytest.approx(0.005, rel=1e-9)
 
 
 # ----- limits report --------------------------------------------------------------------------------
