@@ -90,9 +90,12 @@ class LaunchGeometry:
 
 @dataclass(frozen=True)
 class LaunchExpressions:
-    """Symbolic quantities of the release: box centre position and velocity [m, m/s], spin [rad/s],
-    release angle phi [rad], flight time t_f [s] (a decision variable) and impact vertical speed [m/s]."""
+    """Symbolic quantities of the release: box centre position and velocity [m, m/s], box orientation,
+    spin axis (world), spin [rad/s], release angle phi [rad], flight time t_f [s] (a decision variable)
+    and impact vertical speed [m/s]."""
 
+    R_world_box: object
+    spin_axis: object
     centre: object
     centre_velocity: object
     omega: object
@@ -104,16 +107,20 @@ class LaunchExpressions:
 
 def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,
                            max_horizontal_speed: float = MAX_HORIZONTAL_SPEED_M_S,
-                           angle_band: float = RELEASE_ANGLE_BAND_RAD) -> LaunchExpressions:
-    """Add the launch condition on release state (q, qd) to a ``casadi.Opti``; returns its expressions."""
+                           angle_band: float = RELEASE_ANGLE_BAND_RAD, T_link7_box=None) -> LaunchExpressions:
+    """Add the launch condition on release state (q, qd) to a ``casadi.Opti``; returns its expressions.
+
+    ``T_link7_box`` (4x4, numeric or an Opti parameter) overrides ``geom.T_link7_box``, so one programme
+    serves both symmetric grasps."""
     import casadi as ca
 
     link7 = kin.robot.description.link7_frame
     p7, R7 = kin.frame_pose(q, link7)
     v7, w7 = kin.frame_velocity(q, qd, link7)
-    T = geom.T_link7_box
-    R_box = R7 @ ca.DM(T[:3, :3])
-    centre = p7 + R7 @ ca.DM(T[:3, 3])
+    T = geom.T_link7_box if T_link7_box is None else T_link7_box
+    T = T if isinstance(T, (ca.SX, ca.MX)) else ca.DM(T)
+    R_box = R7 @ T[:3, :3]
+    centre = p7 + R7 @ T[:3, 3]
     vc = v7 + ca.cross(w7, centre - p7)
     n = R_box[:, geom.spin_axis]
     a = R_box[:, geom.upright_axis]
@@ -143,4 +150,4 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     opti.subject_to(impact_vz <= -MIN_DESCENT_SPEED_M_S)
     opti.subject_to(opti.bounded(-angle_band, phi_rel, angle_band))
     opti.subject_to(geom.phi0 + phi_rel + spin * tf == geom.k * math.pi - geom.aim_tilt)
-    return LaunchExpressions(centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz)
+    return LaunchExpressions(R_box, n, centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz)

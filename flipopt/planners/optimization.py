@@ -1,0 +1,343 @@
+"""``opt``: the whole flip as one CasADi/IPOPT nonlinear programme.
+
+The motion from the start configuration through the pre-grasp and the pick, the grasp dwell and the
+lift, to the release and a braking segment, is one kinematic programme (the approach the paper's SNOPT
+set-up "was often unable" to solve). Each phase has its own duration (a decision variable) split into
+equal intervals of constant joint acceleration, so positions are exactly piecewise quadratic and
+velocities piecewise linear: velocity and acceleration limits hold everywhere when they hold at the
+knots, and exported samples are exact.
+
+Constraints: the start state; rest at the pre-grasp (tcp above the box) and the pick; the descent and
+the lift on the vertical line through the pick with the pick orientation; the launch condition of
+:mod:`flipopt.planners.launch` at the release, so the programme chooses the release height,
+orientation and speeds itself; rest at the end of the brake; after the release, the flying box stays
+clear of the palm; joint position, velocity (scaled by the planning margin) and acceleration limits at
+every knot. Costs: total duration, smoothness (acceleration changes), impact speed and spin (landing
+margin).
+
+Building the programme (:class:`FlipProgramme`) is separate from solving it: it is built once per box,
+flip and margins, with the start configuration, the key poses and the grasp frame as parameters, and
+can be inspected (``programme.opti``). IPOPT runs with CasADi's exact Hessian on an expanded (SX)
+graph.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from flipopt.errors import InfeasibleFlipError, PlanningError
+from flipopt.grasp import Grasp
+from flipopt.planners.assembly import Segment, assemble, hold
+from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.launch import LaunchGeometry, add_launch_constraints
+
+INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "brake": 8}
+"""Constant-acceleration intervals per phase (the grasp dwell is a fixed hold)."""
+
+DURATION_BOUNDS_S = (0.08, 8.0)
+POSITION_MARGIN_RAD = 0.005
+"""Knots stay this far inside the position limits [rad]. Between knots, q_k + V_k h/2 within the limits
+bounds the quadratic's extreme exactly (it lies at tau* = -V_k/A_k <= h with value q_k + V_k tau*/2)."""
+POSE_TOL_M = {"above": 2e-3, "line": 1e-3, "pick": 3e-4}
+ORIENTATION_TOL_RAD = {"above": math.radians(1.0), "line": math.radians(1.0), "pick": math.radians(0.3)}
+PALM_CLEARANCE_M = 0.01
+PALM_CHECK_S = 0.15
+"""After the release, the flying box is kept clear of the palm plane for this long [s]."""
+SAMPLE_DT_S = 0.01
+
+COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 0.3, "spin": 0.02}
+"""Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2]."""
+
+
+@dataclass(frozen=True, eq=False)
+class _PhaseVariables:
+    name: str
+    T: object  # duration [s]
+    Q: object  # 7 x (K+1) positions
+    V: object  # 7 x (K+1) velocities
+    A: object  # 7 x K accelerations
+    K: int
+
+
+class FlipProgramme:
+    """The whole-flip NLP for one box, flip and set of margins; solve it for any start and box pose.
+
+    Args:
+        robot: the robot model.
+        box, spec: the box and the flip asked for.
+        spin_axis: the box axis the grasp closes across.
+        table_height: [m]; velocity_margin, acceleration_margin: fractions of the limits planned for.
+        palm_behind_tcp: distance from the tcp to the palm along -tcp z [m].
+    """
+
+    def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,
+                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, palm_behind_tcp: float = 0.083,
+                 grasp_dwell_s: float = 0.3):
+        import casadi as ca
+
+        from flipopt.robot.symbolic import SymbolicKinematics
+
+        self.robot, self.box, self.spec = robot, box, spec
+        self.grasp_dwell_s = grasp_dwell_s
+        kin = SymbolicKinematics(robot)
+        lim = robot.limits
+        opti = ca.Opti()
+        self.opti = opti
+        # parameters: start, key poses, grasp frame
+        self.p_start = opti.parameter(7)
+        self.p_above = opti.parameter(3)
+        self.p_pick = opti.parameter(3)
+        self.p_closing = opti.parameter(3)  # tcp y at the pick (world)
+        self.p_T_link7_box = opti.parameter(4, 4)
+        self.geometry = LaunchGeometry.of(box, spec, np.eye(4), spin_axis, table_height)
+        phases = {}
+        for name, K in INTERVALS.items():
+            phases[name] = _PhaseVariables(name, opti.variable(), opti.variable(7, K + 1), opti.variable(7, K + 1),
+                                           opti.variable(7, K), K)
+        self.phases = phases
+        vmax, amax = lim.velocity * velocity_margin, lim.acceleration * acceleration_margin
+        lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
+        tcp = robot.description.tcp_frame
+        down = ca.DM([0.0, 0.0, -1.0])
+
+        def tcp_pose(qk):
+            return kin.frame_pose(qk, tcp)
+
+        def pose_constraints(qk, position, tol_m, tol_rad, xy_only=False):
+            p, R = tcp_pose(qk)
+            d = p[:2] - position[:2] if xy_only else p - position
+            opti.subject_to(ca.sumsqr(d) <= tol_m**2)
+            opti.subject_to(ca.dot(R[:, 2], down) >= math.cos(tol_rad))
+            opti.subject_to(ca.dot(R[:, 1], self.p_closing) >= math.cos(tol_rad))
+
+        smooth = 0
+        order = list(INTERVALS)
+        for i, name in enumerate(order):
+            ph = phases[name]
+            h = ph.T / ph.K
+            opti.subject_to(opti.bounded(*DURATION_BOUNDS_S, ph.T))
+            for k in range(ph.K):
+                opti.subject_to(ph.Q[:, k + 1] == ph.Q[:, k] + h * ph.V[:, k] + 0.5 * h**2 * ph.A[:, k])
+                opti.subject_to(ph.V[:, k + 1] == ph.V[:, k] + h * ph.A[:, k])
+                opti.subject_to(opti.bounded(-amax, ph.A[:, k], amax))
+                opti.subject_to(opti.bounded(lo, ph.Q[:, k] + 0.5 * h * ph.V[:, k], hi))
+                if k > 0:
+                    smooth += ca.sumsqr((ph.A[:, k] - ph.A[:, k - 1]) / lim.acceleration)
+            for k in range(ph.K + 1):
+                opti.subject_to(opti.bounded(lo, ph.Q[:, k], hi))
+                opti.subject_to(opti.bounded(-vmax, ph.V[:, k], vmax))
+            if i > 0:
+                prev = phases[order[i - 1]]
+                opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
+                opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
+        a, d, l, t, b = (phases[n] for n in order)
+        opti.subject_to(a.Q[:, 0] == self.p_start)
+        opti.subject_to(a.V[:, 0] == 0)
+        # rest above the box, descend on the vertical line, rest at the pick, lift back on it
+        opti.subject_to(a.V[:, a.K] == 0)
+        pose_constraints(a.Q[:, a.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+        for k in range(1, d.K):
+            pose_constraints(d.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
+            pose_constraints(l.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
+        opti.subject_to(d.V[:, d.K] == 0)
+        pose_constraints(d.Q[:, d.K], self.p_pick, POSE_TOL_M["pick"], ORIENTATION_TOL_RAD["pick"])
+        opti.subject_to(l.V[:, l.K] == 0)
+        pose_constraints(l.Q[:, l.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+        # the release and the launch condition
+        launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
+                                        T_link7_box=self.p_T_link7_box)
+        self.launch = launch
+        opti.subject_to(b.V[:, b.K] == 0)
+        self._palm_clearance(opti, kin, b, launch, palm_behind_tcp)
+        impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
+        W = COST_WEIGHTS
+        duration = sum(ph.T for ph in phases.values())
+        opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
+                      + W["spin"] * launch.spin**2)
+        opti.solver("ipopt", {"print_time": False, "expand": True},
+                    {"print_level": 0, "sb": "yes", "max_iter": 1500, "tol": 1e-8, "acceptable_tol": 1e-6,
+                     "mu_strategy": "adaptive"})
+        self.duration = duration
+
+    def _palm_clearance(self, opti, kin, brake: _PhaseVariables, launch, palm_behind_tcp: float) -> None:
+        """After release the box (ballistic centre, steady spin) stays in front of the palm plane."""
+        import casadi as ca
+
+        half = ca.DM(self.box.half_extents)
+        n, s = launch.spin_axis, launch.spin
+        K = ca.skew(n)
+        h = brake.T / brake.K
+        g = ca.DM([0.0, 0.0, -9.81])
+        tcp = self.robot.description.tcp_frame
+        for k in range(1, brake.K + 1):
+            tk = k * h
+            Rk = (ca.DM.eye(3) + ca.sin(s * tk) * K + (1 - ca.cos(s * tk)) * (K @ K)) @ launch.R_world_box
+            centre = launch.centre + launch.centre_velocity * tk + 0.5 * g * tk**2
+            p, R = kin.frame_pose(brake.Q[:, k], tcp)
+            z = R[:, 2]
+            palm = p - palm_behind_tcp * z
+            extent = ca.sum1(half * ca.sqrt((Rk.T @ z) ** 2 + 1e-8))  # box half-extent along z
+            gap = ca.dot(centre - palm, z) - extent - PALM_CLEARANCE_M
+            # only while the box is still near the hand: the constraint switches off smoothly after PALM_CHECK_S
+            opti.subject_to(gap + 10.0 * ca.fmax(0, tk - PALM_CHECK_S) >= 0)
+
+    # --- solving -----------------------------------------------------------------------------------
+    def set_problem(self, start: np.ndarray, grasp: Grasp) -> None:
+        """Set the parameters: start configuration and the grasp's key poses and frame."""
+        self.opti.set_value(self.p_start, start)
+        self.opti.set_value(self.p_above, grasp.T_world_tcp_above[:3, 3])
+        self.opti.set_value(self.p_pick, grasp.T_world_tcp_pick[:3, 3])
+        self.opti.set_value(self.p_closing, grasp.T_world_tcp_pick[:3, 1])
+        self.opti.set_value(self.p_T_link7_box, grasp.T_link7_box)
+
+    def set_initial_guess(self, guess: dict[str, tuple[float, np.ndarray, np.ndarray]], flight_time: float = 0.3):
+        """Warm start: per phase (duration [s], positions (K+1, 7), velocities (K+1, 7)) at its knots."""
+        for name, (T, Q, V) in guess.items():
+            ph = self.phases[name]
+            self.opti.set_initial(ph.T, T)
+            self.opti.set_initial(ph.Q, Q.T)
+            self.opti.set_initial(ph.V, V.T)
+            h = T / ph.K
+            self.opti.set_initial(ph.A, (np.diff(V, axis=0) / h).T)
+        self.opti.set_initial(self.launch.flight_time, flight_time)
+
+    def solve(self):
+        """Run IPOPT; returns (solution, stats). Raises PlanningError with IPOPT's status on failure."""
+        try:
+            sol = self.opti.solve()
+        except RuntimeError as exc:
+            stats = self.opti.stats()
+            status = str(stats.get("return_status", "unknown"))
+            raise PlanningError(
+                f"opt: IPOPT did not solve the flip programme: {status} after {stats.get('iter_count', '?')} "
+                "iterations", status=status, binding=_binding_hint(self, status)) from exc
+        return sol, self.opti.stats()
+
+    def segments(self, sol, grasp: Grasp) -> list[Segment]:
+        """The solution as sampled segments (exact piecewise-quadratic evaluation, <= SAMPLE_DT_S apart)."""
+        q_pick = np.asarray(sol.value(self.phases["descend"].Q))[:, -1]
+        out = []
+        for name in INTERVALS:
+            ph = self.phases[name]
+            T = float(sol.value(ph.T))
+            Q = np.asarray(sol.value(ph.Q)).T
+            V = np.asarray(sol.value(ph.V)).T
+            A = np.asarray(sol.value(ph.A)).T.reshape(ph.K, 7)
+            out.append(_sample_phase(name, T, Q, V, A))
+            if name == "descend":
+                out[-1] = _replace_last(out[-1], q_pick)
+                out.append(hold("grasp", q_pick, self.grasp_dwell_s))
+        return out
+
+
+def _replace_last(seg: Segment, q: np.ndarray) -> Segment:
+    Q = seg.q.copy()
+    Q[-1] = q
+    return Segment(seg.phase, seg.t, Q, seg.qd, seg.qdd)
+
+
+def _sample_phase(name: str, T: float, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> Segment:
+    """Exact samples of one phase: every knot, and points between them <= SAMPLE_DT_S apart."""
+    K = A.shape[0]
+    h = T / K
+    per = max(1, int(math.ceil(h / SAMPLE_DT_S)))
+    ts, qs, vs, acc = [], [], [], []
+    for k in range(K):
+        for j in range(per):
+            tau = h * j / per
+            ts.append(k * h + tau)
+            qs.append(Q[k] + V[k] * tau + 0.5 * A[k] * tau**2)
+            vs.append(V[k] + A[k] * tau)
+            acc.append(A[k])
+    ts.append(T)
+    qs.append(Q[K])
+    vs.append(V[K])
+    acc.append(A[K - 1])
+    return Segment(name, np.array(ts), np.array(qs), np.array(vs), np.array(acc))
+
+
+def _binding_hint(programme: FlipProgramme, status: str) -> str:
+    if "Infeasible" in status:
+        return ("the launch condition within the velocity limits (see docs/planners.md: the largest rotation "
+                "within the limits)")
+    return "solver convergence"
+
+
+def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
+    """Sample a trajectory with the flip's phases at each phase's knots: a warm start for the programme."""
+    spans = {}
+    for phase, t0, t1 in trajectory.phase_spans():
+        lo, hi = spans.get(phase, (t0, t1))
+        spans[phase] = (min(lo, t0), max(hi, t1))
+    guess = {}
+    names = list(intervals)
+    for i, name in enumerate(names):
+        if name not in spans:
+            raise PlanningError(f"warm start: the trajectory has no {name!r} phase", binding="warm start")
+        t0, t1 = spans[name]
+        if i + 1 < len(names) and names[i + 1] in spans:
+            t1 = spans[names[i + 1]][0] if name != "descend" else t1
+        if name == "lift":
+            t0 = spans["grasp"][1] if "grasp" in spans else t0
+        times = np.linspace(t0, t1, intervals[name] + 1)
+        samples = trajectory.at_times(times)
+        guess[name] = (float(t1 - t0), np.asarray(samples.q), np.asarray(samples.qd))
+    return guess
+
+
+@functools.lru_cache(maxsize=8)
+def _programme(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell, palm):
+    from flipopt.physics import FlipSpec
+
+    return FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
+                         velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
+                         palm_behind_tcp=palm, grasp_dwell_s=dwell)
+
+
+@register_planner
+class OptimizationPlanner(Planner):
+    """The whole flip as one CasADi/IPOPT programme, warm-started from the ``ik`` planner's flip."""
+
+    name = "opt"
+
+    def __init__(self, robot=None):
+        super().__init__(robot)
+        from flipopt.grasp import GripperGeometry
+
+        self._palm = GripperGeometry.of(self.robot).palm_behind_tcp
+        self._warm = None
+
+    def programme(self, request: PlanRequest, grasp: Grasp) -> FlipProgramme:
+        """The (cached) programme for this request's box, flip and margins, with its parameters set."""
+        prog = _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
+                          request.table_height, request.velocity_margin, request.acceleration_margin,
+                          request.grasp_dwell_s, self._palm)
+        prog.set_problem(np.asarray(request.start), grasp)
+        return prog
+
+    def warm_start(self, request: PlanRequest, grasp: Grasp):
+        """The ``ik`` planner's trajectory for the same request (the warm start)."""
+        from flipopt.planners.base import get_planner
+
+        if self._warm is None:
+            self._warm = get_planner("ik")(self.robot)
+        return self._warm.plan_trajectory(request, grasp).trajectory
+
+    def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
+        prog = self.programme(request, grasp)
+        try:
+            guess = self.warm_start(request, grasp)
+        except InfeasibleFlipError:
+            raise
+        prog.set_initial_guess(knot_guess(guess))
+        started = time.perf_counter()
+        sol, stats = prog.solve()
+        solve_s = time.perf_counter() - started
+        traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
+        return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
+                                notes=(f"IPOPT {solve_s * 1000:.0f} ms",))
