@@ -43,12 +43,14 @@ class ReleaseTarget:
             along a straight joint-space line [s].
         centre, centre_velocity, omega: the box at release (world frame) [m, m/s, rad/s].
         flight_time: release to the aimed contact [s]; impact_speed [m/s]; spin [rad/s].
+        rotation: the box's rotation in the air, release to contact [rad].
         velocity_ratio: largest |qd_i| / published limit_i [-].
         iterations, status: the solver's.
     """
 
     q: np.ndarray
     qd: np.ndarray
+    rotation: float
     run_up_time: float
     centre: np.ndarray
     centre_velocity: np.ndarray
@@ -66,7 +68,7 @@ class ReleaseTarget:
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         q = self.q.copy()
         q[0] += delta
-        return ReleaseTarget(q, self.qd, self.run_up_time, Rz @ self.centre, Rz @ self.centre_velocity,
+        return ReleaseTarget(q, self.qd, self.rotation, self.run_up_time, Rz @ self.centre, Rz @ self.centre_velocity,
                              Rz @ self.omega, self.flight_time, self.impact_speed, self.spin,
                              self.velocity_ratio, self.iterations, self.status)
 
@@ -75,7 +77,7 @@ class ReleaseProgramme:
     """The release-state programme for one box, flip, grasp frame and set of margins (built once)."""
 
     def __init__(self, robot, box, spec, T_link7_box, spin_axis: int, *, table_height: float = 0.0,
-                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9):
+                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, maximise_rotation: bool = False):
         import casadi as ca
 
         from flipopt.robot.symbolic import SymbolicKinematics
@@ -85,7 +87,10 @@ class ReleaseProgramme:
         self.geometry = LaunchGeometry.of(box, spec, T_link7_box, spin_axis, table_height)
         opti = ca.Opti()
         q, qd, t_run = opti.variable(7), opti.variable(7), opti.variable()
-        launch = add_launch_constraints(opti, SymbolicKinematics(robot), q, qd, self.geometry)
+        # maximising the rotation: any release angle about the spin axis (k = 1, phi0 = 0, wide band)
+        band = math.pi - 0.05 if maximise_rotation else None
+        launch = add_launch_constraints(opti, SymbolicKinematics(robot), q, qd, self.geometry,
+                                        **({"angle_band": band} if band else {}))
         vmax = lim.velocity * velocity_margin
         amax = lim.acceleration * acceleration_margin
         lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
@@ -98,7 +103,11 @@ class ReleaseProgramme:
         # joint 1 is turned towards the box afterwards: keep the release near its middle
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
         impact_speed2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
-        opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + 1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * t_run)
+        regulariser = 1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * t_run
+        if maximise_rotation:
+            opti.minimize(-launch.spin * launch.flight_time + regulariser)
+        else:
+            opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + regulariser)
         opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "max_iter": 400})
         self._opti, self._q, self._qd, self._t_run, self._launch = opti, q, qd, t_run, launch
         self._lim = lim
@@ -128,8 +137,7 @@ class ReleaseProgramme:
         if best is None:
             raise InfeasibleFlipError(
                 f"no release within the limits lands the {self.spec.turn} flip (solver: "
-                f"{', '.join(sorted(set(statuses)))}); the velocity limits bind: try a smaller turn or a larger "
-                "velocity_margin"
+                f"{', '.join(sorted(set(statuses)))})"
             )
         return best
 
@@ -140,7 +148,8 @@ class ReleaseProgramme:
         impact = math.hypot(float(sol.value(L.impact_vz)), math.hypot(vc[0], vc[1]))
         stats = self._opti.stats()
         return ReleaseTarget(
-            q=np.asarray(sol.value(self._q)).ravel(), qd=qd, run_up_time=RUN_UP_SLACK * float(sol.value(self._t_run)),
+            q=np.asarray(sol.value(self._q)).ravel(), qd=qd,
+            rotation=float(sol.value(L.spin * L.flight_time)), run_up_time=RUN_UP_SLACK * float(sol.value(self._t_run)),
             centre=np.asarray(sol.value(L.centre)).ravel(), centre_velocity=vc,
             omega=np.asarray(sol.value(L.omega)).ravel(), flight_time=float(sol.value(L.flight_time)),
             impact_speed=impact, spin=float(sol.value(L.spin)),
@@ -153,10 +162,16 @@ class ReleaseProgramme:
 def _cached_target(robot, box, turn, aim, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
     from flipopt.physics import FlipSpec
 
-    programme = ReleaseProgramme(robot, box, FlipSpec(turn, aim), np.array(T_key), spin_axis,
-                                 table_height=table_height, velocity_margin=velocity_margin,
-                                 acceleration_margin=acceleration_margin)
-    return programme.solve()
+    spec = FlipSpec(turn, aim)
+    programme = ReleaseProgramme(robot, box, spec, np.array(T_key), spin_axis, table_height=table_height,
+                                 velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
+    try:
+        return programme.solve()
+    except InfeasibleFlipError as exc:
+        from flipopt.planners.feasibility import explain_infeasible
+
+        raise explain_infeasible(robot, box, spec, np.array(T_key), spin_axis, table_height, velocity_margin,
+                                 acceleration_margin) from exc
 
 
 def find_release_target(robot, grasp, request, q_pick: np.ndarray) -> ReleaseTarget:
@@ -166,6 +181,6 @@ def find_release_target(robot, grasp, request, q_pick: np.ndarray) -> ReleaseTar
     target = _cached_target(robot, request.box, request.flip.turn, request.flip.aim, T_key, grasp.grip_axis,
                             request.table_height, request.velocity_margin, request.acceleration_margin)
     lo, hi = robot.limits.lower[0] + POSITION_MARGIN_RAD, robot.limits.upper[0] - POSITION_MARGIN_RAD
-    run = 0.5 * RUN_UP_SLACK * target.run_up_time * abs(target.qd[0]) / RUN_UP_SLACK * RUN_UP_SLACK
+    run = 0.5 * target.run_up_time * abs(target.qd[0])  # joint 1's run-up and follow-through
     q1 = float(np.clip(q_pick[0], lo + run, hi - run))
     return target.turned(q1 - target.q[0])
