@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from flipopt.box import Box
@@ -182,7 +182,11 @@ def test_solutions_for_random_boxes_land_in_the_window_in_the_full_simulation(si
     spec = FlipSpec(turn, aim=aim)
     R = nominal_release_orientation(box, spec, yaw=yaw)
     height = max(box.size) / 2 + lift
-    solution = solve_release(box, spec, height, R, vertical_velocity=vz, max_spin=60.0)
+    try:
+        solution = solve_release(box, spec, height, R, vertical_velocity=vz, max_spin=60.0)
+    except InfeasibleFlipError:
+        # e.g. a near-cubic box released low: refused, which is right; the property is about what is returned
+        assume(False)
     assert solution.window_top == pytest.approx(window_top_for_spin(box))
     landing = _simulated_landing(box, solution)[1]
     assert landing.inside

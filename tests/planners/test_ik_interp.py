@@ -1,0 +1,159 @@
+"""The ``ik`` planner (IK key poses + joint-space paths timed by TOPP-RA) against the planner contract
+and its own promises: exact release state, phases in order, scaled limits at every sample, a held
+release velocity (follow-through), rest at the end, determinism and typed errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flipopt.box import Box, BoxPose
+from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.physics import FlipSpec
+from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
+from flipopt.planners.ik_interp import SAMPLE_DT_S, _line, time_path
+from flipopt.planners.release_target import find_release_target
+
+N_POSES = 8
+REL_TOL = 1e-9  # round-off only
+
+
+def _random_requests(n: int, seed: int) -> list[PlanRequest]:
+    rng = np.random.default_rng(seed)
+    requests = []
+    for _ in range(n):
+        radius, azimuth = rng.uniform(0.45, 0.75), rng.uniform(-2.0, 2.0)
+        pose = BoxPose(radius * math.cos(azimuth), radius * math.sin(azimuth), rng.uniform(-math.pi, math.pi))
+        requests.append(PlanRequest(Box(), pose, FlipSpec("quarter")))
+    return requests
+
+
+@pytest.fixture(scope="module")
+def planner(robot):
+    return get_planner("ik")(robot)
+
+
+@pytest.fixture(scope="module")
+def plans(planner) -> list[tuple[PlanRequest, FlipPlan]]:
+    return [(request, planner.plan(request)) for request in _random_requests(N_POSES, seed=7)]
+
+
+def _target(robot, request, plan):
+    traj = plan.trajectory
+    q_pick = traj.q[traj.phase.index("grasp")]
+    return find_release_target(robot, plan.grasp, request, q_pick)
+
+
+def _indices(traj, phase):
+    return [i for i, p in enumerate(traj.phase) if p == phase]
+
+
+def test_registered_and_returns_checked_plans(plans):
+    assert len(plans) == N_POSES
+    for _, plan in plans:
+        assert isinstance(plan, FlipPlan)  # verify_plan passed: limits, consistency, pick, landing
+        assert plan.diagnostics.planner == "ik"
+        assert plan.diagnostics.status == "ok"
+        assert plan.landing.inside
+        assert plan.diagnostics.residuals["velocity_consistency_rad_s"] < 1e-4
+
+
+def test_release_sample_is_the_target(robot, plans):
+    for request, plan in plans:
+        target = _target(robot, request, plan)
+        sample = plan.trajectory.release_sample
+        np.testing.assert_allclose(sample.q, target.q, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(sample.qd, target.qd, rtol=0, atol=1e-6)
+        assert sample.phase == "brake"
+
+
+def test_phases_in_order(plans):
+    for _, plan in plans:
+        assert tuple(span[0] for span in plan.trajectory.phase_spans()) == PHASES
+
+
+def test_every_sample_within_scaled_limits(robot, plans):
+    for request, plan in plans:
+        traj, lim = plan.trajectory, robot.limits
+        vmax = request.velocity_margin * lim.velocity
+        amax = request.acceleration_margin * lim.acceleration
+        assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.qd)) and np.all(np.isfinite(traj.qdd))
+        assert np.all(np.abs(traj.qd) <= vmax * (1 + REL_TOL))
+        assert np.all(np.abs(traj.qdd) <= amax * (1 + REL_TOL))
+        assert np.all(traj.q >= lim.lower) and np.all(traj.q <= lim.upper)
+
+
+def test_dense_sampling_and_rest_at_the_ends(plans):
+    for request, plan in plans:
+        traj = plan.trajectory
+        assert np.diff(traj.t).max() <= SAMPLE_DT_S + 1e-12
+        np.testing.assert_allclose(traj.q[0], request.start, rtol=0, atol=1e-12)
+        assert np.abs(traj.qd[0]).max() == 0.0
+        assert np.abs(traj.qd[-1]).max() < 1e-9  # the brake phase ends at rest
+        for phase in ("approach", "descend", "lift"):
+            last = _indices(traj, phase)[-1]
+            assert np.abs(traj.qd[last]).max() < 1e-9, phase
+        assert np.abs(traj.qd[_indices(traj, "grasp")]).max() == 0.0
+
+
+def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
+    for request, plan in plans:
+        traj = plan.trajectory
+        target = _target(robot, request, plan)
+        speed = np.linalg.norm(target.qd)
+        k = traj.release_index
+        assert traj.phase[k - 1] == "throw"
+        np.testing.assert_allclose(traj.qd[k - 1], target.qd, rtol=0, atol=1e-6 * speed)
+        # the brake ends at the far end of the straight follow-through, at rest
+        np.testing.assert_allclose(traj.q[-1], target.q + 0.5 * target.run_up_time * target.qd, rtol=0, atol=1e-6)
+        # the joint speed peaks at the release and is held there for a while on both sides
+        speeds = np.linalg.norm(traj.qd, axis=1)
+        assert speeds.max() <= speed * (1 + 1e-9)
+        held = np.abs(speeds - speed) <= 1e-6 * speed
+        t_rel = traj.release_time
+        assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel + 0.005)])
+        # the run-up and follow-through move along the release velocity's direction
+        window = _indices(traj, "brake")
+        direction = target.qd / speed
+        for i in window:
+            off_line = traj.q[i] - target.q - np.dot(traj.q[i] - target.q, direction) * direction
+            assert np.linalg.norm(off_line) < 1e-9
+
+
+def test_descent_follows_the_vertical_line(robot, plans):
+    for _, plan in plans:
+        traj = plan.trajectory
+        pick_xy = plan.grasp.T_world_tcp_pick[:2, 3]
+        for phase in ("descend", "lift"):
+            for i in _indices(traj, phase):
+                tcp = robot.frame_pose(traj.q[i], robot.description.tcp_frame)
+                assert np.linalg.norm(tcp[:2, 3] - pick_xy) < 1e-3, phase
+
+
+def test_deterministic(planner, plans):
+    request, first = plans[0]
+    second = planner.plan(request)
+    for field in ("t", "q", "qd", "qdd", "gripper"):
+        np.testing.assert_array_equal(getattr(first.trajectory, field), getattr(second.trajectory, field))
+    assert first.trajectory.phase == second.trajectory.phase
+
+
+def test_unreachable_pose_raises(planner):
+    with pytest.raises(UnreachableError):
+        planner.plan(PlanRequest(Box(), BoxPose(1.2, 0.0, 0.0), FlipSpec("quarter")))
+
+
+def test_three_quarter_flip_is_infeasible(planner):
+    with pytest.raises(InfeasibleFlipError):
+        planner.plan(PlanRequest(Box(), BoxPose(0.6, 0.0, 0.0), FlipSpec("three-quarter")))
+
+
+def test_toppra_failure_is_a_planning_error_with_status(robot):
+    limits = robot.limits.scaled(0.9, 0.9)
+    path = _line(np.zeros(7), np.full(7, 0.1))
+    with pytest.raises(PlanningError) as info:
+        time_path(path, limits, "throw", sd_end=100.0)  # far beyond every velocity limit
+    assert info.value.status and info.value.status != "Ok"
+    assert "throw" in str(info.value)
