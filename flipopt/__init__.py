@@ -11,6 +11,12 @@ import importlib
 __version__ = "0.1.0"
 
 _PUBLIC = {
+    # planning
+    "plan_flip": "flipopt.planning",
+    "available_planners": "flipopt.planners.base",
+    "get_planner": "flipopt.planners.base",
+    "PlanRequest": "flipopt.planners.base",
+    "FlipPlan": "flipopt.planners.base",
     # values
     "Box": "flipopt.box",
     "BoxPose": "flipopt.box",
@@ -44,6 +50,7 @@ _PUBLIC = {
     "InfeasibleFlipError": "flipopt.errors",
     "PlanningError": "flipopt.errors",
     "UnreachableError": "flipopt.errors",
+    "GraspError": "flipopt.errors",
 }
 
 __all__ = sorted(_PUBLIC)

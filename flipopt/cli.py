@@ -30,6 +30,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if report.lands_upright else 1
 
 
+def _cmd_flip(args: argparse.Namespace) -> int:
+    from flipopt.planning import plan_flip
+
+    turn = args.flip
+    try:
+        turn = float(turn)
+    except ValueError:
+        pass
+    plan = plan_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn)
+    csv_path, json_path = plan.to_csv(args.out)
+    print(f"{plan.summary()}; wrote {csv_path} and {json_path}")
+    return 0
+
+
 def _cmd_robot(args: argparse.Namespace) -> int:
     from flipopt.robot.model import RobotDescription, RobotModel
 
@@ -55,6 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
     demo.set_defaults(run=_cmd_demo)
+
+    flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")
+    flip.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
+    flip.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
+    flip.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+    flip.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
+    flip.add_argument("--flip", default="quarter",
+                      help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
+    flip.add_argument("--out", default="out", help="output directory (default: out)")
+    flip.set_defaults(run=_cmd_flip)
 
     robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
     robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/")

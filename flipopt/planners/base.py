@@ -333,11 +333,7 @@ def _load_builtin_planners() -> None:
     import importlib
 
     for module in ("optimization", "ik_interp", "ruckig_planner", "auto"):
-        try:
-            importlib.import_module(f"flipopt.planners.{module}")
-        except ModuleNotFoundError as exc:  # a planner module not written yet
-            if exc.name != f"flipopt.planners.{module}":
-                raise
+        importlib.import_module(f"flipopt.planners.{module}")
 
 
 def available_planners() -> list[str]:

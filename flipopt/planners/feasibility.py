@@ -15,6 +15,9 @@ import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
 
+POSITION_BINDING_RAD = 0.035
+"""A joint (with its run-up) this close to a position limit counts as binding [rad] (the programme keeps 0.03)."""
+
 
 @dataclass(frozen=True)
 class RotationLimit:
@@ -22,7 +25,8 @@ class RotationLimit:
 
     Attributes:
         rotation: release to first contact [rad]; spin [rad/s]; flight_time [s]; impact_speed [m/s].
-        binding: the joints at their (scaled) velocity limit there.
+        binding: the limits active there, e.g. ``iiwa_joint_2 velocity`` (at the scaled velocity limit) or
+            ``iiwa_joint_6 position`` (the joint or its run-up at its position limit).
         velocity_margin: the fraction of the velocity limits it was computed for.
     """
 
@@ -48,8 +52,12 @@ def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margi
                                  table_height=table_height, velocity_margin=velocity_margin,
                                  acceleration_margin=acceleration_margin, maximise_rotation=True)
     target = programme.solve(n_starts=12)
-    ratios = np.abs(target.qd) / (robot.limits.velocity * velocity_margin)
-    binding = tuple(robot.limits.names[i] for i in np.flatnonzero(ratios > 0.995))
+    lim = robot.limits
+    ratios = np.abs(target.qd) / (lim.velocity * velocity_margin)
+    binding = [f"{lim.names[i]} velocity" for i in np.flatnonzero(ratios > 0.995)]
+    room = np.minimum(target.q - lim.lower, lim.upper - target.q) - 0.5 * target.run_up_time * np.abs(target.qd)
+    binding += [f"{lim.names[i]} position" for i in np.flatnonzero(room < POSITION_BINDING_RAD)]
+    binding = tuple(binding)
     return RotationLimit(target.rotation, target.spin, target.flight_time, target.impact_speed, binding,
                          velocity_margin)
 

@@ -7,7 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flipopt.errors import UnreachableError
 from flipopt.grasp import Grasp
+
+WORKSPACE_RADIUS_M = (0.42, 0.80)
+"""Distances from the base axis at which top-down picks of the default box are reachable [m]
+(measured: IK fails below about 0.41 m, where joint 4 cannot fold further, and beyond the arm's reach)."""
 
 DESCENT_SAMPLES = 5
 """Configurations along the vertical line from above to the pick (both included)."""
@@ -37,13 +42,20 @@ def key_configurations(robot, ik, grasp: Grasp, start: np.ndarray) -> KeyConfigu
     """
     seed = np.array(start, dtype=float)
     seed[0] = np.arctan2(grasp.box_pose.y, grasp.box_pose.x)
-    above = ik.solve(grasp.T_world_tcp_above, seed).q
-    line = []
-    q = above
-    for s in np.linspace(0.0, 1.0, DESCENT_SAMPLES):
-        T = grasp.T_world_tcp_above.copy()
-        T[:3, 3] = (1 - s) * grasp.T_world_tcp_above[:3, 3] + s * grasp.T_world_tcp_pick[:3, 3]
-        q = ik.solve(T, q).q
-        line.append(q)
+    try:
+        above = ik.solve(grasp.T_world_tcp_above, seed).q
+        line = []
+        q = above
+        for s in np.linspace(0.0, 1.0, DESCENT_SAMPLES):
+            T = grasp.T_world_tcp_above.copy()
+            T[:3, 3] = (1 - s) * grasp.T_world_tcp_above[:3, 3] + s * grasp.T_world_tcp_pick[:3, 3]
+            q = ik.solve(T, q).q
+            line.append(q)
+    except UnreachableError as exc:
+        p = grasp.box_pose
+        raise UnreachableError(
+            f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(p.x, p.y):.3f} m from the base axis) cannot be picked "
+            f"top-down: {exc}. Picks are reachable about {WORKSPACE_RADIUS_M[0]:.2f}-{WORKSPACE_RADIUS_M[1]:.2f} m "
+            "from the base axis", status=exc.status, binding=exc.binding) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)

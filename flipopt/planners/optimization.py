@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import InfeasibleFlipError, PlanningError
+from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
@@ -269,24 +269,31 @@ def _binding_hint(programme: FlipProgramme, status: str) -> str:
 
 
 def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
-    """Sample a trajectory with the flip's phases at each phase's knots: a warm start for the programme."""
-    spans = {}
-    for phase, t0, t1 in trajectory.phase_spans():
-        lo, hi = spans.get(phase, (t0, t1))
-        spans[phase] = (min(lo, t0), max(hi, t1))
+    """Sample a flip trajectory at each programme phase's knots: a warm start.
+
+    Phase boundaries follow :func:`flipopt.planners.assembly.assemble`: a phase runs from the last
+    sample of the phase before it (the shared sample) to its own last sample; the throw ends at the
+    release instant, where the brake begins.
+    """
+    last = {}
+    for i, phase in enumerate(trajectory.phase):
+        last[phase] = float(trajectory.t[i])
+    missing = [p for p in ("approach", "descend", "grasp", "lift", "throw", "brake") if p not in last]
+    if missing:
+        raise PlanningError(f"warm start: the trajectory has no {', '.join(missing)} phase", binding="warm start")
+    release = float(trajectory.release_time)
+    bounds = {
+        "approach": (float(trajectory.t[0]), last["approach"]),
+        "descend": (last["approach"], last["descend"]),
+        "lift": (last["grasp"], last["lift"]),
+        "throw": (last["lift"], release),
+        "brake": (release, last["brake"]),
+    }
     guess = {}
-    names = list(intervals)
-    for i, name in enumerate(names):
-        if name not in spans:
-            raise PlanningError(f"warm start: the trajectory has no {name!r} phase", binding="warm start")
-        t0, t1 = spans[name]
-        if i + 1 < len(names) and names[i + 1] in spans:
-            t1 = spans[names[i + 1]][0] if name != "descend" else t1
-        if name == "lift":
-            t0 = spans["grasp"][1] if "grasp" in spans else t0
-        times = np.linspace(t0, t1, intervals[name] + 1)
-        samples = trajectory.at_times(times)
-        guess[name] = (float(t1 - t0), np.asarray(samples.q), np.asarray(samples.qd))
+    for name, K in intervals.items():
+        t0, t1 = bounds[name]
+        samples = trajectory.at_times(np.linspace(t0, t1, K + 1))
+        guess[name] = (t1 - t0, np.asarray(samples.q), np.asarray(samples.qd))
     return guess
 
 
@@ -330,11 +337,7 @@ class OptimizationPlanner(Planner):
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         prog = self.programme(request, grasp)
-        try:
-            guess = self.warm_start(request, grasp)
-        except InfeasibleFlipError:
-            raise
-        prog.set_initial_guess(knot_guess(guess))
+        prog.set_initial_guess(knot_guess(self.warm_start(request, grasp)))
         started = time.perf_counter()
         sol, stats = prog.solve()
         solve_s = time.perf_counter() - started

@@ -1,0 +1,48 @@
+"""``plan_flip``: the one call that plans a flip of a box lying on the table."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from flipopt.box import Box, BoxPose
+
+
+@functools.lru_cache(maxsize=4)
+def _planner(name: str):
+    from flipopt.planners.base import get_planner
+
+    return get_planner(name)()
+
+
+def plan_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
+              start=None, table_height: float = 0.0):
+    """Plan a flip of ``box`` resting at ``box_pose`` (x, y [m], yaw [rad], world frame).
+
+    Args:
+        box_pose: a :class:`BoxPose` or a tuple (x, y, yaw).
+        box: the box (default: 0.20 x 0.05 x 0.08 m, 0.2 kg).
+        planner: ``auto`` (default), ``opt``, ``ik`` or ``ruckig`` (see ``available_planners()``).
+        flip: a :class:`flipopt.physics.FlipSpec`, or ``"quarter"``, ``"half"``, ``"three-quarter"``, or a
+            rotation to upright [rad]; default the quarter turn (the one that fits the iiwa's limits).
+        start: the arm's start configuration (7,) [rad], at rest; default the home posture.
+        table_height: the table plane's height [m].
+
+    Returns:
+        a :class:`flipopt.planners.base.FlipPlan`: trajectory, release state, predicted landing,
+        diagnostics, and ``to_csv(path)``.
+
+    Raises:
+        UnreachableError, GraspError, InfeasibleFlipError, PlanningError: with what failed and why.
+    """
+    from flipopt.physics import FlipSpec
+    from flipopt.planners.base import HOME_Q, PlanRequest
+
+    if not isinstance(box_pose, BoxPose):
+        box_pose = BoxPose(*box_pose)
+    if flip is not None and not isinstance(flip, FlipSpec):
+        flip = FlipSpec(flip)
+    request = PlanRequest(box=box or Box(), box_pose=box_pose, flip=flip,
+                          start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height)
+    return _planner(planner).plan(request)
