@@ -10,24 +10,26 @@ from flipopt.errors import FlipoptError
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from flipopt.demo import run_demo, write_report
+    from flipopt.demo import run_demo
     from flipopt.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.pose)
-    report = run_demo(scenario)
-    r, land = report.release, report.simulated_landing
-    pose = scenario.box_pose
+    report = run_demo(scenario, args.out, planner=args.planner)
+    plan, pose = report.plan, scenario.box_pose
     print(f"scenario {scenario.name!r}: box {'x'.join(f'{s:g}' for s in scenario.box.size)} m, "
-          f"{scenario.box.mass:g} kg at x={pose.x:g} m y={pose.y:g} m yaw={pose.yaw:g} rad")
-    print(f"release: {r.summary()}")
-    print(f"paper's closed form for the same rotation and height: {report.paper_spin:.4g} rad/s")
-    print(f"full flight simulation: first contact at {report.simulated_contact_time:.4g} s, tilt "
-          f"{math.degrees(land.tilt):.3g} deg -> {'lands upright' if report.lands_upright else 'misses the window'}")
+          f"{scenario.box.mass:g} kg at x={pose.x:g} m y={pose.y:g} m yaw={pose.yaw:g} rad, {scenario.turn} flip")
+    print(f"plan: {plan.summary()}")
+    res = plan.diagnostics.residuals
+    print(f"limits: {res['max_velocity_ratio']:.3f} of the velocity limits, "
+          f"{res['max_acceleration_ratio']:.3f} of the acceleration limits at most")
+    r = plan.release
+    print(f"release: box centre {r.position.round(3).tolist()} m, velocity {r.velocity.round(3).tolist()} m/s, "
+          f"spin {plan.spin:.3f} rad/s (the paper's closed form from rest at that height: {report.paper_spin:.3f})")
     s = report.sensitivity
     print(f"sensitivity: {math.degrees(s.per_spin):.3g} deg per rad/s of spin, "
           f"{math.degrees(s.per_release_time) * 1e-3:.3g} deg per ms of late release")
-    print(f"wrote {write_report(report, args.out)}")
-    return 0 if report.lands_upright else 1
+    print(f"wrote {report.files[0]} and {report.files[1]}")
+    return 0
 
 
 def _cmd_flip(args: argparse.Namespace) -> int:
@@ -68,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default=None, help="scenario TOML (default: problems/default.toml)")
     demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
+    demo.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
     demo.set_defaults(run=_cmd_demo)
 
     flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")

@@ -24,8 +24,6 @@ class Scenario:
         box_pose: where it rests on the table (world x, y [m], yaw [rad]).
         turn, aim: the flip asked for (see :class:`flipopt.physics.FlipSpec`).
         table_height: the table plane's height [m], world frame.
-        release_height: a nominal release: the box centre's height above the table [m].
-        release_vertical_velocity: the nominal release's vertical velocity [m/s], up positive.
     """
 
     name: str
@@ -34,8 +32,6 @@ class Scenario:
     turn: str | float = "quarter"
     aim: float = 0.75
     table_height: float = 0.0
-    release_height: float = 0.5
-    release_vertical_velocity: float = 0.0
 
     def flip_spec(self):
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
@@ -79,8 +75,6 @@ def load_scenario(path: str | Path | None = None, pose_id: str | None = None) ->
     scenario = field.build(
         "scenario", Scenario, name=str(data.get("name", path.stem)), box=box, box_pose=pose, turn=turn,
         aim=field.get("flip.aim", float, 0.75), table_height=field.get("scene.table_height", float, 0.0),
-        release_height=field.get("release.height", float, 0.5),
-        release_vertical_velocity=field.get("release.vertical_velocity", float, 0.0),
     )
     field.build("flip", lambda: scenario.flip_spec())
     return scenario

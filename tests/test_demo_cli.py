@@ -1,4 +1,4 @@
-"""The main job and the command line: the default scenario's flip, checked by the full flight model."""
+"""The main job and the command line."""
 
 import json
 import math
@@ -9,34 +9,50 @@ import numpy as np
 
 from flipopt.cli import main
 from flipopt.demo import run_demo
-from flipopt.physics import evaluate_landing, simulate_flight
+from flipopt.io.flipfile import read_flip
 from flipopt.scenario import load_scenario
 
 
-def test_demo_release_lands_in_the_window():
-    report = run_demo(load_scenario())
-    assert report.lands_upright
-    r = report.release
-    lo, hi = r.window
-    assert lo < report.simulated_landing.tilt < hi
-    # The aimed tilt: 0.75 of the window's top, confirmed by an independent flight.
-    assert math.isclose(report.simulated_landing.tilt, 0.75 * hi, rel_tol=1e-3)
-    again = evaluate_landing(report.scenario.box, simulate_flight(report.scenario.box, r.release_state).contact_state)
-    assert math.isclose(again.tilt, report.simulated_landing.tilt, abs_tol=1e-9)
-    # Released at rest from the nominal height, the paper's closed form (box upright assumption) agrees
-    # within a few percent for the quarter turn.
-    assert abs(report.paper_spin - r.spin) / r.spin < 0.05
+def test_demo_plans_checks_and_exports_the_default_scenario(tmp_path, robot):
+    report = run_demo(load_scenario(), tmp_path)
+    plan = report.plan
+    assert plan.landing.inside
+    violations = plan.trajectory.limits_report(robot.limits).violations()
+    assert [v for v in violations if v.quantity != "jerk"] == []  # jerk is bounded by ruckig only
+    traj, record = read_flip(tmp_path / "flip.csv")
+    assert np.array_equal(traj.q, plan.trajectory.q) and record.planner == "opt"
+    # The paper's closed form (released at rest, no upward launch) asks for more spin than the plan,
+    # which buys flight time with an upward launch.
+    assert report.paper_spin > plan.spin
+    assert report.sensitivity.per_spin < 0  # more spin, less tilt: towards upright
 
 
-def test_demo_command_writes_its_report(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
+def test_demo_command_prints_and_writes(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--planner", "ik"]) == 0
     out = capsys.readouterr().out
-    assert "lands upright" in out and "release.json" in out
-    doc = json.loads((tmp_path / "release.json").read_text())
-    assert doc["simulated_landing"]["inside_window"] is True
-    assert np.isfinite(doc["release"]["spin"]) and doc["release"]["spin"] > 0
+    assert "plan: ik:" in out and "flip.json" in out
+    doc = json.loads((tmp_path / "flip.json").read_text())
     lo, hi = doc["predicted_landing"]["window_deg"]
     assert lo < doc["predicted_landing"]["tilt_deg"] < hi
+
+
+def test_flip_command_writes_the_exchange_files(tmp_path, capsys):
+    assert main(["flip", "--x", "0.6", "--y", "-0.1", "--yaw", "0.4", "--planner", "ruckig", "--out", str(tmp_path)]) == 0
+    assert "ruckig: duration" in capsys.readouterr().out
+    traj, record = read_flip(tmp_path)
+    assert record.box_pose.yaw == 0.4 and math.isclose(traj.release_time, record_release(tmp_path))
+
+
+def record_release(path):
+    return json.loads((path / "flip.json").read_text())["release_time"]
+
+
+def test_flip_command_refuses_what_cannot_be_done(tmp_path, capsys):
+    assert main(["flip", "--x", "1.3", "--y", "0", "--out", str(tmp_path)]) == 2
+    assert "cannot be picked" in capsys.readouterr().err
+    assert main(["flip", "--x", "0.55", "--y", "0", "--flip", "three-quarter", "--out", str(tmp_path)]) == 2
+    assert "largest rotation" in capsys.readouterr().err
+    assert not (tmp_path / "flip.csv").exists()
 
 
 def test_errors_exit_non_zero_with_a_message(tmp_path, capsys):

@@ -141,6 +141,7 @@ class FlipPlan:
             (:class:`flipopt.io.flipfile.PredictedLanding`).
         landing: the :class:`flipopt.physics.Landing` at first contact (tilt, window, margin).
         diagnostics: how the plan was made.
+        box_state: the box at release as a :class:`flipopt.physics.BoxState` (with its orientation).
     """
 
     request: PlanRequest
@@ -150,6 +151,7 @@ class FlipPlan:
     predicted_landing: object
     landing: object
     diagnostics: PlanDiagnostics
+    box_state: object
 
     @property
     def T_link7_box(self) -> np.ndarray:
@@ -287,7 +289,7 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
         },
         notes=result.notes,
     )
-    return FlipPlan(request, traj, grasp, release, predicted, landing, diagnostics)
+    return FlipPlan(request, traj, grasp, release, predicted, landing, diagnostics, state)
 
 
 def release_box_state(robot, trajectory: Trajectory, grasp: Grasp):
