@@ -46,6 +46,35 @@ def _cmd_flip(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from flipopt.bench import run_benchmark, summarise, write_results
+    from flipopt.scenario import load_problem_set
+
+    problems = load_problem_set(args.problems)
+    names = [n.strip() for n in args.planners.split(",") if n.strip()]
+    from flipopt.planners.base import get_planner
+
+    for name in names:
+        get_planner(name)  # an unknown name fails before any work, listing the planners
+
+    def progress(done: int, total: int) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * (30 * done // total)
+            print(f"\r[{bar:<30}] {done}/{total}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            print(f"{done}/{total} planned", file=sys.stderr, flush=True)
+
+    rows = run_benchmark(problems, names, progress=progress)
+    out = Path(args.out)
+    write_results(rows, out / "results.csv")
+    summary = summarise(rows, problems)
+    (out / "summary.md").write_text(summary)
+    print(summary)
+    return 0
+
+
 def _cmd_robot(args: argparse.Namespace) -> int:
     from flipopt.robot.model import RobotDescription, RobotModel
 
@@ -82,6 +111,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
     flip.add_argument("--out", default="out", help="output directory (default: out)")
     flip.set_defaults(run=_cmd_flip)
+
+    bench = sub.add_parser("bench", help="plan every pose of a problem set with every planner; results.csv + summary.md")
+    bench.add_argument("--problems", default=None, required=True, help="problem set TOML, e.g. problems/random200.toml")
+    bench.add_argument("--planners", default="opt,ik,ruckig", help="comma-separated planner names")
+    bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
+    bench.set_defaults(run=_cmd_bench)
 
     robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
     robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/")

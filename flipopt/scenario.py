@@ -80,6 +80,42 @@ def load_scenario(path: str | Path | None = None, pose_id: str | None = None) ->
     return scenario
 
 
+@dataclass(frozen=True)
+class ProblemSet:
+    """A scenario file with many poses: the shared box, scene and flip, and the poses by id."""
+
+    name: str
+    base: Scenario
+    poses: tuple[tuple[str, BoxPose], ...]
+
+    def scenario(self, pose_id: str) -> Scenario:
+        """The scenario of one pose."""
+        for pid, pose in self.poses:
+            if pid == pose_id:
+                return Scenario(self.base.name, self.base.box, pose, self.base.turn, self.base.aim,
+                                self.base.table_height)
+        raise ScenarioFileError(f"problem set {self.name!r}: no pose {pose_id!r}")
+
+
+def load_problem_set(path: str | Path) -> ProblemSet:
+    """Read a scenario file with all its ``[[pose]]`` entries (ids must be unique)."""
+    path = Path(path)
+    base = load_scenario(path)
+    data = tomllib.loads(path.read_text())
+    field = _Fields(path, data)
+    poses = []
+    for i, _ in enumerate(field.get("pose", list)):
+        pid = str(field.get(f"pose.{i}.id", str, str(i)))
+        pose = field.build(f"pose[{i}]", BoxPose, x=field.get(f"pose.{i}.x", float),
+                           y=field.get(f"pose.{i}.y", float), yaw=field.get(f"pose.{i}.yaw", float, 0.0))
+        poses.append((pid, pose))
+    ids = [p for p, _ in poses]
+    duplicates = sorted({p for p in ids if ids.count(p) > 1})
+    if duplicates:
+        raise ScenarioFileError(f"{path}: pose ids must be unique; repeated: {', '.join(duplicates)}")
+    return ProblemSet(base.name, base, tuple(poses))
+
+
 class _Fields:
     """Typed access to nested TOML fields, with errors that name the file and the field."""
 

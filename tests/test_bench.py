@@ -1,0 +1,81 @@
+"""The benchmark: rows for every pose and planner, failures recorded, the summary's figures."""
+
+import csv
+
+import pytest
+
+from flipopt.bench import RESULT_COLUMNS, run_benchmark, summarise, write_results
+from flipopt.cli import main
+from flipopt.errors import ScenarioFileError
+from flipopt.scenario import load_problem_set
+
+SET = """
+name = "tiny"
+[box]
+size = [0.20, 0.05, 0.08]
+mass = 0.2
+friction = 0.8
+[flip]
+turn = "quarter"
+[[pose]]
+id = "near"
+x = 0.55
+y = 0.05
+yaw = 0.2
+[[pose]]
+id = "far"
+x = 1.3
+y = 0.0
+[[pose]]
+id = "side"
+x = 0.1
+y = 0.6
+yaw = -1.0
+"""
+
+
+@pytest.fixture
+def problems(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(SET)
+    return load_problem_set(path)
+
+
+def test_rows_for_every_pose_and_planner_with_failures_recorded(problems, tmp_path):
+    rows = run_benchmark(problems, ["ik", "ruckig"])
+    assert [(r.planner, r.problem_id) for r in rows] == [
+        (p, i) for p in ("ik", "ruckig") for i in ("near", "far", "side")]
+    far = [r for r in rows if r.problem_id == "far"]
+    assert all(not r.solved and r.error.startswith("UnreachableError") for r in far)
+    solved = [r for r in rows if r.solved]
+    assert len(solved) == 4 and all(0 < r.max_qd_ratio <= 0.9 + 1e-3 for r in solved)
+    path = write_results(rows, tmp_path / "out" / "results.csv")
+    with path.open() as f:
+        table = list(csv.DictReader(f))
+    assert tuple(table[0]) == RESULT_COLUMNS and len(table) == 6
+    text = summarise(rows, problems)
+    assert "| ik | 2/3 (66.7 %)" in text and "UnreachableError" in text and "cores" in text
+
+
+def test_bench_command(problems, tmp_path, capsys):
+    path = tmp_path / "tiny.toml"
+    assert main(["bench", "--problems", str(path), "--planners", "ruckig", "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "b" / "results.csv").exists() and (tmp_path / "b" / "summary.md").exists()
+    assert main(["bench", "--problems", str(path), "--planners", "nope", "--out", str(tmp_path / "b")]) == 2
+    assert "planner 'nope' does not exist" in capsys.readouterr().err
+
+
+def test_shipped_problem_sets_load():
+    from flipopt.resources import data_dir
+
+    assert len(load_problem_set(data_dir("problems") / "random200.toml").poses) == 200
+    paper = load_problem_set(data_dir("problems") / "paper_table1.toml")
+    assert len(paper.poses) == 10 and paper.poses[0] == ("paper01", paper.poses[0][1])
+    assert paper.poses[6][1].yaw == 0.064
+
+
+def test_duplicate_pose_ids_are_refused(tmp_path):
+    path = tmp_path / "dup.toml"
+    path.write_text(SET.replace('id = "far"', 'id = "near"'))
+    with pytest.raises(ScenarioFileError, match="repeated: near"):
+        load_problem_set(path)
