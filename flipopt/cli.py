@@ -75,6 +75,28 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_feasibility(args: argparse.Namespace) -> int:
+    from flipopt.box import Box, BoxPose
+    from flipopt.grasp import plan_grasp
+    from flipopt.physics import FlipSpec, window_top_for_spin
+    from flipopt.planners.feasibility import largest_rotation
+    from flipopt.robot.model import RobotModel
+
+    robot, box = RobotModel(), Box()
+    grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
+    top = window_top_for_spin(box, grasp.grip_axis, box.longest_axis)
+    for margin in args.margins:
+        limit = largest_rotation(robot, box, grasp.T_link7_box, grasp.grip_axis, velocity_margin=margin,
+                                 acceleration_margin=min(1.0, margin))
+        print(f"at {margin:.2f} of the limits: {limit.summary()}")
+        for turn in ("quarter", "half", "three-quarter"):
+            spec = FlipSpec(turn)
+            need = spec.upright_turn - spec.aimed_tilt(top)
+            verdict = "feasible" if need <= limit.rotation else f"infeasible ({need / limit.rotation - 1:+.0%} beyond)"
+            print(f"  {turn:13s} needs {need:.3f} rad in the air: {verdict}")
+    return 0
+
+
 def _cmd_robot(args: argparse.Namespace) -> int:
     from flipopt.robot.model import RobotDescription, RobotModel
 
@@ -117,6 +139,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--planners", default="opt,ik,ruckig", help="comma-separated planner names")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
     bench.set_defaults(run=_cmd_bench)
+
+    feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits")
+    feas.add_argument("--margins", type=float, nargs="+", default=[0.9, 1.0],
+                      help="fractions of the velocity limits to study (default: 0.9 1.0)")
+    feas.set_defaults(run=_cmd_feasibility)
 
     robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
     robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/")
