@@ -23,6 +23,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from flipopt.box import Box
+from flipopt.validation import finite_array
 from flipopt.errors import InvalidValueError
 
 GRAVITY = 9.81
@@ -34,16 +35,6 @@ ORTHONORMAL_TOLERANCE = 1e-6
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-12
 DEFAULT_MAX_TIME_S = 10.0
-
-
-def _as_vector(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.array(value, dtype=float)
-    if array.shape != shape:
-        raise InvalidValueError(f"BoxState.{name} must have shape {shape}, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InvalidValueError(f"BoxState.{name} must be finite, got {array.tolist()!r}")
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,10 +54,10 @@ class BoxState:
     omega_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", _as_vector("position", self.position, (3,)))
-        object.__setattr__(self, "velocity", _as_vector("velocity", self.velocity, (3,)))
-        object.__setattr__(self, "omega_world", _as_vector("omega_world", self.omega_world, (3,)))
-        R = _as_vector("R_world_box", self.R_world_box, (3, 3))
+        object.__setattr__(self, "position", finite_array(self.position, "BoxState.position", (3,)))
+        object.__setattr__(self, "velocity", finite_array(self.velocity, "BoxState.velocity", (3,)))
+        object.__setattr__(self, "omega_world", finite_array(self.omega_world, "BoxState.omega_world", (3,)))
+        R = finite_array(self.R_world_box, "BoxState.R_world_box", (3, 3))
         error = float(np.max(np.abs(R.T @ R - np.eye(3))))
         if error > ORTHONORMAL_TOLERANCE or np.linalg.det(R) <= 0:
             raise InvalidValueError(

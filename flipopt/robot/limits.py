@@ -13,16 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from flipopt.errors import InvalidValueError, RobotDescriptionError
-
-
-def _frozen_array(values, name: str, n: int) -> np.ndarray:
-    arr = np.array(values, dtype=float).reshape(-1)
-    if arr.shape != (n,):
-        raise InvalidValueError(f"JointLimits.{name} must have {n} entries, got {arr.shape[0]}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidValueError(f"JointLimits.{name} must be finite, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+from flipopt.validation import finite_array
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +43,7 @@ class JointLimits:
         if self.effort is None:
             object.__setattr__(self, "effort", np.full(n, np.inf))
         for name in ("lower", "upper", "velocity", "acceleration", "jerk"):
-            object.__setattr__(self, name, _frozen_array(getattr(self, name), name, n))
+            object.__setattr__(self, name, finite_array(np.ravel(getattr(self, name)), f"JointLimits.{name}", (n,)))
         effort = np.array(self.effort, dtype=float).reshape(-1)
         effort.setflags(write=False)
         object.__setattr__(self, "effort", effort)
