@@ -14,10 +14,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from flipopt.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.pose)
-    report = run_demo(scenario, args.out, planner=args.planner)
-    plan, pose = report.plan, scenario.box_pose
+    report = run_demo(scenario, args.out, planner=args.planner, pictures=not args.no_pictures)
+    run, plan, pose = report.run, report.plan, scenario.box_pose
     print(f"scenario {scenario.name!r}: box {'x'.join(f'{s:g}' for s in scenario.box.size)} m, "
           f"{scenario.box.mass:g} kg at x={pose.x:g} m y={pose.y:g} m yaw={pose.yaw:g} rad, {scenario.turn} flip")
+    if run.estimate is not None:
+        print(f"perceived: {run.estimate.summary()}")
     print(f"plan: {plan.summary()}")
     res = plan.diagnostics.residuals
     print(f"limits: {res['max_velocity_ratio']:.3f} of the velocity limits, "
@@ -28,8 +30,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     s = report.sensitivity
     print(f"sensitivity: {math.degrees(s.per_spin):.3g} deg per rad/s of spin, "
           f"{math.degrees(s.per_release_time) * 1e-3:.3g} deg per ms of late release")
-    print(f"wrote {report.files[0]} and {report.files[1]}")
-    return 0
+    print(f"verdict: {run.summary()}")
+    print("wrote " + ", ".join(str(f) for f in report.files))
+    return 0 if run.success else 1
 
 
 def _cmd_flip(args: argparse.Namespace) -> int:
@@ -122,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
     demo.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
+    demo.add_argument("--no-pictures", action="store_true", help="skip flip.gif and joint_velocities.png")
     demo.set_defaults(run=_cmd_demo)
 
     flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")

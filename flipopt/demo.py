@@ -1,9 +1,10 @@
-"""The main job on a scenario: plan the flip, check it, export it.
+"""The main job on a scenario: perceive, plan, simulate, score, export.
 
-Today: perceive is replaced by the scenario's known box pose and simulation is still to come (the
-PyBullet harness issue); the demo plans with the default planner (``auto``), checks the release with
-the full flight simulation (in the plan's contract), measures the landing's sensitivity to release
-errors, compares the spin with the paper's closed form, and writes ``flip.csv`` and ``flip.json``.
+The box is placed in the simulated cell at the scenario's pose; the overhead depth camera finds it;
+the default planner (``auto``) plans the flip for the pose it saw; the simulator plays the plan with
+the real joint limits and the judge scores the landing. Written: ``flip.csv`` and ``flip.json`` (with
+``sim`` and ``timings``), ``flip.gif`` (the side camera around the release) and ``joint_velocities.png``
+(the paper's Fig. 5 within the limits).
 """
 
 from __future__ import annotations
@@ -17,36 +18,52 @@ from flipopt.scenario import Scenario
 
 @dataclass(frozen=True, eq=False)
 class DemoReport:
-    """What the demo produced for one scenario (SI units, world frame).
+    """What the demo produced for one scenario.
 
     Attributes:
         scenario: the scenario.
-        plan: the :class:`flipopt.planners.base.FlipPlan`.
+        run: the :class:`flipopt.run.FlipRun` (estimate, plan, execution, verdict, timings).
         sensitivity: :class:`flipopt.physics.TiltSensitivity` of the landing at the planned release.
         paper_spin: the paper's closed-form spin for the same rotation, released at rest from the same
             height [rad/s] (the paper's flip has no vertical launch speed).
-        files: the written ``flip.csv`` and ``flip.json``.
+        files: flip.csv, flip.json, and (with pictures) flip.gif and joint_velocities.png.
     """
 
     scenario: Scenario
-    plan: object
+    run: object
     sensitivity: object
     paper_spin: float
-    files: tuple[Path, Path]
+    files: tuple[Path, ...]
+
+    @property
+    def plan(self):
+        return self.run.plan
 
 
-def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto") -> DemoReport:
-    """Plan ``scenario``'s flip, measure it and write its files into ``out_dir``."""
+def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pictures: bool = True) -> DemoReport:
+    """Flip ``scenario``'s box in the simulated cell and write the files into ``out_dir``."""
     from flipopt.physics import paper_required_omega, sensitivity
-    from flipopt.planning import plan_flip
+    from flipopt.run import run_flip
 
-    plan = plan_flip(scenario.box_pose, box=scenario.box, planner=planner, flip=scenario.flip_spec(),
-                     table_height=scenario.table_height)
-    r = plan.release
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    recorder = None
+    if pictures:
+        from flipopt.sim.media import FrameRecorder
+
+        recorder = FrameRecorder(fps=20.0)
+    run = run_flip(scenario.box_pose, box=scenario.box, planner=planner, flip=scenario.flip_spec(),
+                   table_height=scenario.table_height, out_dir=out, recorder=recorder)
+    plan = run.plan
     sens = sensitivity(scenario.box, plan.box_state, table_height=scenario.table_height)
-    land = plan.landing
+    land, r = plan.landing, plan.release
     bottom = r.position[2] - scenario.table_height - 0.5 * land.height  # the paper's h_i (box held upright)
     rotation = plan.request.flip.upright_turn - math.radians(plan.predicted_landing.tilt_deg)
     paper = paper_required_omega(bottom, land.width, land.height, delta_theta=rotation)
-    files = plan.to_csv(Path(out_dir))
-    return DemoReport(scenario, plan, sens, paper, tuple(files))
+    files = list(run.files)
+    if pictures:
+        from flipopt.sim.media import plot_joint_velocities, write_gif
+
+        files.append(write_gif(recorder.frames, out / "flip.gif", fps=20.0))
+        files.append(plot_joint_velocities(plan.trajectory, out / "joint_velocities.png"))
+    return DemoReport(scenario, run, sens, paper, tuple(files))

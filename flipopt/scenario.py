@@ -30,7 +30,7 @@ class Scenario:
     box: Box
     box_pose: BoxPose
     turn: str | float = "quarter"
-    aim: float = 0.75
+    aim: float = 0.9
     table_height: float = 0.0
 
     def flip_spec(self):
@@ -74,7 +74,7 @@ def load_scenario(path: str | Path | None = None, pose_id: str | None = None) ->
     turn = field.get("flip.turn", (str, float), "quarter")
     scenario = field.build(
         "scenario", Scenario, name=str(data.get("name", path.stem)), box=box, box_pose=pose, turn=turn,
-        aim=field.get("flip.aim", float, 0.75), table_height=field.get("scene.table_height", float, 0.0),
+        aim=field.get("flip.aim", float, 0.9), table_height=field.get("scene.table_height", float, 0.0),
     )
     field.build("flip", lambda: scenario.flip_spec())
     return scenario

@@ -37,8 +37,10 @@ TURNS_TO_UPRIGHT = {"quarter": 0.5 * math.pi, "half": math.pi, "three-quarter": 
 MAX_TURN_RAD = 4.0 * math.pi
 """Largest explicit turn to upright accepted [rad] (two full turns)."""
 
-DEFAULT_AIM = 0.75
-"""Fraction of the window's top aimed at; NOTES.md measured the most robust landings near 0.75."""
+DEFAULT_AIM = 0.9
+"""Fraction of the window's top aimed at. Measured in flipopt's PyBullet harness with ideal releases of
+the default box (docs/simulation.md): first contacts at 0.75-1.05 of atan(W/H) stand for impacts of
+1.7-2.7 m/s; 0.9 is the middle of that range (NOTES.md's 0.75 sat on its lower edge)."""
 
 _TINY = 1e-12
 

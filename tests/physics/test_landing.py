@@ -10,6 +10,7 @@ import pytest
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics import (
+    DEFAULT_AIM,
     BoxState,
     FlipSpec,
     default_spin_axis,
@@ -100,7 +101,7 @@ def test_flip_spec_named_turns_and_release_tilts():
     assert FlipSpec("three-quarter").release_tilt == pytest.approx(math.pi / 2)
     spec = FlipSpec("three-quarter")
     assert spec.rotation(TOP) == pytest.approx(1.5 * math.pi - TOP)  # the paper's 3 pi/2 - theta0
-    assert spec.aimed_rotation(TOP) == pytest.approx(1.5 * math.pi - 0.75 * TOP)
+    assert spec.aimed_rotation(TOP) == pytest.approx(1.5 * math.pi - DEFAULT_AIM * TOP)
     assert FlipSpec(2.0).release_tilt == pytest.approx(math.pi - 2.0)
     assert FlipSpec(1.0, aim=1.0).aimed_tilt(TOP) == pytest.approx(TOP)
 

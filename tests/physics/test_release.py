@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from flipopt.box import Box
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.physics import (
+    DEFAULT_AIM,
     BoxState,
     FlipSpec,
     best_release,
@@ -44,8 +45,8 @@ def test_solution_lands_at_the_aim_in_the_full_simulation(turn, vz):
     solution = solve_release(BOX, spec, 0.5, R, vertical_velocity=vz)
     flight, landing = _simulated_landing(BOX, solution)
     assert landing.inside
-    assert landing.tilt == pytest.approx(0.75 * TOP, abs=1e-7)
-    assert solution.predicted_tilt == pytest.approx(0.75 * TOP, abs=1e-9)
+    assert landing.tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-7)
+    assert solution.predicted_tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-9)
     assert flight.contact_time == pytest.approx(solution.flight_time, abs=1e-9)
     assert solution.rotation == pytest.approx(spec.aimed_rotation(TOP), abs=1e-9)
     assert solution.impact_speed == pytest.approx(np.linalg.norm(flight.contact_state.velocity), rel=1e-9)
@@ -56,7 +57,7 @@ def test_solution_lands_at_the_aim_in_the_full_simulation(turn, vz):
 def test_solution_matches_the_planar_closed_form():
     spec = FlipSpec("quarter")
     solution = solve_release(BOX, spec, 0.4, nominal_release_orientation(BOX, spec), vertical_velocity=0.7)
-    expected = general_required_spin(0.4, 0.08, 0.20, spec.aimed_rotation(TOP), 0.75 * TOP, vertical_velocity=0.7)
+    expected = general_required_spin(0.4, 0.08, 0.20, spec.aimed_rotation(TOP), DEFAULT_AIM * TOP, vertical_velocity=0.7)
     assert solution.spin == pytest.approx(expected, rel=1e-9)
 
 
@@ -70,7 +71,7 @@ def test_spin_tolerances_take_the_landing_to_the_window_edges(edge, tilt):
     landing = evaluate_landing(BOX, simulate_flight(BOX, state).contact_state)
     assert landing.tilt == pytest.approx(tilt, abs=1e-6)
     # the relative tolerance is about the tilt distance to the edge over the rotation
-    assert abs(tolerance) == pytest.approx(abs(0.75 * TOP - tilt) / solution.rotation, rel=0.1)
+    assert abs(tolerance) == pytest.approx(abs(DEFAULT_AIM * TOP - tilt) / solution.rotation, rel=0.1)
     # just beyond the edge: out of the window
     state = BoxState(solution.position, solution.R_world_box, solution.velocity, omega * (1 + 0.01 * np.sign(tolerance)))
     assert not evaluate_landing(BOX, simulate_flight(BOX, state).contact_state).inside
@@ -89,7 +90,7 @@ def test_best_release_has_the_largest_spin_tolerance():
     velocities = [0.0, 1.0, 2.0]
     best = best_release(BOX, spec, 0.4, R, velocities)
     for other in release_solutions(BOX, spec, 0.4, R, velocities):
-        assert best.spin_tolerance >= round(other.spin_tolerance, 4)
+        assert best.spin_tolerance >= other.spin_tolerance - 1e-4  # ties go to the lower impact speed
 
 
 def test_too_little_spin_allowed_is_infeasible_with_the_spin_needed():
@@ -132,7 +133,7 @@ def test_spin_direction_follows_the_release_orientation():
     R = rotation_about_axis([0, 1.0, 0], math.radians(10)) @ R
     solution = solve_release(BOX, spec, 0.5, R)
     landing = _simulated_landing(BOX, solution)[1]
-    assert landing.inside and landing.tilt == pytest.approx(0.75 * TOP, abs=1e-7)
+    assert landing.inside and landing.tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-7)
     assert abs(solution.rotation - spec.aimed_rotation(TOP)) == pytest.approx(math.radians(10), abs=1e-6)
 
 
@@ -141,7 +142,7 @@ def test_sensitivity_matches_a_direct_perturbation():
     solution = solve_release(BOX, spec, 0.5, nominal_release_orientation(BOX, spec), horizontal_velocity=(0.05, 0.0))
     state = solution.release_state
     sens = sensitivity(BOX, state)
-    assert sens.signed_tilt == pytest.approx(0.75 * TOP, abs=1e-6)
+    assert sens.signed_tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-6)
     # more spin: less tilt left, about the flight time per rad/s
     assert sens.per_spin == pytest.approx(-solution.flight_time, rel=0.1)
 
@@ -201,7 +202,7 @@ def test_grid_scan_finds_the_same_spin_as_the_guided_search():
     solution = solve_release(BOX, spec, 0.5, R, vertical_velocity=0.5)
     n = solution.omega_world / solution.spin
     base = rel._SteadyFlight(BOX, solution.position, R, solution.velocity, n, 1.0, 0.0, 9.81)
-    target = 0.75 * TOP
+    target = DEFAULT_AIM * TOP
     found = rel._scan_aimed_spin(base, 0, 30.0, target, spec.aimed_rotation(TOP))
     assert found is not None and found.spin == pytest.approx(solution.spin, rel=1e-9)
     assert rel._scan_aimed_spin(base, 0, 0.9 * solution.spin, target, spec.aimed_rotation(TOP)) is None

@@ -1,0 +1,122 @@
+"""``run_flip``: the whole loop in the simulated cell: perceive, plan, simulate, judge, export.
+
+The arm waits straight up (out of the overhead camera's view of the table) while the camera looks;
+the plan then starts from the home posture; the executor plays it with the real limits and the judge
+scores the landing. Timings of each stage are recorded, and ``flip.json`` gets ``sim`` and
+``timings``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from flipopt.box import Box, BoxPose
+
+
+@dataclass(frozen=True, eq=False)
+class FlipRun:
+    """One flip, end to end.
+
+    Attributes:
+        truth: where the box really lay; estimate: what perception saw (None without perception).
+        plan: the :class:`flipopt.planners.base.FlipPlan` (planned for the estimated pose).
+        execution: the :class:`flipopt.sim.executor.Execution`; verdict: the judge's
+            :class:`flipopt.sim.judge.Verdict`.
+        timings: seconds per stage (``perception_s``, ``planning_s``, ``simulation_s``, ``total_s``).
+        files: flip.csv and flip.json when written.
+    """
+
+    truth: BoxPose
+    estimate: object
+    plan: object
+    execution: object
+    verdict: object
+    timings: dict
+    files: tuple = ()
+
+    @property
+    def success(self) -> bool:
+        """Whether the box ended upright and at rest."""
+        return bool(self.verdict.upright)
+
+    def sim_record(self) -> dict:
+        """flip.json's ``sim`` section: the verdict, the measured release beside the planned one, tracking."""
+        ex, plan = self.execution, self.plan
+        rs = ex.release_state
+        d = self.verdict.to_dict()
+        d["tracking_error_rad"] = ex.max_tracking_error_rad
+        d["separation_delay_s"] = ex.separation_time - plan.release_time if math.isfinite(ex.separation_time) else None
+        if rs is not None:
+            d["release_measured"] = {"position": rs.position.tolist(), "velocity": rs.velocity.tolist(),
+                                     "angular_velocity": rs.omega_world.tolist()}
+            d["spin_error"] = float(np.linalg.norm(rs.omega_world) / plan.spin - 1.0)
+        if self.estimate is not None:
+            d["perception"] = {"x": self.estimate.x, "y": self.estimate.y, "yaw": self.estimate.yaw,
+                               "truth": {"x": self.truth.x, "y": self.truth.y, "yaw": self.truth.yaw}}
+        return d
+
+    def summary(self) -> str:
+        v, t = self.verdict, self.timings
+        return (f"{'UPRIGHT' if v.upright else 'FAILED'}: {v.reason}; first contact {v.first_contact_tilt_deg:.1f} deg "
+                f"(planned {self.plan.predicted_landing.tilt_deg:.1f}); {t['total_s']:.2f} s "
+                f"(perception {t['perception_s']:.2f}, planning {t['planning_s']:.2f}, simulation {t['simulation_s']:.2f})")
+
+
+def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
+             perceive: bool = True, estimator: str = "min-area-rect", noise_sigma: float = 0.0, seed: int = 0,
+             table_height: float = 0.0, out_dir: str | Path | None = None, scene=None,
+             recorder=None) -> FlipRun:
+    """Flip ``box`` lying at ``box_pose`` (x, y [m], yaw [rad]) in the simulated cell.
+
+    Args:
+        perceive: estimate the pose from the overhead depth camera (else plan for the true pose).
+        estimator, noise_sigma, seed: perception's estimator, depth noise [m] and its seed.
+        out_dir: where to write flip.csv and flip.json (with ``sim`` and ``timings``); None: nowhere.
+        scene: a :class:`flipopt.sim.scene.Scene` to reuse (it must hold the same box); None: a new one.
+        recorder: a :class:`flipopt.sim.media.FrameRecorder` to render frames around the release.
+    """
+    from flipopt.planning import plan_flip
+    from flipopt.sim.executor import execute
+    from flipopt.sim.judge import judge
+    from flipopt.sim.scene import PERCEPTION_Q, Scene
+
+    box = box or Box()
+    truth = box_pose if isinstance(box_pose, BoxPose) else BoxPose(*box_pose)
+    started = time.perf_counter()
+    own = scene is None
+    scene = scene or Scene(box, table_height=table_height)
+    try:
+        estimate = None
+        pose = truth
+        if perceive:
+            from flipopt.perception.pipeline import perceive_box
+
+            scene.reset_arm(PERCEPTION_Q)
+            scene.place_box(truth)
+            estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
+                                    table_height=table_height)
+            pose = estimate.pose_for(box)
+        t_perceived = time.perf_counter()
+        plan = plan_flip(pose, box=box, planner=planner, flip=flip, table_height=table_height)
+        t_planned = time.perf_counter()
+        on_step = recorder.around_release(plan.release_time) if recorder is not None else None
+        execution = execute(scene, plan.trajectory, truth, on_step=on_step)
+        verdict = judge(box, execution, math.degrees(plan.landing.window_top))
+        t_done = time.perf_counter()
+    finally:
+        if own:
+            scene.close()
+    timings = {"perception_s": t_perceived - started, "planning_s": t_planned - t_perceived,
+               "simulation_s": t_done - t_planned, "total_s": t_done - started}
+    run = FlipRun(truth, estimate, plan, execution, verdict, timings)
+    if out_dir is not None:
+        from flipopt.io.flipfile import write_flip
+
+        record = replace(plan.record(), box_pose=truth, sim=run.sim_record(), timings=timings)
+        run = replace(run, files=tuple(write_flip(Path(out_dir), plan.trajectory, record)))
+    return run

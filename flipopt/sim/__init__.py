@@ -1,0 +1,1 @@
+"""The PyBullet harness: the scene, the executor that plays a trajectory, and the judge."""

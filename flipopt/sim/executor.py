@@ -1,0 +1,137 @@
+"""Playing a trajectory in the simulated cell, as a real controller would.
+
+Every physics step the arm's joints get a position-control command (position and velocity from
+:meth:`flipopt.trajectory.Trajectory.at_time`) with ``maxVelocity`` = the published velocity limit and
+``force`` = the joint's torque limit, so the simulated arm can never move faster than the real one.
+The fingers follow the trajectory's gripper command (one finger driven, the other geared to it) with
+the WSG-50's force and speed. The executor records the joints it actually reached, the box's state at
+the moment it leaves the fingers, and the box's flight and landing for the judge.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flipopt.errors import FlipoptError
+from flipopt.trajectory import Trajectory
+
+
+class TrackingError(FlipoptError):
+    """The simulated arm could not follow the trajectory within the stated bound (the figure says how far)."""
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """How a trajectory is played.
+
+    Attributes:
+        settle_s: simulated time after the release before judging [s] (NOTES.md: the box can rock on
+            its end for up to 2.4 s).
+        tracking_bound_rad: largest joint tracking error allowed until the release [rad]; above it the
+            run fails rather than scoring a flip the real arm could not do.
+        position_gain, velocity_gain: PyBullet's position-control gains.
+        record_dt_s: how often the box's state is recorded after the release [s].
+    """
+
+    settle_s: float = 4.0
+    tracking_bound_rad: float = 0.02
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    record_dt_s: float = 0.002
+
+
+@dataclass(frozen=True, eq=False)
+class BoxTrack:
+    """The box after the release: times [s] (trajectory time), states, and table contact per sample."""
+
+    t: np.ndarray
+    states: tuple
+    on_table: np.ndarray
+    touching_robot: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Execution:
+    """What happened when a trajectory was played.
+
+    Attributes:
+        t: step times [s]; q_actual, q_planned: (M, 7) joints reached and commanded [rad].
+        max_tracking_error_rad: largest |q_actual - q_planned| until the release [rad].
+        separation_time: when the box stopped touching the robot after the release [s] (nan: never).
+        release_state: the box's :class:`flipopt.physics.BoxState` at separation.
+        track: the box from the release on.
+    """
+
+    t: np.ndarray
+    q_actual: np.ndarray
+    q_planned: np.ndarray
+    max_tracking_error_rad: float
+    separation_time: float
+    release_state: object
+    track: BoxTrack
+
+
+def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = ExecutionConfig(),
+            on_step=None) -> Execution:
+    """Play ``trajectory`` in ``scene`` with the box starting at rest at ``box_pose``.
+
+    ``on_step(t, scene)``, if given, is called after every physics step (e.g. to render frames).
+
+    Raises:
+        TrackingError: the arm's tracking error exceeded ``config.tracking_bound_rad`` before the release.
+    """
+    pb, c, robot_id = scene.pb, scene.client, scene.robot_id
+    lim = scene.robot.limits
+    dt = scene.config.time_step_s
+    scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
+    scene.place_box(box_pose)
+    release = float(trajectory.release_time)
+    t_end_motion = float(trajectory.t[-1])
+    t_end = max(t_end_motion, release + config.settle_s)
+    n_steps = int(math.ceil(t_end / dt))
+    record_every = max(1, int(round(config.record_dt_s / dt)))
+    times, q_act, q_plan = [], [], []
+    track_t, track_states, on_table, on_robot = [], [], [], []
+    separation, release_state = math.nan, None
+    worst = 0.0
+    for k in range(n_steps):
+        t = k * dt
+        sample = trajectory.at_time(min(t, t_end_motion))
+        qd_cmd = sample.qd if t <= t_end_motion else np.zeros(7)
+        for j, idx in enumerate(scene.arm_joints):
+            pb.setJointMotorControl2(robot_id, idx, pb.POSITION_CONTROL, targetPosition=float(sample.q[j]),
+                                     targetVelocity=float(qd_cmd[j]), force=float(lim.effort[j]),
+                                     maxVelocity=float(lim.velocity[j]), positionGain=config.position_gain,
+                                     velocityGain=config.velocity_gain, physicsClientId=c)
+        pb.setJointMotorControl2(robot_id, scene.finger_joints[0], pb.POSITION_CONTROL,
+                                 targetPosition=0.5 * float(sample.gripper), force=scene.finger_force,
+                                 maxVelocity=scene.finger_speed, physicsClientId=c)
+        scene.step()
+        t_next = (k + 1) * dt
+        if on_step is not None:
+            on_step(t_next, scene)
+        q, _ = scene.arm_state()
+        planned = trajectory.at_time(min(t_next, t_end_motion)).q
+        times.append(t_next)
+        q_act.append(q)
+        q_plan.append(planned)
+        if t_next <= release:
+            worst = max(worst, float(np.abs(q - planned).max()))
+            if worst > config.tracking_bound_rad:
+                raise TrackingError(
+                    f"the simulated arm lags the trajectory by {worst:.4f} rad at t = {t_next:.3f} s (bound "
+                    f"{config.tracking_bound_rad} rad): the real arm could not follow it either")
+            continue
+        touching = scene.box_touches("robot")
+        if release_state is None and not touching:
+            separation, release_state = t_next, scene.box_state()
+        if k % record_every == 0:
+            track_t.append(t_next)
+            track_states.append(scene.box_state())
+            on_table.append(scene.box_touches("table"))
+            on_robot.append(touching)
+    track = BoxTrack(np.array(track_t), tuple(track_states), np.array(on_table), np.array(on_robot))
+    return Execution(np.array(times), np.array(q_act), np.array(q_plan), worst, separation, release_state, track)

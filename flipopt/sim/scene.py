@@ -1,0 +1,259 @@
+"""The simulated cell in PyBullet: the iiwa 14 + WSG-50 at the world origin, the table plane, the box,
+an overhead depth camera and a side camera.
+
+World frame: z up, the robot's base at ``robot.T_world_base`` (the origin by default), the table
+plane at ``table_height`` [m]. Deterministic: a fixed time step, a fixed solver iteration count and
+deterministic contact pairs; the same calls give the same states. PyBullet's default linear and
+angular damping (0.04) is switched off for the box (free flight must be free).
+
+PyBullet enforces no URDF velocity limits: the executor passes ``maxVelocity`` and ``force`` from the
+robot's limits on every motor command (:mod:`flipopt.sim.executor`).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A pinhole camera: where it is and looks, its vertical field of view [deg], image size [px] and
+    clipping planes [m]."""
+
+    position: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+    fov_deg: float = 60.0
+    width: int = 640
+    height: int = 480
+    near: float = 0.1
+    far: float = 2.5
+
+    def __post_init__(self) -> None:
+        if not (0 < self.fov_deg < 180 and self.width > 0 and self.height > 0 and 0 < self.near < self.far):
+            raise InvalidValueError(f"CameraConfig: bad field of view, size or clipping planes: {self}")
+
+
+OVERHEAD_CAMERA = CameraConfig(position=(0.0, 0.0, 1.75), target=(0.0, 0.0, 0.0), up=(1.0, 0.0, 0.0),
+                               fov_deg=62.0, width=640, height=480, near=0.1, far=2.5)
+"""Straight above the robot's base, looking down (the paper's "camera placed high above the scene"):
+1.75 m up, above the arm at its perception pose (straight up, 1.46 m to the tcp); it sees about
++-1.4 m by +-1.05 m of the table, 3 mm a pixel."""
+
+SIDE_CAMERA = CameraConfig(position=(0.9, -2.0, 0.75), target=(0.45, 0.0, 0.35), up=(0.0, 0.0, 1.0),
+                           fov_deg=50.0, width=480, height=360, near=0.1, far=5.0)
+"""For pictures of the flip."""
+
+PERCEPTION_Q = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""Where the arm waits while the overhead camera looks: straight up, out of the view of the table."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulation's settings.
+
+    Attributes:
+        time_step_s: physics step [s] (1 kHz by default; NOTES.md: release outcomes differ at 240 Hz).
+        solver_iterations: PyBullet's constraint solver iterations per step.
+        table_friction: Coulomb coefficient of the table [-]; table_restitution [-].
+        overhead, side: the cameras.
+    """
+
+    time_step_s: float = 1e-3
+    solver_iterations: int = 150
+    table_friction: float = 0.6
+    table_restitution: float = 0.0
+    overhead: CameraConfig = OVERHEAD_CAMERA
+    side: CameraConfig = SIDE_CAMERA
+
+    def __post_init__(self) -> None:
+        if not 0 < self.time_step_s <= 0.01:
+            raise InvalidValueError(f"SimConfig.time_step_s must lie in (0, 0.01] s, got {self.time_step_s}")
+        if not 0 < self.table_friction <= 2:
+            raise InvalidValueError(f"SimConfig.table_friction must lie in (0, 2], got {self.table_friction}")
+
+
+@dataclass(frozen=True, eq=False)
+class CameraImage:
+    """One rendering: colour (H, W, 3) uint8, PyBullet's non-linear depth buffer (H, W) in [0, 1], the
+    view and projection matrices (4x4, OpenGL convention, so clip = P V x_world) and the camera."""
+
+    rgb: np.ndarray
+    depth_buffer: np.ndarray
+    view: np.ndarray
+    projection: np.ndarray
+    camera: CameraConfig
+
+
+class Scene:
+    """One PyBullet world (DIRECT, no display) with the robot, the table and the box.
+
+    Args:
+        box: the box; its friction and restitution are the box's own.
+        robot: the :class:`flipopt.robot.model.RobotModel` whose URDF and base pose to load.
+        config: simulation settings.
+        table_height: the table plane's height [m].
+    """
+
+    def __init__(self, box: Box, robot=None, config: SimConfig = SimConfig(), table_height: float = 0.0):
+        import pybullet as pb
+
+        from flipopt.robot.model import RobotModel
+
+        self.pb = pb
+        self.box, self.config, self.table_height = box, config, table_height
+        self.robot = robot or RobotModel()
+        self.client = pb.connect(pb.DIRECT)
+        c = self.client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(config.time_step_s, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1,
+                                     physicsClientId=c)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        self.table_id = pb.createMultiBody(0, plane, basePosition=(0, 0, table_height), physicsClientId=c)
+        pb.changeDynamics(self.table_id, -1, lateralFriction=config.table_friction,
+                          restitution=config.table_restitution, physicsClientId=c)
+        self._load_robot()
+        self._load_box()
+
+    # --- construction ------------------------------------------------------------------------------
+    def _load_robot(self) -> None:
+        pb, c = self.pb, self.client
+        T = self.robot.T_world_base
+        from scipy.spatial.transform import Rotation
+
+        quat = Rotation.from_matrix(T[:3, :3]).as_quat()
+        self.robot_id = pb.loadURDF(str(self.robot.description.urdf_path), basePosition=T[:3, 3],
+                                    baseOrientation=quat, useFixedBase=True,
+                                    flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        joints, links = {}, {}
+        for i in range(pb.getNumJoints(self.robot_id, physicsClientId=c)):
+            info = pb.getJointInfo(self.robot_id, i, physicsClientId=c)
+            joints[info[1].decode()] = i
+            links[info[12].decode()] = i
+        self.joint_index, self.link_index = joints, links
+        d = self.robot.description
+        self.arm_joints = [joints[n] for n in d.arm_joints]
+        self.finger_joints = [joints[n] for n in d.finger_joints]
+        # the two fingers are one mechanism: a gear ties the right finger to the left one
+        left, right = self.finger_joints
+        gear = pb.createConstraint(self.robot_id, left, self.robot_id, right, pb.JOINT_GEAR, (0, 1, 0), (0, 0, 0),
+                                   (0, 0, 0), physicsClientId=c)
+        pb.changeConstraint(gear, gearRatio=-1, maxForce=1000, erp=0.8, physicsClientId=c)
+        self._gear = gear
+        pb.setJointMotorControl2(self.robot_id, right, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
+        table = tomllib.loads(d.limits_path.read_text()).get("gripper", {})
+        self.pad_friction = float(table.get("pad_friction", 0.8))
+        self.finger_force = float(table.get("grip_force", table.get("finger_force", 80.0)))
+        self.finger_speed = float(table.get("finger_speed", 0.42))
+        for i in self.finger_joints:
+            pb.changeDynamics(self.robot_id, i, lateralFriction=self.pad_friction, physicsClientId=c)
+        for i in range(-1, pb.getNumJoints(self.robot_id, physicsClientId=c)):
+            pb.changeDynamics(self.robot_id, i, linearDamping=0, angularDamping=0, jointDamping=0,
+                              physicsClientId=c)
+
+    def _load_box(self) -> None:
+        pb, c, box = self.pb, self.client, self.box
+        half = box.half_extents.tolist()
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.65, 0.35, 1), physicsClientId=c)
+        self.box_id = pb.createMultiBody(box.mass, col, vis, basePosition=(0, 0, -10), physicsClientId=c)
+        pb.changeDynamics(self.box_id, -1, lateralFriction=box.friction, restitution=box.restitution,
+                          linearDamping=0, angularDamping=0, rollingFriction=0, spinningFriction=0,
+                          physicsClientId=c)
+
+    # --- state -------------------------------------------------------------------------------------
+    def reset_arm(self, q, finger_gap: float = 0.0) -> None:
+        """Teleport the arm to ``q`` (7,) [rad] at rest and the fingers to ``finger_gap`` [m]."""
+        q = self.robot.check_configuration(q)
+        for i, value in zip(self.arm_joints, q):
+            self.pb.resetJointState(self.robot_id, i, float(value), 0.0, physicsClientId=self.client)
+        for i in self.finger_joints:
+            self.pb.resetJointState(self.robot_id, i, 0.5 * finger_gap, 0.0, physicsClientId=self.client)
+
+    def place_box(self, pose: BoxPose) -> None:
+        """The box at rest on the table at ``pose``."""
+        from flipopt.physics import BoxState
+
+        T = pose.transform(self.box, self.table_height)
+        self.set_box_state(BoxState(T[:3, 3], T[:3, :3]))
+
+    def set_box_state(self, state) -> None:
+        """Teleport the box to a :class:`flipopt.physics.BoxState` (pose and velocities, world frame)."""
+        from scipy.spatial.transform import Rotation
+
+        pb, c = self.pb, self.client
+        quat = Rotation.from_matrix(state.R_world_box).as_quat()
+        pb.resetBasePositionAndOrientation(self.box_id, state.position.tolist(), quat.tolist(), physicsClientId=c)
+        pb.resetBaseVelocity(self.box_id, state.velocity.tolist(), state.omega_world.tolist(), physicsClientId=c)
+
+    def box_state(self):
+        """The box's :class:`flipopt.physics.BoxState` now (world frame)."""
+        from flipopt.physics import BoxState
+
+        pb, c = self.pb, self.client
+        pos, quat = pb.getBasePositionAndOrientation(self.box_id, physicsClientId=c)
+        v, w = pb.getBaseVelocity(self.box_id, physicsClientId=c)
+        R = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return BoxState(np.array(pos), _orthonormal(R), np.array(v), np.array(w))
+
+    def arm_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) of the arm now [rad, rad/s]."""
+        states = self.pb.getJointStates(self.robot_id, self.arm_joints, physicsClientId=self.client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def finger_gap(self) -> float:
+        """The gap between the pads now [m]."""
+        states = self.pb.getJointStates(self.robot_id, self.finger_joints, physicsClientId=self.client)
+        return float(states[0][0] + states[1][0])
+
+    def box_touches(self, other: str) -> bool:
+        """Whether the box touches ``"table"`` or ``"robot"`` now."""
+        body = {"table": self.table_id, "robot": self.robot_id}[other]
+        return bool(self.pb.getContactPoints(self.box_id, body, physicsClientId=self.client))
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps."""
+        for _ in range(n):
+            self.pb.stepSimulation(physicsClientId=self.client)
+
+    # --- cameras -----------------------------------------------------------------------------------
+    def render(self, camera: CameraConfig | None = None) -> CameraImage:
+        """Render ``camera`` (default: the overhead one) with the tiny renderer (no display needed)."""
+        pb, cam = self.pb, camera or self.config.overhead
+        view = pb.computeViewMatrix(cam.position, cam.target, cam.up, physicsClientId=self.client)
+        proj = pb.computeProjectionMatrixFOV(cam.fov_deg, cam.width / cam.height, cam.near, cam.far,
+                                             physicsClientId=self.client)
+        _, _, rgba, depth, _ = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=pb.ER_TINY_RENDERER,
+                                                 physicsClientId=self.client)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)[:, :, :3]
+        depth = np.asarray(depth, dtype=float).reshape(cam.height, cam.width)
+        # PyBullet's matrices are column-major lists
+        return CameraImage(rgb, depth, np.array(view).reshape(4, 4).T, np.array(proj).reshape(4, 4).T, cam)
+
+    # --- life cycle --------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect from PyBullet."""
+        if self.client is not None:
+            self.pb.disconnect(physicsClientId=self.client)
+            self.client = None
+
+    def __enter__(self) -> "Scene":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _orthonormal(R: np.ndarray) -> np.ndarray:
+    """Nearest rotation to R (PyBullet's quaternion-to-matrix rounds to ~1e-8)."""
+    u, _, vt = np.linalg.svd(R)
+    return u @ vt
