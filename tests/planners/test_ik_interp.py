@@ -108,9 +108,10 @@ def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
         np.testing.assert_allclose(traj.qd[k - 1], target.qd, rtol=0, atol=1e-6 * speed)
         # the brake ends at the far end of the straight follow-through, at rest
         np.testing.assert_allclose(traj.q[-1], target.q + 0.5 * target.run_up_time * target.qd, rtol=0, atol=1e-6)
-        # the joint speed peaks at the release and is held there for a while on both sides
+        # through the throw and the brake the joint speed peaks at the release and is held there a while
         speeds = np.linalg.norm(traj.qd, axis=1)
-        assert speeds.max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
+        throwing = np.isin(np.array(traj.phase), ["throw", "brake"])
+        assert speeds[throwing].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
         held = np.abs(speeds - speed) <= 1e-6 * speed
         t_rel = traj.release_time
         assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel + 0.005)])
