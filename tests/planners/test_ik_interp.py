@@ -108,10 +108,16 @@ def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
         np.testing.assert_allclose(traj.qd[k - 1], target.qd, rtol=0, atol=1e-6 * speed)
         # the brake ends at the far end of the straight follow-through, at rest
         np.testing.assert_allclose(traj.q[-1], target.q + 0.5 * target.run_up_time * target.qd, rtol=0, atol=1e-6)
-        # through the throw and the brake the joint speed peaks at the release and is held there a while
+        # on the straight run-up and follow-through the joint speed peaks at the release and is held a while
         speeds = np.linalg.norm(traj.qd, axis=1)
-        throwing = np.isin(np.array(traj.phase), ["throw", "brake"])
-        assert speeds[throwing].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
+        rel = traj.q - target.q
+        off_line = np.linalg.norm(rel - np.outer(rel @ (target.qd / speed), target.qd / speed), axis=1)
+        on_line = off_line < 1e-9
+        start = k
+        while start > 0 and on_line[start - 1]:
+            start -= 1
+        assert traj.t[k] - traj.t[start] > 0.05  # a run-up, not just the release sample
+        assert speeds[start:].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
         held = np.abs(speeds - speed) <= 1e-6 * speed
         t_rel = traj.release_time
         assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel + 0.005)])
