@@ -46,8 +46,11 @@ class BenchRow:
     final_tilt_deg: str = ""
 
 
-def run_planner_on(planner, problems: ProblemSet, pose_id: str, pose) -> BenchRow:
-    """Plan one pose; a FlipoptError becomes an unsolved row with its type and message."""
+def run_planner_on(planner, problems: ProblemSet, pose_id: str, pose, scene=None, perceive: bool = True) -> BenchRow:
+    """Plan one pose (and, given a scene, perceive, simulate and judge it); a FlipoptError becomes an
+    unsolved row with its type and message."""
+    if scene is not None:
+        return _simulated_row(planner, problems, pose_id, pose, scene, perceive)
     from flipopt.planners.base import PlanRequest
 
     base = problems.base
@@ -63,9 +66,27 @@ def run_planner_on(planner, problems: ProblemSet, pose_id: str, pose) -> BenchRo
                     res["max_acceleration_ratio"], plan.spin, plan.predicted_landing.tilt_deg)
 
 
-def run_benchmark(problems: ProblemSet, planner_names: list[str], *,
+def _simulated_row(planner, problems: ProblemSet, pose_id: str, pose, scene, perceive: bool) -> BenchRow:
+    from flipopt.run import run_flip
+
+    base = problems.base
+    started = time.perf_counter()
+    try:
+        run = run_flip(pose, box=base.box, planner=planner.name, flip=base.flip_spec(), perceive=perceive,
+                       noise_sigma=0.001 if perceive else 0.0, seed=hash(pose_id) % 2**31,
+                       table_height=base.table_height, scene=scene)
+    except FlipoptError as exc:
+        return BenchRow(pose_id, planner.name, False, f"{type(exc).__name__}: {exc}", time.perf_counter() - started)
+    plan, res = run.plan, run.plan.diagnostics.residuals
+    return BenchRow(pose_id, planner.name, True, "", run.timings["planning_s"], plan.trajectory.duration,
+                    res["max_velocity_ratio"], res["max_acceleration_ratio"], plan.spin,
+                    plan.predicted_landing.tilt_deg, str(run.success).lower(), f"{run.verdict.final_tilt_deg:.2f}")
+
+
+def run_benchmark(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
                   progress: Callable[[int, int], None] | None = None) -> list[BenchRow]:
-    """Every pose with every planner, serially; ``progress(done, total)`` is called after each plan."""
+    """Every pose with every planner, serially; with ``simulate``, each flip is also perceived (unless
+    ``perceive`` is False), simulated and judged. ``progress(done, total)`` is called after each pose."""
     from flipopt.planners.base import get_planner
     from flipopt.robot.model import RobotModel
 
@@ -73,14 +94,21 @@ def run_benchmark(problems: ProblemSet, planner_names: list[str], *,
     rows: list[BenchRow] = []
     total = len(planner_names) * len(problems.poses)
     done = 0
+    scene = None
+    if simulate:
+        from flipopt.sim.scene import Scene
+
+        scene = Scene(problems.base.box, robot, table_height=problems.base.table_height)
     for name in planner_names:
         planner = get_planner(name)(robot)
         run_planner_on(planner, problems, *problems.poses[0])  # warm-up: builds the programmes once
         for pose_id, pose in problems.poses:
-            rows.append(run_planner_on(planner, problems, pose_id, pose))
+            rows.append(run_planner_on(planner, problems, pose_id, pose, scene, perceive))
             done += 1
             if progress:
                 progress(done, total)
+    if scene is not None:
+        scene.close()
     return rows
 
 
@@ -126,6 +154,16 @@ def summarise(rows: list[BenchRow], problems: ProblemSet) -> str:
             f"| {name} | {len(ok)}/{len(mine)} ({100 * len(ok) / len(mine):.1f} %) | {np.median(t):.4f} | "
             f"{np.percentile(t, 95):.4f} | {stat('duration_s', np.median):.3f} | {stat('max_qd_ratio', max):.4f} | "
             f"{stat('max_qdd_ratio', max):.4f} | {stat('release_spin', np.median):.3f} |")
+    simulated = [r for r in rows if r.sim_success]
+    if simulated:
+        lines += ["", "## Simulated flips (perception in the loop, 1 mm depth noise)", "",
+                  "| planner | upright | rate | 95 % interval (Wilson) |", "|---|---|---|---|"]
+        for name in dict.fromkeys(r.planner for r in rows):
+            mine = [r for r in rows if r.planner == name]
+            ups = sum(r.sim_success == "true" for r in mine)
+            lo, hi = wilson_interval(ups, len(mine))
+            lines.append(f"| {name} | {ups}/{len(mine)} | {100 * ups / len(mine):.1f} % | "
+                         f"{100 * lo:.1f}-{100 * hi:.1f} % |")
     failures = [r for r in rows if not r.solved]
     if failures:
         lines += ["", "## Failures", ""]
@@ -134,3 +172,13 @@ def summarise(rows: list[BenchRow], problems: ProblemSet) -> str:
               "Ratios are to the published limits (velocity) and the stated acceleration limits; planning "
               "aims at 0.9 of both.", ""]
     return "\n".join(lines)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a binomial rate (95 % for z = 1.96)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))

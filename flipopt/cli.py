@@ -69,7 +69,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         elif done == total or done % max(1, total // 10) == 0:
             print(f"{done}/{total} planned", file=sys.stderr, flush=True)
 
-    rows = run_benchmark(problems, names, progress=progress)
+    rows = run_benchmark(problems, names, simulate=args.sim, perceive=not args.no_perception, progress=progress)
     out = Path(args.out)
     write_results(rows, out / "results.csv")
     summary = summarise(rows, problems)
@@ -142,6 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--problems", default=None, required=True, help="problem set TOML, e.g. problems/random200.toml")
     bench.add_argument("--planners", default="opt,ik,ruckig", help="comma-separated planner names")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
+    bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
+    bench.add_argument("--no-perception", action="store_true", help="with --sim: plan for the true pose")
     bench.set_defaults(run=_cmd_bench)
 
     feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits")

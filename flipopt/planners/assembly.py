@@ -42,7 +42,7 @@ def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segmen
 def assemble(segments: list[Segment], grasp: Grasp, *, join_tol: float = 1e-6) -> Trajectory:
     """Chain the segments in time (each starts where the previous ends: positions and velocities must
     agree within ``join_tol``), set the gripper command by phase, and mark the release at the start of
-    the ``brake`` segment.
+    the first ``brake`` segment.
 
     Raises:
         PlanningError: segments do not join, or there is no ``brake`` segment.
@@ -61,7 +61,7 @@ def assemble(segments: list[Segment], grasp: Grasp, *, join_tol: float = 1e-6) -
                     f"segment {seg.phase!r} starts {gap_q:.2e} rad / {gap_qd:.2e} rad/s away from where "
                     f"{prev.phase!r} ends", binding="trajectory continuity")
             first = 1  # the shared sample belongs to the earlier segment
-        if seg.phase == "brake":
+        if seg.phase == "brake" and release_time is None:
             release_time = offset
         ts.append(seg.t[first:] - seg.t[0] + offset)
         qs.append(seg.q[first:])

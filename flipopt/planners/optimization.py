@@ -36,8 +36,18 @@ from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.launch import LaunchGeometry, add_launch_constraints
 
-INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "brake": 8}
-"""Constant-acceleration intervals per phase (the grasp dwell is a fixed hold)."""
+INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1, "hold_out": 1, "brake": 8}
+"""Constant-acceleration intervals per phase of the programme (the grasp dwell is a fixed hold).
+``hold_in`` and ``hold_out`` are the paper's follow-through: the joints keep the release velocity
+(zero acceleration) for RELEASE_HOLD_S before and after the release, so the hand moves with the box
+while the fingers open; they are labelled ``throw`` and ``brake`` in the trajectory."""
+
+RELEASE_HOLD_S = 0.015
+"""How long the joints keep the release velocity on each side of the release [s]. Measured in the
+harness: releases in the middle of a full-acceleration interval dragged the box off its spin as the
+fingers opened; the fingers clear the box 5-8 ms after the release (docs/simulation.md)."""
+
+TRAJECTORY_PHASE = {"hold_in": "throw", "hold_out": "brake"}
 
 DURATION_BOUNDS_S = (0.08, 8.0)
 POSITION_MARGIN_RAD = 0.005
@@ -50,7 +60,7 @@ PALM_CHECK_S = 0.15
 """After the release, the flying box is kept clear of the palm plane for this long [s]."""
 SAMPLE_DT_S = 0.01
 
-COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 0.3, "spin": 0.02}
+COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 3.0, "spin": 0.15}
 """Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2]."""
 
 
@@ -120,7 +130,11 @@ class FlipProgramme:
         for i, name in enumerate(order):
             ph = phases[name]
             h = ph.T / ph.K
-            opti.subject_to(opti.bounded(*DURATION_BOUNDS_S, ph.T))
+            if name in TRAJECTORY_PHASE:
+                opti.subject_to(ph.T == RELEASE_HOLD_S)
+                opti.subject_to(ph.A == 0)
+            else:
+                opti.subject_to(opti.bounded(*DURATION_BOUNDS_S, ph.T))
             for k in range(ph.K):
                 opti.subject_to(ph.Q[:, k + 1] == ph.Q[:, k] + h * ph.V[:, k] + 0.5 * h**2 * ph.A[:, k])
                 opti.subject_to(ph.V[:, k + 1] == ph.V[:, k] + h * ph.A[:, k])
@@ -135,7 +149,8 @@ class FlipProgramme:
                 prev = phases[order[i - 1]]
                 opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
                 opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
-        a, d, l, t, b = (phases[n] for n in order)
+        a, d, l, b = (phases[n] for n in ("approach", "descend", "lift", "brake"))
+        t, hold_out = phases["hold_in"], phases["hold_out"]
         opti.subject_to(a.Q[:, 0] == self.p_start)
         opti.subject_to(a.V[:, 0] == 0)
         # rest above the box, descend on the vertical line, rest at the pick, lift back on it
@@ -153,7 +168,7 @@ class FlipProgramme:
                                         T_link7_box=self.p_T_link7_box)
         self.launch = launch
         opti.subject_to(b.V[:, b.K] == 0)
-        self._palm_clearance(opti, kin, b, launch, palm_behind_tcp)
+        self._palm_clearance(opti, kin, [(hold_out, 0.0), (b, RELEASE_HOLD_S)], launch, palm_behind_tcp)
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
         duration = sum(ph.T for ph in phases.values())
@@ -164,18 +179,18 @@ class FlipProgramme:
                      "mu_strategy": "adaptive"})
         self.duration = duration
 
-    def _palm_clearance(self, opti, kin, brake: _PhaseVariables, launch, palm_behind_tcp: float) -> None:
-        """After release the box (ballistic centre, steady spin) stays in front of the palm plane."""
+    def _palm_clearance(self, opti, kin, after_release, launch, palm_behind_tcp: float) -> None:
+        """After release the box (ballistic centre, steady spin) stays in front of the palm plane, at
+        the knots of each (phase, its start time after the release [s]) in ``after_release``."""
         import casadi as ca
 
         half = ca.DM(self.box.half_extents)
         n, s = launch.spin_axis, launch.spin
         K = ca.skew(n)
-        h = brake.T / brake.K
         g = ca.DM([0.0, 0.0, -9.81])
         tcp = self.robot.description.tcp_frame
-        for k in range(1, brake.K + 1):
-            tk = k * h
+        knots = [(ph, k, t0 + k * ph.T / ph.K) for ph, t0 in after_release for k in range(1, ph.K + 1)]
+        for brake, k, tk in knots:
             Rk = (ca.DM.eye(3) + ca.sin(s * tk) * K + (1 - ca.cos(s * tk)) * (K @ K)) @ launch.R_world_box
             centre = launch.centre + launch.centre_velocity * tk + 0.5 * g * tk**2
             p, R = kin.frame_pose(brake.Q[:, k], tcp)
@@ -228,7 +243,7 @@ class FlipProgramme:
             Q = np.asarray(sol.value(ph.Q)).T
             V = np.asarray(sol.value(ph.V)).T
             A = np.asarray(sol.value(ph.A)).T.reshape(ph.K, 7)
-            out.append(_sample_phase(name, T, Q, V, A))
+            out.append(_sample_phase(TRAJECTORY_PHASE.get(name, name), T, Q, V, A))
             if name == "descend":
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
@@ -286,8 +301,10 @@ def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.nda
         "approach": (float(trajectory.t[0]), last["approach"]),
         "descend": (last["approach"], last["descend"]),
         "lift": (last["grasp"], last["lift"]),
-        "throw": (last["lift"], release),
-        "brake": (release, last["brake"]),
+        "throw": (last["lift"], release - RELEASE_HOLD_S),
+        "hold_in": (release - RELEASE_HOLD_S, release),
+        "hold_out": (release, release + RELEASE_HOLD_S),
+        "brake": (release + RELEASE_HOLD_S, last["brake"]),
     }
     guess = {}
     for name, K in intervals.items():

@@ -19,6 +19,10 @@ from flipopt.errors import FlipoptError
 from flipopt.trajectory import Trajectory
 
 
+VELOCITY_TOLERANCE = 1e-3
+"""A joint faster than (1 + this) times its published velocity limit fails the run."""
+
+
 class TrackingError(FlipoptError):
     """The simulated arm could not follow the trajectory within the stated bound (the figure says how far)."""
 
@@ -34,6 +38,11 @@ class ExecutionConfig:
             run fails rather than scoring a flip the real arm could not do.
         position_gain, velocity_gain: PyBullet's position-control gains.
         record_dt_s: how often the box's state is recorded after the release [s].
+        release_grip_force_n: grip force the fingers relax to just before the release [N]: the full
+            80 N through the throw (a 10 N grip let the box slip 14 % of its spin in the run-up), then
+            30 N at the release (opening from 80 N pushed released boxes off their spin by up to 66 %);
+            measured in docs/simulation.md.
+        release_ramp_s: how long before the release the grip relaxes from the full force [s].
     """
 
     settle_s: float = 4.0
@@ -41,6 +50,8 @@ class ExecutionConfig:
     position_gain: float = 0.3
     velocity_gain: float = 1.0
     record_dt_s: float = 0.002
+    release_grip_force_n: float = 30.0
+    release_ramp_s: float = 0.005
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +83,16 @@ class Execution:
     separation_time: float
     release_state: object
     track: BoxTrack
+
+
+def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> float:
+    """The finger force [N] at time t: the full grip force, relaxed linearly to
+    ``config.release_grip_force_n`` over the ``release_ramp_s`` before the release; full force again
+    (to open fast) from the release on."""
+    if t >= release or t <= release - config.release_ramp_s:
+        return scene.finger_force
+    s = (release - t) / config.release_ramp_s
+    return config.release_grip_force_n + s * (scene.finger_force - config.release_grip_force_n)
 
 
 def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = ExecutionConfig(),
@@ -107,13 +128,19 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
                                      maxVelocity=float(lim.velocity[j]), positionGain=config.position_gain,
                                      velocityGain=config.velocity_gain, physicsClientId=c)
         pb.setJointMotorControl2(robot_id, scene.finger_joints[0], pb.POSITION_CONTROL,
-                                 targetPosition=0.5 * float(sample.gripper), force=scene.finger_force,
+                                 targetPosition=0.5 * float(sample.gripper), force=_grip_force(scene, config, t, release),
                                  maxVelocity=scene.finger_speed, physicsClientId=c)
         scene.step()
         t_next = (k + 1) * dt
         if on_step is not None:
             on_step(t_next, scene)
-        q, _ = scene.arm_state()
+        q, qd = scene.arm_state()
+        over = np.abs(qd) / lim.velocity
+        if over.max() > 1.0 + VELOCITY_TOLERANCE:
+            j = int(np.argmax(over))
+            raise TrackingError(
+                f"joint {j + 1} reached {over[j]:.3f} of its published velocity limit at t = {t_next:.3f} s: "
+                "PyBullet's motor overshot the command, and a real arm would not; the run is not scored")
         planned = trajectory.at_time(min(t_next, t_end_motion)).q
         times.append(t_next)
         q_act.append(q)

@@ -1,0 +1,143 @@
+"""Does the harness tell the truth? Free flight against the physics model, landings inside and
+outside the window, the motors' limits, the judge, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flipopt.box import Box, BoxPose
+from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight, solve_release
+from flipopt.sim.executor import ExecutionConfig, TrackingError, execute
+from flipopt.sim.judge import judge, tilt_deg
+from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
+from flipopt.trajectory import Trajectory
+
+BOX = Box()
+
+
+@pytest.fixture(scope="module")
+def scene(robot):
+    with Scene(BOX, robot) as s:
+        s.reset_arm(PERCEPTION_Q)
+        yield s
+
+
+def settle(scene, seconds=3.5):
+    scene.step(int(seconds / scene.config.time_step_s))
+    return scene.box_state()
+
+
+def ideal_release(aim, height=0.26, vz=0.46):
+    """A release of the lying box (long axis horizontal) that lands at ``aim`` of the window top."""
+    return solve_release(BOX, FlipSpec("quarter", aim=aim), height, np.eye(3), vertical_velocity=vz,
+                         release_xy=(0.6, 0.3)).release_state
+
+
+def test_a_box_dropped_without_spin_stays_flat(scene):
+    scene.set_box_state(BoxState([0.6, 0.3, 0.2], np.eye(3)))
+    final = settle(scene, 1.0)
+    assert tilt_deg(BOX, final.R_world_box) == pytest.approx(90.0, abs=0.1)
+    assert final.position[2] == pytest.approx(0.04, abs=1e-3)
+
+
+def test_free_flight_matches_the_physics_model(scene):
+    """Before first contact PyBullet's box follows the model's Euler-equation flight."""
+    state = ideal_release(0.9)
+    scene.set_box_state(state)
+    flight = simulate_flight(BOX, state)
+    steps = int(0.8 * flight.contact_time / scene.config.time_step_s)
+    scene.step(steps)
+    sim = scene.box_state()
+    model = flight.state_at(steps * scene.config.time_step_s)
+    assert np.allclose(sim.position, model.position, atol=2e-3)
+    assert np.allclose(sim.omega_world, model.omega_world, atol=1e-3)
+
+
+@pytest.mark.parametrize("height, vz", [(0.26, 0.46), (0.30, 0.9), (0.40, 1.2)])
+@pytest.mark.parametrize("aim", [0.8, 0.9, 1.0])
+def test_ideal_releases_inside_the_measured_range_land_upright(scene, height, vz, aim):
+    state = ideal_release(aim, height, vz)
+    flight = simulate_flight(BOX, state)
+    scene.set_box_state(state)
+    scene.step(int(flight.contact_time / scene.config.time_step_s) - 5)
+    # first contact tilt: the model's prediction and the simulator agree within half a degree
+    while not scene.box_touches("table"):
+        scene.step()
+    sim_tilt = tilt_deg(BOX, scene.box_state().R_world_box)
+    assert sim_tilt == pytest.approx(math.degrees(evaluate_landing(BOX, flight.contact_state).tilt), abs=0.5)
+    assert tilt_deg(BOX, settle(scene).R_world_box) < 10.0
+
+
+@pytest.mark.parametrize("aim", [0.3, 0.5])
+def test_releases_far_below_the_window_top_over_rotate_and_fall(scene, aim):
+    scene.set_box_state(ideal_release(aim))
+    assert tilt_deg(BOX, settle(scene).R_world_box) > 45.0
+
+
+def test_a_release_that_lands_above_the_window_tips_back(scene):
+    """Landing tilted well beyond atan(W/H): the box falls back onto its side."""
+    state = ideal_release(1.0)
+    slower = BoxState(state.position, state.R_world_box, state.velocity, 0.75 * state.omega_world)
+    scene.set_box_state(slower)
+    assert tilt_deg(BOX, settle(scene).R_world_box) > 45.0
+
+
+def _step_trajectory(jump_rad: float, duration: float) -> Trajectory:
+    t = np.array([0.0, duration, duration + 0.5])
+    q = np.zeros((3, 7))
+    q[1:] = jump_rad
+    return Trajectory(t=t, q=q, qd=np.zeros((3, 7)), qdd=np.zeros((3, 7)), gripper=np.full(3, 0.08),
+                      phase=("approach", "approach", "brake"), release_time=float(t[-1]))
+
+
+def test_motors_are_held_to_the_published_velocity_limits(robot):
+    """Commands far ahead are followed at most at the published speed (maxVelocity on every command);
+    where PyBullet's motor overshoots (up to 4 % on joint 2 under gravity), the run is refused."""
+    with Scene(BOX, robot) as s:
+        peak = np.zeros(7)
+
+        def watch(_, sc):
+            peak[:] = np.maximum(peak, np.abs(sc.arm_state()[1]))
+
+        execute(s, _step_trajectory(0.3, 0.4), BoxPose(0.6, 0.3, 0.0),
+                ExecutionConfig(settle_s=0.2, tracking_bound_rad=10.0), on_step=watch)
+        assert np.all(peak <= robot.limits.velocity * (1 + 1e-3))
+        assert np.any(peak > 0.5 * robot.limits.velocity)
+        with pytest.raises(TrackingError, match="of its published velocity limit"):
+            execute(s, _step_trajectory(1.0, 0.5), BoxPose(0.6, 0.3, 0.0),
+                    ExecutionConfig(settle_s=0.2, tracking_bound_rad=10.0))
+
+
+def test_a_trajectory_the_arm_cannot_follow_fails_with_the_figure(robot):
+    t = np.array([0.0, 0.1])
+    q = np.zeros((2, 7))
+    q[1, 0] = 1.0  # 10 rad/s asked of joint 1
+    traj = Trajectory(t=t, q=q, qd=np.zeros((2, 7)), qdd=np.zeros((2, 7)), gripper=np.full(2, 0.08),
+                      phase=("approach", "brake"), release_time=0.1)
+    with Scene(BOX, robot) as s, pytest.raises(TrackingError, match=r"lags the trajectory by 0\.\d+ rad"):
+        execute(s, traj, BoxPose(0.6, 0.3, 0.0))
+
+
+def test_a_planned_flip_lands_upright_deterministically(robot):
+    from flipopt.planning import plan_flip
+
+    plan = plan_flip((0.55, 0.1, 0.3), planner="ruckig")
+    verdicts = []
+    for _ in range(2):
+        with Scene(BOX, robot) as s:
+            ex = execute(s, plan.trajectory, plan.request.box_pose)
+            verdicts.append(judge(BOX, ex, math.degrees(plan.landing.window_top)))
+            # the box left the fingers within 10 ms of the planned instant with the planned spin
+            assert 0 < ex.separation_time - plan.release_time < 0.010
+            assert np.linalg.norm(ex.release_state.omega_world) == pytest.approx(plan.spin, rel=0.02)
+            assert ex.max_tracking_error_rad < 1e-3
+    assert verdicts[0] == verdicts[1]
+    v = verdicts[0]
+    assert v.upright and v.at_rest and not v.bounced
+    assert v.first_contact_tilt_deg == pytest.approx(plan.predicted_landing.tilt_deg, abs=1.5)
+
+
+def test_sim_config_is_validated():
+    with pytest.raises(Exception, match="time_step_s"):
+        SimConfig(time_step_s=0.1)
