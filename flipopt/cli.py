@@ -36,16 +36,41 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_flip(args: argparse.Namespace) -> int:
-    from flipopt.planning import plan_flip
-
     turn = args.flip
     try:
         turn = float(turn)
     except ValueError:
         pass
+    if args.sim:
+        from flipopt.run import run_flip
+
+        run = run_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn, noise_sigma=args.noise,
+                       seed=args.seed, out_dir=args.out)
+        print(f"{run.plan.summary()}\n{run.summary()}; wrote {run.files[0]} and {run.files[1]}")
+        return 0 if run.success else 1
+    from flipopt.planning import plan_flip
+
     plan = plan_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn)
     csv_path, json_path = plan.to_csv(args.out)
     print(f"{plan.summary()}; wrote {csv_path} and {json_path}")
+    return 0
+
+
+def _cmd_perceive(args: argparse.Namespace) -> int:
+    import json
+
+    from flipopt.box import Box, BoxPose
+    from flipopt.perception.pipeline import perceive
+
+    result = perceive(Box(), BoxPose(args.x, args.y, args.yaw), estimator=args.estimator, noise=args.noise,
+                      seed=args.seed)
+    e = result.estimate
+    print(json.dumps({
+        "estimate": {"x": e.x, "y": e.y, "yaw": e.yaw, "top_height": e.top_height, "length": e.length,
+                     "width": e.width, "n_points": e.n_points, "estimator": e.estimator},
+        "truth": {"x": result.truth.x, "y": result.truth.y, "yaw": result.truth.yaw},
+        "error": result.error,
+    }))
     return 0
 
 
@@ -136,7 +161,20 @@ def build_parser() -> argparse.ArgumentParser:
     flip.add_argument("--flip", default="quarter",
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
     flip.add_argument("--out", default="out", help="output directory (default: out)")
+    flip.add_argument("--sim", action="store_true",
+                      help="perceive, plan, simulate and judge in the PyBullet cell; flip.json gets sim and timings")
+    flip.add_argument("--noise", type=float, default=0.0, help="with --sim: depth noise sigma [m]")
+    flip.add_argument("--seed", type=int, default=0, help="with --sim: seed of the depth noise")
     flip.set_defaults(run=_cmd_flip)
+
+    per = sub.add_parser("perceive", help="place the default box, render the overhead camera, estimate its pose")
+    per.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
+    per.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
+    per.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+    per.add_argument("--estimator", default="min-area-rect", help="min-area-rect (default) or corners (the paper's)")
+    per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m]")
+    per.add_argument("--seed", type=int, default=0, help="seed of the depth noise")
+    per.set_defaults(run=_cmd_perceive)
 
     bench = sub.add_parser("bench", help="plan every pose of a problem set with every planner; results.csv + summary.md")
     bench.add_argument("--problems", default=None, required=True, help="problem set TOML, e.g. problems/random200.toml")

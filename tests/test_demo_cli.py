@@ -25,6 +25,14 @@ def test_demo_plans_checks_and_exports_the_default_scenario(tmp_path, robot):
     # which buys flight time with an upward launch.
     assert report.paper_spin > plan.spin
     assert report.sensitivity.per_spin < 0  # more spin, less tilt: towards upright
+    # the simulated flip: verdict and timings recorded, pictures written
+    assert record.sim is not None and "upright" in record.sim and record.timings["total_s"] > 0
+    names = {p.name for p in report.files}
+    assert {"flip.csv", "flip.json", "flip.gif", "joint_velocities.png"} <= names
+    from PIL import Image
+
+    with Image.open(tmp_path / "flip.gif") as gif:
+        assert gif.n_frames > 20
 
 
 def test_demo_command_prints_and_writes(tmp_path, capsys):
