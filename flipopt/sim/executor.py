@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flipopt.errors import FlipoptError
+from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
 
 
@@ -43,6 +44,8 @@ class ExecutionConfig:
             30 N at the release (opening from 80 N pushed released boxes off their spin by up to 66 %);
             measured in docs/simulation.md.
         release_ramp_s: how long before the release the grip relaxes from the full force [s].
+        rest_stop_s: once the motion is over and the box has been at rest (the judge's thresholds)
+            this long without a break, the run stops early: nothing at rest starts moving by itself.
     """
 
     settle_s: float = 4.0
@@ -52,6 +55,7 @@ class ExecutionConfig:
     record_dt_s: float = 0.002
     release_grip_force_n: float = 30.0
     release_ramp_s: float = 0.005
+    rest_stop_s: float = 0.3
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +122,7 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
     track_t, track_states, on_table, on_robot = [], [], [], []
     separation, release_state = math.nan, None
     worst = 0.0
+    rest_since = None
     for k in range(n_steps):
         t = k * dt
         sample = trajectory.at_time(min(t, t_end_motion))
@@ -156,9 +161,15 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
         if release_state is None and not touching:
             separation, release_state = t_next, scene.box_state()
         if k % record_every == 0:
+            state = scene.box_state()
             track_t.append(t_next)
-            track_states.append(scene.box_state())
+            track_states.append(state)
             on_table.append(scene.box_touches("table"))
             on_robot.append(touching)
+            resting = (np.linalg.norm(state.velocity) < REST_SPEED_M_S and np.linalg.norm(state.omega_world) < REST_SPIN_RAD_S
+                       and not touching and t_next > t_end_motion)
+            rest_since = (rest_since if rest_since is not None else t_next) if resting else None
+            if rest_since is not None and t_next - rest_since >= config.rest_stop_s:
+                break
     track = BoxTrack(np.array(track_t), tuple(track_states), np.array(on_table), np.array(on_robot))
     return Execution(np.array(times), np.array(q_act), np.array(q_plan), worst, separation, release_state, track)
