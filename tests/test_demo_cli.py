@@ -20,7 +20,7 @@ def test_demo_plans_checks_and_exports_the_default_scenario(tmp_path, robot):
     violations = plan.trajectory.limits_report(robot.limits).violations()
     assert [v for v in violations if v.quantity != "jerk"] == []  # jerk is bounded by ruckig only
     traj, record = read_flip(tmp_path / "flip.csv")
-    assert np.array_equal(traj.q, plan.trajectory.q) and record.planner == "opt"
+    assert np.array_equal(traj.q, plan.trajectory.q) and record.planner == "ik"  # auto's first choice
     # The paper's closed form (released at rest, no upward launch) asks for more spin than the plan,
     # which buys flight time with an upward launch.
     assert report.paper_spin > plan.spin

@@ -1,4 +1,5 @@
-"""``auto``, the default: ``opt`` first, then ``ik``, then ``ruckig``.
+"""``auto``, the default: ``ik`` first, then ``ruckig``, then ``opt``: the order of their measured
+simulated success (docs/simulation.md).
 
 The first planner whose plan passes the contract wins; the plan's diagnostics record which one and
 why each earlier one failed. A flip infeasible within the limits is refused at once (the others
@@ -13,9 +14,11 @@ from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
 from flipopt.grasp import Grasp
 from flipopt.planners.base import FlipPlan, Planner, PlanRequest, TrajectoryResult, get_planner, register_planner
 
-FALLBACK_ORDER = ("opt", "ik", "ruckig")
-"""The order ``auto`` tries: the optimiser (shortest, chooses its own release), the paper's method
-(IK + TOPP-RA), then the jerk-limited sequence (Ruckig)."""
+FALLBACK_ORDER = ("ik", "ruckig", "opt")
+"""The order ``auto`` tries, by simulated success with perception in the loop on 100 seeded random
+poses (``flipopt bench --problems problems/random100.toml --sim``): ``ik`` 92 %, ``ruckig`` 87 %,
+``opt`` 60 %. All three plan every pose within the limits; ``opt``'s releases are as accurate but land
+in the chaotic part of the standing range more often (docs/simulation.md)."""
 
 
 @register_planner

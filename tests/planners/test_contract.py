@@ -108,7 +108,7 @@ def test_the_launch_state_is_reached_and_lands_in_the_window(plans, robot):
 def test_auto_records_which_planner_produced_the_plan(plans):
     name, flips = plans
     if name == "auto":
-        assert all(p.diagnostics.notes[0].startswith("auto: opt produced") for p in flips)
+        assert all(p.diagnostics.notes[0].startswith("auto: ik produced") for p in flips)
 
 
 # --- error paths ---------------------------------------------------------------------------------
