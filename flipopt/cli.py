@@ -140,6 +140,12 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
+    parser.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
+    parser.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flipopt`` command."""
     parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0])
@@ -154,9 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_cmd_demo)
 
     flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")
-    flip.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
-    flip.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
-    flip.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+    _add_box_pose_arguments(flip)
     flip.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
     flip.add_argument("--flip", default="quarter",
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
@@ -168,9 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     flip.set_defaults(run=_cmd_flip)
 
     per = sub.add_parser("perceive", help="place the default box, render the overhead camera, estimate its pose")
-    per.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
-    per.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
-    per.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+    _add_box_pose_arguments(per)
     per.add_argument("--estimator", default="min-area-rect", help="min-area-rect (default) or corners (the paper's)")
     per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m]")
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise")
