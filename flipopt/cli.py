@@ -56,6 +56,26 @@ def _cmd_flip(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_play(args: argparse.Namespace) -> int:
+    import math
+
+    from flipopt.io.flipfile import read_flip
+    from flipopt.sim.executor import execute
+    from flipopt.sim.judge import judge
+    from flipopt.sim.scene import Scene
+
+    trajectory, record = read_flip(args.flip)
+    with Scene(record.box, table_height=record.table_height) as scene:
+        execution = execute(scene, trajectory, record.box_pose)
+    verdict = judge(record.box, execution, record.predicted_landing.window_deg[1])
+    spin = math.nan if execution.release_state is None else float(
+        sum(w * w for w in execution.release_state.omega_world) ** 0.5)
+    print(f"{'UPRIGHT' if verdict.upright else 'FAILED'}: {verdict.reason}; first contact "
+          f"{verdict.first_contact_tilt_deg:.1f} deg (planned {record.predicted_landing.tilt_deg:.1f}); spin at "
+          f"separation {spin:.3f} rad/s; tracking error {execution.max_tracking_error_rad:.2e} rad")
+    return 0 if verdict.upright else 1
+
+
 def _cmd_perceive(args: argparse.Namespace) -> int:
     import json
 
@@ -170,6 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     flip.add_argument("--noise", type=float, default=0.0, help="with --sim: depth noise sigma [m]")
     flip.add_argument("--seed", type=int, default=0, help="with --sim: seed of the depth noise")
     flip.set_defaults(run=_cmd_flip)
+
+    play = sub.add_parser("play", help="play a flip.csv (+ flip.json beside it) in the simulated cell and judge it")
+    play.add_argument("flip", help="flip.csv, flip.json or the directory holding both")
+    play.set_defaults(run=_cmd_play)
 
     per = sub.add_parser("perceive", help="place the default box, render the overhead camera, estimate its pose")
     _add_box_pose_arguments(per)

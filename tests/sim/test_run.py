@@ -39,3 +39,11 @@ def test_perceive_command_prints_one_json_line(capsys, estimator):
     doc = json.loads(lines[0])
     assert set(doc) == {"estimate", "truth", "error"} and doc["estimate"]["estimator"] == estimator
     assert doc["error"]["position_m"] < 0.01
+
+
+def test_play_command_replays_an_exported_flip(tmp_path, capsys):
+    assert main(["flip", "--x", "0.55", "--y", "0.1", "--yaw", "0.3", "--planner", "ik", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    assert main(["play", str(tmp_path / "flip.csv")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("UPRIGHT") and "tracking error" in out
