@@ -240,7 +240,7 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
             positions, the pick pose missed, or the predicted landing outside the window.
     """
     from flipopt.io.flipfile import PredictedLanding, ReleaseState
-    from flipopt.physics import BoxState, evaluate_landing, simulate_flight
+    from flipopt.physics import evaluate_landing, simulate_flight
 
     traj = result.trajectory
     if traj.release_time is None:

@@ -11,7 +11,7 @@ the moment it leaves the fingers, and the box's flight and landing for the judge
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

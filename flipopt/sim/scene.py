@@ -12,9 +12,8 @@ robot's limits on every motor command (:mod:`flipopt.sim.executor`).
 
 from __future__ import annotations
 
-import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -16,7 +16,7 @@ def kin(robot):
 
 @pytest.mark.parametrize("frame", FRAMES)
 def test_pose_jacobian_and_twist_match_pinocchio(robot, kin, rng, frame):
-    q_sym, qd_sym = ca.SX.sym("q", 7), ca.SX.sym("qd", 7)
+    q_sym = ca.SX.sym("q", 7)
     p, R = kin.frame_pose(q_sym, frame)
     J = kin.frame_jacobian(q_sym, frame)
     f = ca.Function("f", [q_sym], [p, R, J])
