@@ -94,33 +94,91 @@ def _cmd_perceive(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress_printer(label: str):
+    """``progress(done, total)`` for stderr: a bar with the time left on a terminal, else a line
+    every tenth of the work."""
+    import time
+
+    started = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        elapsed = time.perf_counter() - started
+        left = elapsed / done * (total - done)
+        if sys.stderr.isatty():
+            bar = "#" * (30 * done // total)
+            print(f"\r[{bar:<30}] {done}/{total} {label}, {elapsed:.0f} s, ~{left:.0f} s left",
+                  end="" if done < total else "\n", file=sys.stderr, flush=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            print(f"{done}/{total} {label} ({elapsed:.0f} s, ~{left:.0f} s left)", file=sys.stderr, flush=True)
+
+    return progress
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
+    import time
     from pathlib import Path
 
-    from flipopt.bench import run_benchmark, summarise, write_results
+    from flipopt.bench import make_executor, run_benchmark, summarise, write_results
+    from flipopt.bench.plots import write_plots
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set(args.problems)
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
-    from flipopt.planners.base import get_planner
-
-    for name in names:
-        get_planner(name)  # an unknown name fails before any work, listing the planners
-
-    def progress(done: int, total: int) -> None:
-        if sys.stderr.isatty():
-            bar = "#" * (30 * done // total)
-            print(f"\r[{bar:<30}] {done}/{total}", end="" if done < total else "\n", file=sys.stderr, flush=True)
-        elif done == total or done % max(1, total // 10) == 0:
-            print(f"{done}/{total} planned", file=sys.stderr, flush=True)
-
-    rows = run_benchmark(problems, names, simulate=args.sim, perceive=not args.no_perception, progress=progress)
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    started = time.perf_counter()
+    rows = run_benchmark(problems, names, simulate=args.sim, perceive=not args.no_perception, executor=executor,
+                         progress=_progress_printer("flips" if args.sim else "plans"))
     out = Path(args.out)
     write_results(rows, out / "results.csv")
-    summary = summarise(rows, problems)
+    wall = time.perf_counter() - started
+    command = " ".join(["flipopt bench --problems", str(args.problems), "--planners", ",".join(names)]
+                       + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
+                       + ["--workers", str(args.workers), "--out", str(args.out)])
+    run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
+    summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info)
     (out / "summary.md").write_text(summary)
+    if not args.no_plots:
+        write_plots(rows, problems, out)
     print(summary)
     return 0
+
+
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from flipopt.bench import make_executor
+    from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
+    from flipopt.planners.base import get_planner
+    from flipopt.scenario import load_problem_set
+
+    problems = load_problem_set(args.problems)
+    names = [n.strip() for n in args.planners.split(",") if n.strip()]
+    for name in names:
+        get_planner(name)
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    started = time.perf_counter()
+    rows = run_study(problems, names, args.poses, executor=executor, progress=_progress_printer("flips"))
+    command = (f"flipopt robustness --problems {args.problems} --planners {','.join(names)} --poses {args.poses} "
+               f"--workers {args.workers} --out {args.out}")
+    run_info = f"Run: `{command}` ({executor.name} executor): {time.perf_counter() - started:.0f} s wall time."
+    out = Path(args.out)
+    write_study(rows, out / "robustness.csv")
+    text = summarise_study(rows, problems, args.poses, run_info)
+    (out / "robustness.md").write_text(text)
+    plot_sensitivity(rows, out / "sensitivity.png")
+    print(text)
+    return 0
+
+
+def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, default=1,
+                        help="processes to run flips in (default 1); results are the same as a serial run's")
+    parser.add_argument("--executor", choices=("serial", "process", "dask"), default=None,
+                        help="where tasks run (default: serial for 1 worker, else a local process pool); "
+                             "dask needs the extra flipopt[dask]")
+    parser.add_argument("--scheduler", default=None, help="with --executor dask: a Dask scheduler's address "
+                                                          "(default: a local cluster of --workers processes)")
 
 
 def _cmd_feasibility(args: argparse.Namespace) -> int:
@@ -202,13 +260,26 @@ def build_parser() -> argparse.ArgumentParser:
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise")
     per.set_defaults(run=_cmd_perceive)
 
-    bench = sub.add_parser("bench", help="plan every pose of a problem set with every planner; results.csv + summary.md")
-    bench.add_argument("--problems", default=None, required=True, help="problem set TOML, e.g. problems/random200.toml")
+    bench = sub.add_parser("bench", help="plan (and with --sim fly) every pose of a problem set with every planner; results.csv, "
+                                "summary.md and plots")
+    bench.add_argument("--problems", required=True,
+                       help="problem set: a TOML file or a built-in set's name (e.g. random200, paper_table1)")
     bench.add_argument("--planners", default="opt,ik,ruckig", help="comma-separated planner names")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
     bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
     bench.add_argument("--no-perception", action="store_true", help="with --sim: plan for the true pose")
+    _add_executor_arguments(bench)
+    bench.add_argument("--no-plots", action="store_true", help="skip outcomes_xy.png, outcomes_yaw.png, plan_times.png")
     bench.set_defaults(run=_cmd_bench)
+
+    rob = sub.add_parser("robustness", help="Monte Carlo over what goes wrong on a real cell: success against "
+                                            "perception noise, grasp offset, friction, late release, box mass")
+    rob.add_argument("--problems", default="random100", help="problem set (default: random100)")
+    rob.add_argument("--planners", default="ik,ruckig,opt", help="comma-separated planner names")
+    rob.add_argument("--poses", type=int, default=20, help="the set's first N poses (default 20)")
+    rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
+    _add_executor_arguments(rob)
+    rob.set_defaults(run=_cmd_robustness)
 
     feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits")
     feas.add_argument("--margins", type=float, nargs="+", default=[0.9, 1.0],

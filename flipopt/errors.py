@@ -59,3 +59,11 @@ class PlanningError(FlipoptError):
 
 class UnreachableError(PlanningError):
     """A pose the plan needs lies outside the robot's reach or joint limits."""
+
+
+class MissingExtraError(FlipoptError):
+    """A feature needs an optional extra that is not installed; the message names the install command."""
+
+
+class ResultsFileError(FlipoptError):
+    """A benchmark results file is unreadable or malformed; the message names the file and line."""

@@ -9,8 +9,9 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 
 
-@functools.lru_cache(maxsize=4)
-def _planner(name: str):
+@functools.lru_cache(maxsize=8)
+def shared_planner(name: str):
+    """This process's planner called ``name`` (built once: planners cache their programmes)."""
     from flipopt.planners.base import get_planner
 
     return get_planner(name)()
@@ -45,4 +46,4 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str
         flip = FlipSpec(flip)
     request = PlanRequest(box=box or Box(), box_pose=box_pose, flip=flip,
                           start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height)
-    return _planner(planner).plan(request)
+    return shared_planner(planner).plan(request)

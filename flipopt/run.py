@@ -70,7 +70,8 @@ class FlipRun:
 def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
              perceive: bool = True, estimator: str = "min-area-rect", noise_sigma: float = 0.0, seed: int = 0,
              table_height: float = 0.0, out_dir: str | Path | None = None, scene=None,
-             recorder=None) -> FlipRun:
+             recorder=None, sim_box: Box | None = None, grasp_offset_m: float = 0.0,
+             execution_config=None) -> FlipRun:
     """Flip ``box`` lying at ``box_pose`` (x, y [m], yaw [rad]) in the simulated cell.
 
     Args:
@@ -79,9 +80,15 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         out_dir: where to write flip.csv and flip.json (with ``sim`` and ``timings``); None: nowhere.
         scene: a :class:`flipopt.sim.scene.Scene` to reuse (it must hold the same box); None: a new one.
         recorder: a :class:`flipopt.sim.media.FrameRecorder` to render frames around the release.
+        sim_box: the box in the simulated cell when it differs from ``box``, the one planned for (a
+            mass or friction the planner does not know); None: ``box``.
+        grasp_offset_m: plan for the box shifted this far [m] along its longest axis, so that the
+            gripper takes it off centre (a grasp error the planner does not know).
+        execution_config: how the executor plays the plan (:class:`flipopt.sim.executor.ExecutionConfig`,
+            e.g. a late release); None: the defaults.
     """
     from flipopt.planning import plan_flip
-    from flipopt.sim.executor import execute
+    from flipopt.sim.executor import ExecutionConfig, execute
     from flipopt.sim.judge import judge
     from flipopt.sim.scene import PERCEPTION_Q, Scene
 
@@ -89,7 +96,7 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
     truth = box_pose if isinstance(box_pose, BoxPose) else BoxPose(*box_pose)
     started = time.perf_counter()
     own = scene is None
-    scene = scene or Scene(box, table_height=table_height)
+    scene = scene or Scene(sim_box or box, table_height=table_height)
     try:
         estimate = None
         pose = truth
@@ -101,12 +108,14 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
             estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
                                     table_height=table_height)
             pose = estimate.pose_for(box)
+        if grasp_offset_m:
+            pose = pose.shifted_along(box, grasp_offset_m)
         t_perceived = time.perf_counter()
         plan = plan_flip(pose, box=box, planner=planner, flip=flip, table_height=table_height)
         t_planned = time.perf_counter()
         on_step = recorder.around_release(plan.release_time) if recorder is not None else None
-        execution = execute(scene, plan.trajectory, truth, on_step=on_step)
-        verdict = judge(box, execution, math.degrees(plan.landing.window_top))
+        execution = execute(scene, plan.trajectory, truth, execution_config or ExecutionConfig(), on_step=on_step)
+        verdict = judge(sim_box or box, execution, math.degrees(plan.landing.window_top))
         t_done = time.perf_counter()
     finally:
         if own:

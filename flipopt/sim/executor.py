@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import FlipoptError
+from flipopt.errors import FlipoptError, InvalidValueError
 from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
 
@@ -46,6 +46,9 @@ class ExecutionConfig:
         release_ramp_s: how long before the release the grip relaxes from the full force [s].
         rest_stop_s: once the motion is over and the box has been at rest (the judge's thresholds)
             this long without a break, the run stops early: nothing at rest starts moving by itself.
+        release_delay_s: the fingers start to open this long after the planned release [s] (a late
+            gripper or controller; 0 in normal runs, varied by the robustness study). The arm's motion
+            and the grip-force ramp keep to the plan's clock shifted by the delay.
     """
 
     settle_s: float = 4.0
@@ -56,6 +59,11 @@ class ExecutionConfig:
     release_grip_force_n: float = 30.0
     release_ramp_s: float = 0.005
     rest_stop_s: float = 0.3
+    release_delay_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.release_delay_s < 1.0:
+            raise InvalidValueError(f"ExecutionConfig.release_delay_s must lie in [0, 1) s, got {self.release_delay_s}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +97,17 @@ class Execution:
     track: BoxTrack
 
 
+def _gripper_command(trajectory: Trajectory, t: float, release: float, delay: float) -> float:
+    """The finger gap commanded at time t [m]: the trajectory's, with everything from the release on
+    played ``delay`` seconds late (closed until then)."""
+    if t < release or delay == 0.0:
+        return float(trajectory.at_time(min(t, float(trajectory.t[-1]))).gripper)
+    late = t - delay
+    if late < release:
+        return float(trajectory.gripper[np.searchsorted(trajectory.t, release, side="left") - 1])
+    return float(trajectory.at_time(min(late, float(trajectory.t[-1]))).gripper)
+
+
 def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> float:
     """The finger force [N] at time t: the full grip force, relaxed linearly to
     ``config.release_grip_force_n`` over the ``release_ramp_s`` before the release; full force again
@@ -114,6 +133,7 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
     scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
     scene.place_box(box_pose)
     release = float(trajectory.release_time)
+    opening = release + config.release_delay_s
     t_end_motion = float(trajectory.t[-1])
     t_end = max(t_end_motion, release + config.settle_s)
     n_steps = int(math.ceil(t_end / dt))
@@ -133,7 +153,8 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
                                      maxVelocity=float(lim.velocity[j]), positionGain=config.position_gain,
                                      velocityGain=config.velocity_gain, physicsClientId=c)
         pb.setJointMotorControl2(robot_id, scene.finger_joints[0], pb.POSITION_CONTROL,
-                                 targetPosition=0.5 * float(sample.gripper), force=_grip_force(scene, config, t, release),
+                                 targetPosition=0.5 * _gripper_command(trajectory, t, release, config.release_delay_s),
+                                 force=_grip_force(scene, config, t, opening),
                                  maxVelocity=scene.finger_speed, physicsClientId=c)
         scene.step()
         t_next = (k + 1) * dt

@@ -1,0 +1,45 @@
+"""The planner-comparison benchmark: every pose of a problem set with every planner.
+
+:func:`run_benchmark` builds one :class:`~flipopt.bench.tasks.BenchTask` per pose and planner and
+hands them to an executor (:mod:`flipopt.bench.executors`: serial, a local process pool, or Dask);
+:mod:`flipopt.bench.summary` writes ``results.csv`` and ``summary.md``, :mod:`flipopt.bench.plots`
+the figures, :mod:`flipopt.bench.robustness` the Monte Carlo study, and :mod:`flipopt.bench.report`
+the results page in ``docs/``.
+
+Planning times are wall times of ``Planner.plan`` (IK, programme solve and the contract check) in the
+process that ran the task; each process plans a planner's first task once untimed, so that building
+its programmes (done once per box and flip) is not counted against a pose.
+"""
+
+from __future__ import annotations
+
+from flipopt.bench.executors import Executor, Progress, make_executor
+from flipopt.bench.summary import RESULT_COLUMNS, read_results, summarise, wilson_interval, write_results
+from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
+from flipopt.scenario import ProblemSet
+
+__all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "make_executor",
+           "read_results", "run_benchmark", "summarise", "wilson_interval", "write_results"]
+
+
+def bench_tasks(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
+                perturbation: Perturbation | None = None) -> list[BenchTask]:
+    """One task per planner and pose, planner by planner in the set's pose order."""
+    base = problems.base
+    extra = {} if perturbation is None else {"perturbation": perturbation}
+    return [BenchTask(pose_id, name, pose, base.box, base.turn, base.aim, base.table_height, simulate, perceive,
+                      **extra)
+            for name in planner_names for pose_id, pose in problems.poses]
+
+
+def run_benchmark(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
+                  executor: Executor | None = None, progress: Progress | None = None) -> list[BenchRow]:
+    """Every pose with every planner; with ``simulate``, each flip is also perceived (unless
+    ``perceive`` is False), simulated and judged. Rows come planner by planner in the set's pose
+    order, whichever executor (default: serial) ran them."""
+    from flipopt.planners.base import get_planner
+
+    for name in planner_names:
+        get_planner(name)  # an unknown name fails before any work, listing the planners
+    tasks = bench_tasks(problems, planner_names, simulate=simulate, perceive=perceive)
+    return (executor or make_executor()).run(tasks, progress)

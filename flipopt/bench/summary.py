@@ -1,0 +1,129 @@
+"""The benchmark's outputs: ``results.csv`` (one row per pose and planner) and ``summary.md`` (per
+planner: solve rate, median and 95th-percentile planning time, trajectory duration, limit ratios,
+simulated success with a Wilson 95 % interval; the machine and library versions).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import platform
+from dataclasses import asdict, fields
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from flipopt.bench.tasks import BenchRow
+from flipopt.errors import ResultsFileError
+from flipopt.scenario import ProblemSet
+
+RESULT_COLUMNS = ("problem_id", "planner", "solved", "error", "plan_time_s", "duration_s", "max_qd_ratio",
+                  "max_qdd_ratio", "release_spin", "predicted_tilt_deg", "sim_success", "final_tilt_deg")
+
+
+def write_results(rows: list[BenchRow], path: Path) -> Path:
+    """``results.csv``: one row per pose and planner, columns :data:`RESULT_COLUMNS`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=RESULT_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: format_cell(v) for k, v in asdict(row).items()})
+    return path
+
+
+def read_results(path: Path) -> list[BenchRow]:
+    """The rows of a ``results.csv`` written by :func:`write_results`."""
+    kinds = {f.name: f.type for f in fields(BenchRow)}
+    rows = []
+    with Path(path).open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != RESULT_COLUMNS:
+            raise ResultsFileError(f"{path}: the header must be {','.join(RESULT_COLUMNS)}")
+        for line, record in enumerate(reader, start=2):
+            try:
+                rows.append(BenchRow(**{k: _parse(v, kinds[k]) for k, v in record.items()}))
+            except ValueError as exc:
+                raise ResultsFileError(f"{path}:{line}: {exc}") from exc
+    return rows
+
+
+def _parse(text: str, kind: str):
+    if kind == "bool":
+        if text not in ("True", "False"):
+            raise ValueError(f"expected True or False, got {text!r}")
+        return text == "True"
+    if kind == "float":
+        return math.nan if text == "" else float(text)
+    return text
+
+
+def format_cell(value):
+    """A value as results.csv writes it: floats exactly (repr), NaN as empty."""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    return value
+
+
+def machine_summary() -> str:
+    """The machine and the versions of the libraries that do the work."""
+    import os
+
+    versions = ", ".join(f"{p} {metadata.version(p)}" for p in ("pin", "casadi", "placo", "ruckig", "toppra", "numpy", "scipy"))
+    return (f"{platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; {versions}")
+
+
+def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True, run_info: str = "") -> str:
+    """``summary.md``'s text: a table per planner, the failures, the machine and ``run_info`` (how the
+    run was made)."""
+    lines = [f"# Benchmark: {problems.name} ({len(problems.poses)} poses, {problems.base.turn} flip)", "",
+             "| planner | solved | median plan time [s] | p95 plan time [s] | median duration [s] | "
+             "max qd ratio | max qdd ratio | median spin [rad/s] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in dict.fromkeys(r.planner for r in rows):
+        mine = [r for r in rows if r.planner == name]
+        ok = [r for r in mine if r.solved]
+        t = np.array([r.plan_time_s for r in ok]) if ok else np.array([math.nan])
+        def stat(attr, f):
+            values = [getattr(r, attr) for r in ok]
+            return f(values) if values else math.nan
+        lines.append(
+            f"| {name} | {len(ok)}/{len(mine)} ({100 * len(ok) / len(mine):.1f} %) | {np.median(t):.4f} | "
+            f"{np.percentile(t, 95):.4f} | {stat('duration_s', np.median):.3f} | {stat('max_qd_ratio', max):.4f} | "
+            f"{stat('max_qdd_ratio', max):.4f} | {stat('release_spin', np.median):.3f} |")
+    simulated = [r for r in rows if r.sim_success]
+    if simulated:
+        how = ("perception in the loop, 1 mm depth noise" if perceive else "planned for the true pose")
+        lines += ["", f"## Simulated flips ({how})", "",
+                  "| planner | upright | rate | 95 % interval (Wilson) |", "|---|---|---|---|"]
+        for name in dict.fromkeys(r.planner for r in rows):
+            mine = [r for r in rows if r.planner == name]
+            ups = sum(r.sim_success == "true" for r in mine)
+            lo, hi = wilson_interval(ups, len(mine))
+            lines.append(f"| {name} | {ups}/{len(mine)} | {100 * ups / len(mine):.1f} % | "
+                         f"{100 * lo:.1f}-{100 * hi:.1f} % |")
+    failures = [r for r in rows if not r.solved]
+    if failures:
+        lines += ["", "## Failures", ""]
+        lines += [f"- {r.planner} {r.problem_id}: {r.error}" for r in failures[:50]]
+    fell = [r for r in rows if r.sim_success == "false"]
+    if fell:
+        lines += ["", "## Simulated flips that did not end upright (final tilt from upright)", ""]
+        for name in dict.fromkeys(r.planner for r in fell):
+            lines.append(f"- {name}: " + ", ".join(f"{r.problem_id} ({r.final_tilt_deg} deg)"
+                                                  for r in fell if r.planner == name))
+    lines += ["", f"Machine: {machine_summary()}", ""] + ([run_info, ""] if run_info else []) + [
+              "Ratios are to the published limits (velocity) and the stated acceleration limits; planning "
+              "aims at 0.9 of both.", ""]
+    return "\n".join(lines)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a binomial rate (95 % for z = 1.96)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))

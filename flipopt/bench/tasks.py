@@ -1,0 +1,192 @@
+"""One unit of benchmark work: a pose planned (and optionally perceived, simulated and judged) by one
+planner, under an optional :class:`Perturbation`.
+
+A :class:`BenchTask` is a plain picklable value and :func:`run_task` a pure function of it: the same
+task gives the same row in any process and in any order (only the wall-time column differs), which
+is what lets the executors (:mod:`flipopt.bench.executors`) spread tasks over processes or machines.
+Each process keeps its robot model, planners and one simulated cell between tasks; a planner plans
+its first task once untimed before the timed run, so that building its programmes is not counted
+against a pose.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zlib
+from dataclasses import dataclass, field, replace
+
+from flipopt.box import Box, BoxPose
+from flipopt.errors import FlipoptError, InvalidValueError
+
+DEFAULT_NOISE_SIGMA_M = 0.001
+"""Depth noise of the overhead camera in benchmark runs with perception [m] (1 mm)."""
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """What a simulated flip meets that its plan does not assume (the robustness study varies these).
+
+    Attributes:
+        noise_sigma_m: depth noise of the overhead camera [m] (with perception in the loop).
+        grasp_offset_m: the plan grips the box this far off centre along its long edge [m].
+        friction: the box's friction coefficient in the cell [-] (pads and table); None: the box's own.
+        release_delay_s: the fingers open this long after the planned release [s].
+        mass_kg: the box's mass in the cell [kg]; None: the box's own.
+    """
+
+    noise_sigma_m: float = DEFAULT_NOISE_SIGMA_M
+    grasp_offset_m: float = 0.0
+    friction: float | None = None
+    release_delay_s: float = 0.0
+    mass_kg: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.noise_sigma_m < 0.05:
+            raise InvalidValueError(f"Perturbation.noise_sigma_m must lie in [0, 0.05) m, got {self.noise_sigma_m}")
+        if not abs(self.grasp_offset_m) < 0.1:
+            raise InvalidValueError(f"Perturbation.grasp_offset_m must be under 0.1 m, got {self.grasp_offset_m}")
+        if not 0 <= self.release_delay_s < 0.1:
+            raise InvalidValueError(f"Perturbation.release_delay_s must lie in [0, 0.1) s, got {self.release_delay_s}")
+
+    def sim_box(self, box: Box) -> Box:
+        """The box as it is in the cell: ``box`` with this friction and mass."""
+        return replace(box, friction=box.friction if self.friction is None else self.friction,
+                       mass=box.mass if self.mass_kg is None else self.mass_kg)
+
+
+@dataclass(frozen=True)
+class BenchTask:
+    """One pose for one planner.
+
+    Attributes:
+        problem_id: the pose's id in its problem set; planner: the planner's registered name.
+        pose: where the box lies (world x, y [m], yaw [rad]); box: the box planned for.
+        turn, aim: the flip asked for (:class:`flipopt.physics.FlipSpec`); table_height: [m].
+        simulate: also execute the plan in the PyBullet cell and judge it.
+        perceive: with ``simulate``, plan for the pose the overhead camera estimates (else the truth).
+        perturbation: what the cell differs in from the plan (with ``simulate``).
+    """
+
+    problem_id: str
+    planner: str
+    pose: BoxPose
+    box: Box = field(default_factory=Box)
+    turn: str | float = "quarter"
+    aim: float = 0.9
+    table_height: float = 0.0
+    simulate: bool = False
+    perceive: bool = True
+    perturbation: Perturbation = field(default_factory=Perturbation)
+
+    @property
+    def seed(self) -> int:
+        """The depth-noise seed: a stable hash of the pose id (the same in every process and run)."""
+        return zlib.crc32(self.problem_id.encode())
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    """One pose planned by one planner (SI units; ratios to the published limits).
+
+    ``sim_success`` is ``"true"``/``"false"`` for simulated runs and ``""`` otherwise;
+    ``final_tilt_deg`` the box's final tilt from upright [deg] ("" when not simulated).
+    """
+
+    problem_id: str
+    planner: str
+    solved: bool
+    error: str
+    plan_time_s: float
+    duration_s: float = math.nan
+    max_qd_ratio: float = math.nan
+    max_qdd_ratio: float = math.nan
+    release_spin: float = math.nan
+    predicted_tilt_deg: float = math.nan
+    sim_success: str = ""
+    final_tilt_deg: str = ""
+
+    def outcome(self) -> tuple:
+        """Every field but the wall time: what must agree between runs of the same task."""
+        return tuple(v for k, v in self.__dict__.items() if k != "plan_time_s")
+
+
+_warmed: set[str] = set()
+_scene_cache: dict = {}
+
+
+def run_task(task: BenchTask) -> BenchRow:
+    """Plan ``task`` (and with ``task.simulate``, perceive, execute and judge it); a FlipoptError
+    becomes an unsolved row carrying the error's type and message."""
+    from flipopt.planners.base import PlanRequest
+    from flipopt.planning import shared_planner
+
+    planner = shared_planner(task.planner)
+    request = PlanRequest(box=task.box, box_pose=task.pose, flip=_spec(task),
+                          table_height=task.table_height)
+    if task.planner not in _warmed:
+        _warmed.add(task.planner)
+        try:
+            planner.plan(request)
+        except FlipoptError:
+            pass
+    if task.simulate:
+        return _simulated_row(task)
+    started = time.perf_counter()
+    try:
+        plan = planner.plan(request)
+    except FlipoptError as exc:
+        return BenchRow(task.problem_id, task.planner, False, f"{type(exc).__name__}: {exc}",
+                        time.perf_counter() - started)
+    return _row(task, plan, time.perf_counter() - started)
+
+
+def _row(task: BenchTask, plan, plan_time_s: float, **sim) -> BenchRow:
+    res = plan.diagnostics.residuals
+    return BenchRow(task.problem_id, task.planner, True, "", plan_time_s, plan.trajectory.duration,
+                    res["max_velocity_ratio"], res["max_acceleration_ratio"], plan.spin,
+                    plan.predicted_landing.tilt_deg, **sim)
+
+
+def _simulated_row(task: BenchTask) -> BenchRow:
+    from flipopt.run import run_flip
+    from flipopt.sim.executor import ExecutionConfig
+
+    p = task.perturbation
+    sim_box = p.sim_box(task.box)
+    started = time.perf_counter()
+    try:
+        run = run_flip(task.pose, box=task.box, planner=task.planner, flip=_spec(task),
+                       perceive=task.perceive, noise_sigma=p.noise_sigma_m if task.perceive else 0.0,
+                       seed=task.seed, table_height=task.table_height, scene=cell(sim_box, task.table_height),
+                       sim_box=sim_box, grasp_offset_m=p.grasp_offset_m,
+                       execution_config=ExecutionConfig(release_delay_s=p.release_delay_s))
+    except FlipoptError as exc:
+        return BenchRow(task.problem_id, task.planner, False, f"{type(exc).__name__}: {exc}",
+                        time.perf_counter() - started)
+    return _row(task, run.plan, run.timings["planning_s"], sim_success=str(run.success).lower(),
+                final_tilt_deg=f"{run.verdict.final_tilt_deg:.2f}")
+
+
+def _spec(task: BenchTask):
+    from flipopt.physics import FlipSpec
+
+    return FlipSpec(task.turn, task.aim)
+
+
+def cell(box: Box, table_height: float):
+    """This process's simulated cell holding ``box`` (one is kept; another box replaces it)."""
+    from flipopt.sim.scene import Scene
+
+    key = (box, table_height)
+    if key not in _scene_cache:
+        release_cell()
+        _scene_cache[key] = Scene(box, table_height=table_height)
+    return _scene_cache[key]
+
+
+def release_cell() -> None:
+    """Close this process's simulated cell, if any."""
+    for scene in _scene_cache.values():
+        scene.close()
+    _scene_cache.clear()

@@ -1,0 +1,62 @@
+"""results.csv round trip, the plots, and the summary's simulated sections."""
+
+import math
+
+import pytest
+
+from flipopt.bench import BenchRow, read_results, summarise, write_results
+from flipopt.bench.plots import outcome, write_plots
+from flipopt.errors import ResultsFileError
+from flipopt.scenario import load_problem_set
+
+ROWS = [
+    BenchRow("paper01", "ik", True, "", 0.021, 3.45, 0.9, 0.8955, 3.8996506196797203, 19.62, "true", "0.00"),
+    BenchRow("paper02", "ik", True, "", 0.023, 3.56, 0.9, 0.8955, 3.9, 19.62, "false", "90.00"),
+    BenchRow("paper01", "opt", False, "PlanningError: no, because", 0.4),
+    BenchRow("paper02", "opt", True, "", 0.35, 5.6, 0.9, 0.9, 3.6, 19.6, "true", "0.01"),
+]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_problem_set("problems/paper_table1.toml")
+
+
+def test_results_csv_round_trip_is_exact(tmp_path):
+    path = write_results(ROWS, tmp_path / "results.csv")
+    back = read_results(path)
+    assert len(back) == len(ROWS)
+    for read, written in zip(back, ROWS):
+        for a, b in zip(read.__dict__.values(), written.__dict__.values()):
+            assert a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_malformed_results_name_the_line(tmp_path):
+    path = write_results(ROWS, tmp_path / "results.csv")
+    lines = path.read_text().splitlines()
+    lines[3] = lines[3].replace("False", "maybe", 1)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ResultsFileError, match=r"results.csv:4: expected True or False, got 'maybe'"):
+        read_results(path)
+    path.write_text("a,b\n1,2\n")
+    with pytest.raises(ResultsFileError, match="the header must be problem_id,planner"):
+        read_results(path)
+
+
+def test_summary_reports_simulated_success_and_the_flips_that_fell(paper):
+    text = summarise(ROWS, paper, run_info="Run: `flipopt bench ...`")
+    assert "| ik | 1/2 | 50.0 % | 9.5-90.5 % |" in text
+    assert "- ik: paper02 (90.00 deg)" in text and "- opt paper01: PlanningError: no, because" in text
+    assert "Run: `flipopt bench ...`" in text
+
+
+def test_outcome_is_the_verdict_when_simulated_else_solved():
+    assert [outcome(r) for r in ROWS] == [True, False, False, True]
+    assert outcome(BenchRow("x", "ik", True, "", 0.1)) and not outcome(BenchRow("x", "ik", False, "e", 0.1))
+
+
+def test_plots_are_written_as_png(paper, tmp_path):
+    paths = write_plots(ROWS, paper, tmp_path)
+    assert [p.name for p in paths] == ["outcomes_xy.png", "outcomes_yaw.png", "plan_times.png"]
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000

@@ -1,0 +1,104 @@
+"""The robustness study: what each perturbation does to the cell, and how the study is assembled."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from flipopt.bench import BenchRow, Perturbation
+from flipopt.bench.executors import Executor
+from flipopt.bench.robustness import FACTORS, plot_sensitivity, run_study, success_table, summarise_study, write_study
+from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError
+from flipopt.planning import plan_flip
+from flipopt.run import run_flip
+from flipopt.scenario import load_problem_set
+from flipopt.sim.executor import ExecutionConfig, execute
+from flipopt.sim.scene import Scene
+
+POSE = BoxPose(0.55, 0.1, 0.3)
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return plan_flip(POSE, planner="ik")
+
+
+def test_a_late_release_lets_go_of_the_box_that_much_later(plan):
+    with Scene(Box()) as scene:
+        on_time = execute(scene, plan.trajectory, POSE)
+        late = execute(scene, plan.trajectory, POSE, ExecutionConfig(release_delay_s=0.01))
+    delay = late.separation_time - on_time.separation_time
+    assert 0.008 <= delay <= 0.012, delay
+    assert math.isclose(on_time.max_tracking_error_rad, late.max_tracking_error_rad)  # the arm is on the plan's clock
+
+
+def test_the_cell_holds_the_perturbed_box_and_the_plan_the_nominal_one():
+    box = Perturbation(friction=0.5, mass_kg=0.35).sim_box(Box())
+    assert (box.friction, box.mass, box.size) == (0.5, 0.35, Box().size)
+    with Scene(box) as scene:
+        info = scene.pb.getDynamicsInfo(scene.box_id, -1, physicsClientId=scene.client)
+        assert math.isclose(info[0], 0.35) and math.isclose(info[1], 0.5)
+        run = run_flip(POSE, planner="ik", perceive=False, scene=scene, sim_box=box, grasp_offset_m=0.01)
+    assert run.plan.request.box == Box()
+    shift = np.subtract([run.plan.request.box_pose.x, run.plan.request.box_pose.y], [POSE.x, POSE.y])
+    assert np.allclose(shift, 0.01 * np.array([math.cos(POSE.yaw), math.sin(POSE.yaw)]))
+
+
+def test_perturbations_are_validated():
+    with pytest.raises(InvalidValueError, match="release_delay_s"):
+        Perturbation(release_delay_s=-0.001)
+    with pytest.raises(InvalidValueError, match="noise_sigma_m"):
+        Perturbation(noise_sigma_m=0.1)
+    with pytest.raises(InvalidValueError, match="Box.friction"):
+        Perturbation(friction=5.0).sim_box(Box())
+
+
+class _Recorder(Executor):
+    """Answers every task at once with a row that encodes its perturbation (no simulation)."""
+
+    name = "recorder"
+
+    def __init__(self):
+        self.tasks = []
+
+    def run(self, tasks, progress=None):
+        self.tasks += tasks
+        return [BenchRow(t.problem_id, t.planner, True, "", 0.0, sim_success=str(t.perturbation.release_delay_s
+                                                                                 < 0.004).lower(),
+                         final_tilt_deg=f"{t.perturbation.sim_box(t.box).mass:.2f}") for t in tasks]
+
+
+def test_study_flies_each_distinct_condition_once_and_reports_it_under_each_factor():
+    problems = load_problem_set("problems/paper_table1.toml")
+    recorder = _Recorder()
+    rows = run_study(problems, ["ik", "opt"], n_poses=3, executor=recorder)
+    distinct = 1 + sum(len(f.levels) - 1 for f in FACTORS)  # the nominal cell is a level of every factor
+    assert len(recorder.tasks) == distinct * 2 * 3
+    assert len(rows) == sum(len(f.levels) for f in FACTORS) * 2 * 3
+    assert all(t.simulate and t.perceive for t in recorder.tasks)
+    table = success_table(rows)
+    assert table[("late release", 0.002, "ik")] == (3, 3) and table[("late release", 0.005, "opt")] == (0, 3)
+    masses = {r.row.final_tilt_deg for r in rows if r.factor == "box mass" and r.level == 0.4}
+    assert masses == {"0.40"}
+    nominal = {r.row.final_tilt_deg for r in rows if r.factor == "friction"}
+    assert nominal == {"0.20"}
+
+
+def test_study_outputs(tmp_path):
+    problems = load_problem_set("problems/paper_table1.toml")
+    rows = run_study(problems, ["ik"], n_poses=2, executor=_Recorder())
+    text = summarise_study(rows, problems, 2, run_info="Run: x")
+    assert "## late release [ms]" in text and "| 10 | 0/2 (0-66 %) |" in text and "| 2 | 2/2 (34-100 %) |" in text
+    assert write_study(rows, tmp_path / "r.csv").read_text().splitlines()[0].startswith("factor,level,problem_id")
+    assert plot_sensitivity(rows, tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_the_real_study_on_two_poses(tmp_path):
+    problems = load_problem_set("problems/random100.toml")
+    rows = run_study(replace(problems, poses=problems.poses[:2]), ["ik"], n_poses=2)
+    table = success_table(rows)
+    assert table[("perception noise", 0.001, "ik")] == table[("friction", 0.8, "ik")]
+    assert all(r.row.sim_success in ("true", "false") for r in rows)
