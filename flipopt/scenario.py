@@ -1,12 +1,19 @@
-"""Scenarios: the box, where it lies, the scene and the flip asked for, read from TOML in ``problems/``.
+"""Scenarios and problem sets: the box, where it lies, the scene and the flip asked for, read from TOML.
 
-``problems/default.toml`` is the built-in default scenario (``load_scenario()`` with no path).
+A file holds one ``[box]``, ``[scene]`` and ``[flip]`` and one or more ``[[pose]]`` tables (the format:
+``docs/problem-sets.md``). ``problems/default.toml`` is the built-in default scenario
+(``load_scenario()`` with no argument); every file in the data dir's ``problems/`` is a built-in set
+named by its stem (``load_problem_set("random200")``). A malformed file raises
+:class:`~flipopt.errors.ScenarioFileError` naming the file, the line and the field, e.g.
+``problems/x.toml:57: field 'pose[3].x' (id 'r003') must be a float, got 'abc'; ...``.
 """
 
 from __future__ import annotations
 
+import difflib
+import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from flipopt.box import Box, BoxPose
@@ -40,53 +47,21 @@ class Scenario:
         return FlipSpec(turn=self.turn, aim=self.aim)
 
 
-def default_scenario_path() -> Path:
-    """``problems/default.toml``."""
-    return data_dir("problems") / "default.toml"
-
-
-def load_scenario(path: str | Path | None = None, pose_id: str | None = None) -> Scenario:
-    """Read a scenario file (default: the built-in one); ``pose_id`` picks one of its ``[[pose]]``
-    entries (default: the first)."""
-    path = Path(path) if path is not None else default_scenario_path()
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ScenarioFileError(f"cannot read scenario {path}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioFileError(f"{path}: {exc}") from exc
-    field = _Fields(path, data)
-    box = field.build("box", Box, size=field.get("box.size", list), mass=field.get("box.mass", float),
-                      friction=field.get("box.friction", float),
-                      restitution=field.get("box.restitution", float, 0.0))
-    poses = field.get("pose", list)
-    if not poses:
-        raise ScenarioFileError(f"{path}: at least one [[pose]] with id, x, y, yaw is needed")
-    ids = [str(p.get("id", i)) for i, p in enumerate(poses)]
-    if pose_id is None:
-        index = 0
-    elif pose_id in ids:
-        index = ids.index(pose_id)
-    else:
-        raise ScenarioFileError(f"{path}: pose id {pose_id!r} not found; available: {', '.join(ids)}")
-    pose = field.build(f"pose[{index}]", BoxPose, x=field.get(f"pose.{index}.x", float),
-                       y=field.get(f"pose.{index}.y", float), yaw=field.get(f"pose.{index}.yaw", float, 0.0))
-    turn = field.get("flip.turn", (str, float), "quarter")
-    scenario = field.build(
-        "scenario", Scenario, name=str(data.get("name", path.stem)), box=box, box_pose=pose, turn=turn,
-        aim=field.get("flip.aim", float, 0.9), table_height=field.get("scene.table_height", float, 0.0),
-    )
-    field.build("flip", lambda: scenario.flip_spec())
-    return scenario
-
-
 @dataclass(frozen=True)
 class ProblemSet:
-    """A scenario file with many poses: the shared box, scene and flip, and the poses by id."""
+    """A scenario file with many poses: the shared box, scene and flip, and the poses by id.
+
+    Attributes:
+        name: the set's name (the file's ``name``, else its stem).
+        base: the shared scenario, at the first pose.
+        poses: (id, pose) in file order; ids are unique.
+        paper_success: the paper's outcome by pose id, for the poses that give ``paper_success``.
+    """
 
     name: str
     base: Scenario
     poses: tuple[tuple[str, BoxPose], ...]
+    paper_success: dict[str, bool] = field(default_factory=dict)
 
     def scenario(self, pose_id: str) -> Scenario:
         """The scenario of one pose."""
@@ -94,55 +69,265 @@ class ProblemSet:
             if pid == pose_id:
                 return Scenario(self.base.name, self.base.box, pose, self.base.turn, self.base.aim,
                                 self.base.table_height)
-        raise ScenarioFileError(f"problem set {self.name!r}: no pose {pose_id!r}")
+        ids = ", ".join(pid for pid, _ in self.poses)
+        raise ScenarioFileError(f"problem set {self.name!r}: pose id {pose_id!r} not found; available: {ids}")
 
 
-def load_problem_set(path: str | Path) -> ProblemSet:
-    """Read a scenario file with all its ``[[pose]]`` entries (ids must be unique)."""
-    path = Path(path)
-    base = load_scenario(path)
-    data = tomllib.loads(path.read_text())
-    field = _Fields(path, data)
-    poses = []
-    for i, _ in enumerate(field.get("pose", list)):
-        pid = str(field.get(f"pose.{i}.id", str, str(i)))
-        pose = field.build(f"pose[{i}]", BoxPose, x=field.get(f"pose.{i}.x", float),
-                           y=field.get(f"pose.{i}.y", float), yaw=field.get(f"pose.{i}.yaw", float, 0.0))
-        poses.append((pid, pose))
-    ids = [p for p, _ in poses]
-    duplicates = sorted({p for p in ids if ids.count(p) > 1})
-    if duplicates:
-        raise ScenarioFileError(f"{path}: pose ids must be unique; repeated: {', '.join(duplicates)}")
-    return ProblemSet(base.name, base, tuple(poses))
+def default_scenario_path() -> Path:
+    """``problems/default.toml``."""
+    return data_dir("problems") / "default.toml"
 
 
-class _Fields:
-    """Typed access to nested TOML fields, with errors that name the file and the field."""
+def problem_set_names() -> list[str]:
+    """The built-in problem sets: the stems of the ``.toml`` files in the data dir's ``problems/``."""
+    return sorted(p.stem for p in data_dir("problems").glob("*.toml"))
 
-    def __init__(self, path: Path, data: dict):
-        self.path, self.data = path, data
 
-    def get(self, dotted: str, kind, default=...):
-        node = self.data
-        for part in dotted.split("."):
-            if isinstance(node, list) and part.isdigit() and int(part) < len(node):
-                node = node[int(part)]
-            elif isinstance(node, dict) and part in node:
-                node = node[part]
-            elif default is not ...:
-                return default
-            else:
-                raise ScenarioFileError(f"{self.path}: field {dotted!r} is missing")
-        kinds = kind if isinstance(kind, tuple) else (kind,)
-        if float in kinds and isinstance(node, int) and not isinstance(node, bool):
-            node = float(node)
-        if not isinstance(node, kinds):
-            names = " or ".join(k.__name__ for k in kinds)
-            raise ScenarioFileError(f"{self.path}: field {dotted!r} must be {names}, got {node!r}")
-        return node
+def load_scenario(name_or_path: str | Path | None = None, pose_id: str | None = None) -> Scenario:
+    """Read a scenario file or built-in set (default: ``problems/default.toml``); ``pose_id`` picks one
+    of its ``[[pose]]`` entries (default: the first). The whole file is checked."""
+    problems = load_problem_set(default_scenario_path() if name_or_path is None else name_or_path)
+    return problems.scenario(problems.poses[0][0] if pose_id is None else pose_id)
 
-    def build(self, where: str, factory, **kwargs):
+
+def load_problem_set(name_or_path: str | Path) -> ProblemSet:
+    """Read a scenario file with all its ``[[pose]]`` entries (ids must be unique).
+
+    ``name_or_path`` is a file, or, when no such file exists, the name of a built-in set
+    (:func:`problem_set_names`).
+
+    Raises:
+        ScenarioFileError: no such file or set, invalid TOML, or a missing, unknown or bad field; the
+            message names the file, the line and the field, and says what to change.
+    """
+    path = Path(name_or_path)
+    if not path.is_file() and str(name_or_path) in problem_set_names():
+        path = data_dir("problems") / f"{name_or_path}.toml"
+    elif not path.exists():
+        raise ScenarioFileError(f"cannot read scenario {str(name_or_path)!r}: no such file, nor a built-in set of that "
+                                f"name; built-in sets: {', '.join(problem_set_names())}")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioFileError(f"cannot read scenario {path}: {exc}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        line = re.search(r"at line (\d+)", str(exc))
+        raise ScenarioFileError(f"{path}{':' + line.group(1) if line else ''}: not valid TOML: {exc}") from exc
+    return _Reader(path, data, _Lines(text)).problem_set()
+
+
+_REQUIRED = object()
+"""Default of a key that must be given."""
+
+
+@dataclass(frozen=True)
+class _Key:
+    """One key of a table: the TOML types it may have, its default, and an example line to write."""
+
+    kinds: tuple[type, ...]
+    default: object
+    example: str
+
+
+_KEYS: dict[str, dict[str, _Key]] = {
+    "box": {
+        "size": _Key((list,), _REQUIRED, "size = [0.20, 0.05, 0.08]  # m, edges along box x, y, z"),
+        "mass": _Key((float,), _REQUIRED, "mass = 0.2  # kg"),
+        "friction": _Key((float,), _REQUIRED, "friction = 0.8  # Coulomb coefficient, in (0, 2]"),
+        "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
+    },
+    "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
+    "flip": {
+        "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
+        "aim": _Key((float,), 0.9, "aim = 0.9  # fraction of the landing window's top, in (0, 1]"),
+    },
+    "pose": {
+        "id": _Key((str,), None, 'id = "p000"'),
+        "x": _Key((float,), _REQUIRED, "x = 0.55  # m, world frame"),
+        "y": _Key((float,), _REQUIRED, "y = 0.0  # m, world frame"),
+        "yaw": _Key((float,), 0.0, "yaw = 0.0  # rad, about world z"),
+        "paper_success": _Key((bool,), None, "paper_success = true"),
+    },
+}
+"""Every key each table may hold."""
+
+_TOP_LEVEL = ("name", "box", "scene", "flip", "pose")
+_KIND_NAMES = {float: "a float", str: "a string", list: "an array of numbers", bool: "a boolean (true or false)"}
+
+
+class _Lines:
+    """Where tables and keys sit in the TOML text (tomllib gives no positions), as 1-based line numbers.
+
+    A line-based scan: headers are lines ``[name]`` or ``[[name]]``, a key is a line ``key = ...`` between
+    its table's header and the next header. Returns None for what it cannot find (e.g. inline tables).
+    """
+
+    _HEADER = re.compile(r"\s*(\[\[?)\s*([A-Za-z0-9_\-.\"' ]+?)\s*\]\]?\s*(#.*)?")
+
+    def __init__(self, text: str):
+        self.lines = text.split("\n")
+        self.headers: list[tuple[int, str, bool]] = []  # (line, dotted name, is an array-of-tables header)
+        for number, line in enumerate(self.lines, 1):
+            match = self._HEADER.fullmatch(line)
+            if match:
+                name = re.sub(r"\s*\.\s*", ".", match.group(2)).replace('"', "").replace("'", "")
+                self.headers.append((number, name, match.group(1) == "[["))
+
+    def table(self, name: str, index: int | None = None) -> int | None:
+        """The header line of ``[name]``, or of the ``index``-th ``[[name]]`` (0-based)."""
+        found = [n for n, h, array in self.headers if h == name and (index is None or array)]
+        if index is None:
+            return found[0] if found else None
+        return found[index] if index < len(found) else None
+
+    def key(self, table: str | None, index: int | None, key: str) -> int | None:
+        """The line of ``key = ...`` in a table (``None``: the top level, before the first header)."""
+        start = 0 if table is None else self.table(table, index)
+        if start is None:
+            return None
+        ends = [n for n, _, _ in self.headers if n > start]
+        end = ends[0] if ends else len(self.lines) + 1
+        pattern = re.compile(rf"\s*(?:{re.escape(key)}|\"{re.escape(key)}\"|'{re.escape(key)}')\s*=")
+        for number in range(start + 1, end):
+            if pattern.match(self.lines[number - 1]):
+                return number
+        return None
+
+
+class _Reader:
+    """Typed, checked access to a parsed scenario file; every error names the file, the line and the field."""
+
+    def __init__(self, path: Path, data: dict, lines: _Lines):
+        self.path, self.data, self.lines = path, data, lines
+
+    def problem_set(self) -> ProblemSet:
+        """The whole file, checked in file order: top level, [box], [scene], [flip], each [[pose]]."""
+        self._check_top_level()
+        box_table = self._table("box", required=True)
+        box = self._build("box", None, Box, **{k: self._value("box", None, box_table, k) for k in _KEYS["box"]})
+        table_height = self._value("scene", None, self._table("scene", required=False), "table_height")
+        flip = self._table("flip", required=False)
+        turn, aim = (self._value("flip", None, flip, k) for k in ("turn", "aim"))
+        self._build("flip", None, _flip_spec, turn=turn, aim=aim)
+        poses, paper_success = self._poses()
+        name = self.data.get("name", self.path.stem)
+        base = Scenario(name, box, poses[0][1], turn, aim, table_height)
+        return ProblemSet(name, base, tuple(poses), paper_success)
+
+    def _error(self, line: int | None, message: str) -> ScenarioFileError:
+        return ScenarioFileError(f"{self.path}{'' if line is None else f':{line}'}: {message}")
+
+    def _line(self, table: str | None, index: int | None, key: str | None = None) -> int | None:
+        """The key's line, else its table's header line."""
+        line = self.lines.key(table, index, key) if key is not None else None
+        if line is None and table is not None:
+            line = self.lines.table(table, index)
+        return line
+
+    def _label(self, table: str, index: int | None, key: str) -> str:
+        """``field 'box.mass'``, or ``field 'pose[3].x' (id 'r003')``."""
+        if index is None:
+            return f"field '{table}.{key}'"
+        return f"field '{table}[{index}].{key}'{self._pose_id(index)}"
+
+    def _header(self, table: str, index: int | None) -> str:
+        """``[box]``, or ``[[pose]] 3 (id 'r003')``."""
+        return f"[{table}]" if index is None else f"[[{table}]] {index}{self._pose_id(index)}"
+
+    def _pose_id(self, index: int) -> str:
+        pid = self.data["pose"][index].get("id")
+        return f" (id {pid!r})" if isinstance(pid, str) else ""
+
+    def _check_top_level(self) -> None:
+        for key in self.data:
+            if key not in _TOP_LEVEL:
+                line = self.lines.key(None, None, key) or self.lines.table(key)
+                raise self._error(line, f"unknown top-level key {key!r}; allowed: name, [box], [scene], [flip], "
+                                        "[[pose]] (see docs/problem-sets.md)")
+        name = self.data.get("name", "")
+        if not isinstance(name, str):
+            raise self._error(self.lines.key(None, None, "name"),
+                              f"field 'name' must be a string, got {name!r}; write it like: name = \"my-set\"")
+
+    def _table(self, name: str, required: bool) -> dict:
+        """The top-level table ``[name]`` (``{}`` if absent and optional), its keys checked."""
+        if name not in self.data:
+            if required:
+                raise self._error(None, f"table [{name}] is missing; add it with "
+                                        + ", ".join(k for k, v in _KEYS[name].items() if v.default is _REQUIRED))
+            return {}
+        table = self.data[name]
+        if not isinstance(table, dict):
+            raise self._error(self.lines.key(None, None, name) or self.lines.table(name),
+                              f"field '{name}' must be a table: write [{name}] followed by its keys")
+        self._check_keys(name, None, table)
+        return table
+
+    def _check_keys(self, table: str, index: int | None, values: dict) -> None:
+        for key in values:
+            if key not in _KEYS[table]:
+                close = difflib.get_close_matches(key, _KEYS[table], n=1)
+                header = f"[[{table}]]" if index is not None else f"[{table}]"
+                raise self._error(self._line(table, index, key),
+                                  f"{self._label(table, index, key)} is not a key of {header}; "
+                                  + (f"did you mean {close[0]!r}? " if close else "")
+                                  + f"allowed: {', '.join(_KEYS[table])}")
+
+    def _value(self, table: str, index: int | None, values: dict, key: str):
+        """One value, type-checked (an integer is taken as a float), or its default."""
+        spec = _KEYS[table][key]
+        if key not in values:
+            if spec.default is _REQUIRED:
+                raise self._error(self._line(table, index), f"{self._label(table, index, key)} is missing; add to "
+                                                            f"{self._header(table, index)} a line like: {spec.example}")
+            return spec.default
+        value = values[key]
+        if float in spec.kinds and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        ok = isinstance(value, spec.kinds)
+        if ok and isinstance(value, list):
+            ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        if not ok:
+            kinds = " or ".join(_KIND_NAMES[k] for k in spec.kinds)
+            raise self._error(self._line(table, index, key), f"{self._label(table, index, key)} must be {kinds}, "
+                                                             f"got {value!r}; write it like: {spec.example}")
+        return value
+
+    def _build(self, table: str, index: int | None, factory, **kwargs):
+        """``factory(**kwargs)``; its InvalidValueError is reported at the table's header line."""
         try:
             return factory(**kwargs)
         except InvalidValueError as exc:
-            raise ScenarioFileError(f"{self.path}: [{where}] {exc}") from exc
+            raise self._error(self._line(table, index), f"{self._header(table, index)}: {exc}") from exc
+
+    def _poses(self) -> tuple[list[tuple[str, BoxPose]], dict[str, bool]]:
+        tables = self.data.get("pose", [])
+        if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+            raise self._error(self.lines.key(None, None, "pose") or self.lines.table("pose"),
+                              "field 'pose' must be an array of tables: write each pose as [[pose]], not [pose]")
+        if not tables:
+            raise self._error(None, "no poses; add at least one [[pose]] table with id, x, y (and yaw)")
+        poses, paper_success, first = [], {}, {}
+        for i, values in enumerate(tables):
+            self._check_keys("pose", i, values)
+            pid = self._value("pose", i, values, "id")
+            pid = str(i) if pid is None else pid
+            if pid in first:
+                raise self._error(self._line("pose", i, "id"),
+                                  f"pose ids must be unique; repeated: {pid} (field 'pose[{i}].id', first used by "
+                                  f"pose[{first[pid]}] at line {self._line('pose', first[pid], 'id')}); rename one")
+            first[pid] = i
+            x, y, yaw = (self._value("pose", i, values, k) for k in ("x", "y", "yaw"))
+            poses.append((pid, self._build("pose", i, BoxPose, x=x, y=y, yaw=yaw)))
+            success = self._value("pose", i, values, "paper_success")
+            if success is not None:
+                paper_success[pid] = success
+        return poses, paper_success
+
+
+def _flip_spec(turn, aim):
+    from flipopt.physics import FlipSpec
+
+    return FlipSpec(turn=turn, aim=aim)

@@ -1,0 +1,173 @@
+"""The generated problem sets in ``problems/``, written deterministically (seeded) from this file.
+
+``python -m flipopt.problemsets [--out DIR]`` (re)writes ``random200.toml``, ``random100.toml``,
+``axis_aligned.toml`` and ``hard.toml`` (default DIR: the data dir's ``problems/``); the same code gives
+the same bytes. ``default.toml`` and ``paper_table1.toml`` are written by hand. All sets use the default
+box, scene and quarter flip; poses are world x, y [m] of the box centre and yaw [rad] about world z
+(``docs/problem-sets.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flipopt.resources import data_dir
+
+RADIUS_M = (0.45, 0.78)
+"""Distances from the base axis of the random workspace [m], inside the reachable 0.42-0.80 m."""
+
+AZIMUTH_RAD = 2.36
+"""Largest |azimuth| of a pose about world z [rad] (+-135 deg: not behind the robot)."""
+
+MEASURED_REACH_M = (0.418, 0.817)
+"""Radii [m] between which every planner plans top-down picks of the default box, at every azimuth and
+yaw probed (``docs/problem-sets.md``); ``hard.toml`` lies just inside them."""
+
+_SHARED = """\
+[box]
+size = [0.20, 0.05, 0.08]
+mass = 0.2
+friction = 0.8
+
+[scene]
+table_height = 0.0
+
+[flip]
+turn = "quarter"
+aim = 0.9
+"""
+
+
+@dataclass(frozen=True)
+class GeneratedSet:
+    """A problem set as written: its name, header comment (lines without ``# ``) and poses.
+
+    Attributes:
+        poses: (id, x [m], y [m], yaw [rad]), world frame.
+        exact_yaw: write yaws with every digit (``repr``) instead of 6 decimals.
+    """
+
+    name: str
+    header: str
+    poses: tuple[tuple[str, float, float, float], ...]
+    exact_yaw: bool = False
+
+    def toml(self) -> str:
+        """The file's text."""
+        comment = "\n".join(f"# {line}" for line in self.header.split("\n"))
+        yaw = repr if self.exact_yaw else (lambda v: f"{v:.6f}")
+        poses = "\n".join(f'[[pose]]\nid = "{pid}"\nx = {x:.6f}\ny = {y:.6f}\nyaw = {yaw(float(t))}\n'
+                          for pid, x, y, t in self.poses)
+        return f'{comment}\n\nname = "{self.name}"\n\n{_SHARED}\n{poses}'
+
+
+def _polar(r: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return r * np.cos(a), r * np.sin(a)
+
+
+def random200() -> GeneratedSet:
+    """200 seeded random poses over the workspace (radius, azimuth, yaw uniform): the benchmark's set."""
+    rng = np.random.default_rng(0)
+    r = rng.uniform(*RADIUS_M, 200)
+    a = rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 200)
+    yaw = rng.uniform(-math.pi, math.pi, 200)
+    x, y = _polar(r, a)
+    poses = tuple((f"r{i:03d}", x[i], y[i], yaw[i]) for i in range(200))
+    header = """\
+A seeded random set of 200 box poses (numpy default_rng(0)): radius from the base axis uniform in
+[0.45, 0.78] m, azimuth uniform in [-2.36, 2.36] rad (+-135 deg, not behind the robot), yaw uniform in
+[-pi, pi). Top-down picks of the default box are reachable from about 0.42 to 0.80 m (docs/planners.md).
+Regenerate: see docs/problem-sets.md."""
+    return GeneratedSet("random200", header, poses)
+
+
+def random100() -> GeneratedSet:
+    """The first 100 poses of :func:`random200` (the simulated benchmark's set)."""
+    header = """\
+The first 100 poses of random200.toml (the simulated benchmark's set): seeded random box poses (numpy
+default_rng(0)), radius from the base axis uniform in [0.45, 0.78] m, azimuth uniform in [-2.36, 2.36]
+rad (+-135 deg, not behind the robot), yaw uniform in [-pi, pi). Top-down picks of the default box are
+reachable from about 0.42 to 0.80 m (docs/planners.md). Regenerate: see docs/problem-sets.md."""
+    return GeneratedSet("random100", header, random200().poses[:100])
+
+
+def axis_aligned() -> GeneratedSet:
+    """40 poses whose box edges lie along world x and y: yaw 0, pi/2, pi, -pi/2, exactly (6 poses each)
+    and within 1e-3 rad (4 each); positions seeded random over the random sets' workspace."""
+    rng = np.random.default_rng(1)
+    r = rng.uniform(*RADIUS_M, 40)
+    a = rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 40)
+    x, y = _polar(r, a)
+    bases = (0.0, math.pi / 2, math.pi, -math.pi / 2)
+    offsets = (0.0,) * 6 + (1e-3, 1e-3, -1e-3, -1e-3)
+    poses = tuple((f"a{i:03d}", x[i], y[i], math.remainder(bases[i % 4] + offsets[i // 4], 2 * math.pi))
+                  for i in range(40))
+    header = """\
+40 box poses aligned with the world axes, where the paper's corner-based perception failed (its corners
+are the points of extreme x and y, ambiguous along an edge parallel to an axis). Yaw exactly 0, pi/2,
+pi or -pi/2 (a000-a023, 6 of each, written with every digit) or +-1e-3 rad off them (a024-a039, 4
+of each); positions seeded (numpy default_rng(1)) like random200.toml: radius uniform in [0.45, 0.78] m,
+azimuth uniform in [-2.36, 2.36] rad. Regenerate: see docs/problem-sets.md."""
+    return GeneratedSet("axis_aligned", header, poses, exact_yaw=True)
+
+
+def hard() -> GeneratedSet:
+    """40 poses at the edge of the workspace: 10 just inside the inner reach limit, 10 just inside the
+    outer one, 10 at azimuth near +-2.36 rad, and 10 in the corners (both at once); yaw uniform."""
+    rng = np.random.default_rng(2)
+    inner, outer = (0.425, 0.45), (0.78, 0.81)
+    side = rng.uniform(2.30, AZIMUTH_RAD, 20) * np.where(np.arange(20) % 2, -1.0, 1.0)
+    groups = (
+        ("inner", rng.uniform(*inner, 10), rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 10)),
+        ("outer", rng.uniform(*outer, 10), rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 10)),
+        ("side", rng.uniform(*RADIUS_M, 10), side[:10]),
+        ("corner", np.concatenate([rng.uniform(*inner, 5), rng.uniform(*outer, 5)]), side[10:]),
+    )
+    yaw = rng.uniform(-math.pi, math.pi, 40)
+    poses = []
+    for name, r, a in groups:
+        x, y = _polar(r, a)
+        poses += [(f"{name}{i:02d}", x[i], y[i], yaw[len(poses)]) for i in range(10)]
+    header = """\
+40 box poses at the edge of the workspace (numpy default_rng(2)): inner00-09 at radius uniform in
+[0.425, 0.45] m, outer00-09 in [0.78, 0.81] m (both at azimuth uniform in [-2.36, 2.36] rad),
+side00-09 at azimuth +-[2.30, 2.36] rad (radius in [0.45, 0.78] m), corner00-04 inner and corner05-09
+outer radius at azimuth +-[2.30, 2.36] rad; yaw uniform in [-pi, pi). Measured: every planner (ik,
+ruckig, opt) picks the default box top-down from 0.418 to 0.817 m at every azimuth and yaw probed, and
+plans all 40 (docs/problem-sets.md). Regenerate: see docs/problem-sets.md."""
+    return GeneratedSet("hard", header, tuple(poses))
+
+
+GENERATED = (random200, random100, axis_aligned, hard)
+"""The generators of every generated set, in the order they are written."""
+
+
+def write_all(out: str | Path | None = None) -> list[Path]:
+    """(Re)write every generated set into ``out`` (default: the data dir's ``problems/``); the paths."""
+    out = Path(out) if out is not None else data_dir("problems")
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for generate in GENERATED:
+        problem_set = generate()
+        path = out / f"{problem_set.name}.toml"
+        path.write_text(problem_set.toml())
+        paths.append(path)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m flipopt.problemsets [--out DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m flipopt.problemsets", description=__doc__.split("\n")[0])
+    parser.add_argument("--out", default=None, help="folder to write to (default: the data dir's problems/)")
+    for path in write_all(parser.parse_args(argv).out):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
