@@ -120,6 +120,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from flipopt.bench import make_executor, run_benchmark, summarise, write_results
     from flipopt.bench.plots import write_plots
+    from flipopt.bench.report import write_run_info
+    from flipopt.bench.summary import machine_summary
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set(args.problems)
@@ -137,6 +139,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info)
     (out / "summary.md").write_text(summary)
+    write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=args.sim,
+                   perceive=not args.no_perception, executor=executor.name, workers=args.workers, wall_s=wall,
+                   machine=machine_summary())
     if not args.no_plots:
         write_plots(rows, problems, out)
     print(summary)
@@ -148,7 +153,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from flipopt.bench import make_executor
+    from flipopt.bench.report import write_run_info
     from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
+    from flipopt.bench.summary import machine_summary
     from flipopt.planners.base import get_planner
     from flipopt.scenario import load_problem_set
 
@@ -161,14 +168,41 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     rows = run_study(problems, names, args.poses, executor=executor, progress=_progress_printer("flips"))
     command = (f"flipopt robustness --problems {args.problems} --planners {','.join(names)} --poses {args.poses} "
                f"--workers {args.workers} --out {args.out}")
-    run_info = f"Run: `{command}` ({executor.name} executor): {time.perf_counter() - started:.0f} s wall time."
+    wall = time.perf_counter() - started
+    run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     out = Path(args.out)
+    write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=True, perceive=True,
+                   executor=executor.name, workers=args.workers, wall_s=wall, poses=args.poses,
+                   machine=machine_summary())
     write_study(rows, out / "robustness.csv")
     text = summarise_study(rows, problems, args.poses, run_info)
     (out / "robustness.md").write_text(text)
     plot_sensitivity(rows, out / "sensitivity.png")
     print(text)
     return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from flipopt.bench.report import suite_commands, write_page
+
+    results, page = Path(args.results), Path(args.page)
+    if args.make_runs:
+        drake = args.drake == "yes" or (args.drake == "auto" and _has_drake())
+        for run, argv in suite_commands(results, args.workers, drake):
+            print(f"== {run.title}: flipopt {' '.join(argv)}", file=sys.stderr, flush=True)
+            status = main(argv)
+            if status != 0:
+                return status
+    print(f"wrote {write_page(results, page)}")
+    return 0
+
+
+def _has_drake() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("pydrake") is not None
 
 
 def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
@@ -233,13 +267,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default=None, help="scenario TOML (default: problems/default.toml)")
     demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
-    demo.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
+    demo.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)")
     demo.add_argument("--no-pictures", action="store_true", help="skip flip.gif and joint_velocities.png")
     demo.set_defaults(run=_cmd_demo)
 
     flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")
     _add_box_pose_arguments(flip)
-    flip.add_argument("--planner", default="auto", help="auto (default), opt, ik or ruckig")
+    flip.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)")
     flip.add_argument("--flip", default="quarter",
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
     flip.add_argument("--out", default="out", help="output directory (default: out)")
@@ -264,7 +298,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 "summary.md and plots")
     bench.add_argument("--problems", required=True,
                        help="problem set: a TOML file or a built-in set's name (e.g. random200, paper_table1)")
-    bench.add_argument("--planners", default="opt,ik,ruckig", help="comma-separated planner names")
+    bench.add_argument("--planners", default="opt,ik,ruckig",
+                       help="comma-separated planner names (also drake-kto, with the drake extra)")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
     bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
     bench.add_argument("--no-perception", action="store_true", help="with --sim: plan for the true pose")
@@ -280,6 +315,15 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
     _add_executor_arguments(rob)
     rob.set_defaults(run=_cmd_robustness)
+
+    rep = sub.add_parser("report", help="write docs/results.md from the standard runs (with --run: make them first)")
+    rep.add_argument("--results", default="docs/results", help="where the runs are (default: docs/results)")
+    rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
+    rep.add_argument("--run", action="store_true", dest="make_runs", help="make every run of the suite first (long: see docs/benchmark.md)")
+    rep.add_argument("--workers", type=int, default=2, help="with --run: worker processes (default 2)")
+    rep.add_argument("--drake", choices=("auto", "yes", "no"), default="auto",
+                     help="with --run: also run the Drake comparator (auto: if the drake extra is installed)")
+    rep.set_defaults(run=_cmd_report)
 
     feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits")
     feas.add_argument("--margins", type=float, nargs="+", default=[0.9, 1.0],

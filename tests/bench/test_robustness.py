@@ -6,8 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from flipopt.bench import BenchRow, Perturbation
-from flipopt.bench.executors import Executor
+from flipopt.bench import Perturbation
 from flipopt.bench.robustness import FACTORS, plot_sensitivity, run_study, success_table, summarise_study, write_study
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
@@ -16,6 +15,8 @@ from flipopt.run import run_flip
 from flipopt.scenario import load_problem_set
 from flipopt.sim.executor import ExecutionConfig, execute
 from flipopt.sim.scene import Scene
+
+from tests.bench.conftest import RecordingExecutor
 
 POSE = BoxPose(0.55, 0.1, 0.3)
 
@@ -55,24 +56,9 @@ def test_perturbations_are_validated():
         Perturbation(friction=5.0).sim_box(Box())
 
 
-class _Recorder(Executor):
-    """Answers every task at once with a row that encodes its perturbation (no simulation)."""
-
-    name = "recorder"
-
-    def __init__(self):
-        self.tasks = []
-
-    def run(self, tasks, progress=None):
-        self.tasks += tasks
-        return [BenchRow(t.problem_id, t.planner, True, "", 0.0, sim_success=str(t.perturbation.release_delay_s
-                                                                                 < 0.004).lower(),
-                         final_tilt_deg=f"{t.perturbation.sim_box(t.box).mass:.2f}") for t in tasks]
-
-
 def test_study_flies_each_distinct_condition_once_and_reports_it_under_each_factor():
     problems = load_problem_set("problems/paper_table1.toml")
-    recorder = _Recorder()
+    recorder = RecordingExecutor()
     rows = run_study(problems, ["ik", "opt"], n_poses=3, executor=recorder)
     distinct = 1 + sum(len(f.levels) - 1 for f in FACTORS)  # the nominal cell is a level of every factor
     assert len(recorder.tasks) == distinct * 2 * 3
@@ -88,7 +74,7 @@ def test_study_flies_each_distinct_condition_once_and_reports_it_under_each_fact
 
 def test_study_outputs(tmp_path):
     problems = load_problem_set("problems/paper_table1.toml")
-    rows = run_study(problems, ["ik"], n_poses=2, executor=_Recorder())
+    rows = run_study(problems, ["ik"], n_poses=2, executor=RecordingExecutor())
     text = summarise_study(rows, problems, 2, run_info="Run: x")
     assert "## late release [ms]" in text and "| 10 | 0/2 (0-66 %) |" in text and "| 2 | 2/2 (34-100 %) |" in text
     assert write_study(rows, tmp_path / "r.csv").read_text().splitlines()[0].startswith("factor,level,problem_id")

@@ -1,0 +1,181 @@
+"""The results page: ``docs/results.md`` written from the benchmark's own output.
+
+The page is assembled from run directories, each written by ``flipopt bench`` or ``flipopt
+robustness`` (``run.json`` says how it was made; ``results.csv`` or ``robustness.csv`` holds every
+row). :data:`SUITE` is the standard set of runs; ``flipopt report --run`` makes them all (into
+``docs/results/<name>/``) and then writes the page, ``flipopt report`` alone rewrites the page from
+the runs already there. Nothing on the page is typed by hand: every figure is computed from the rows.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from flipopt.bench.summary import read_results, summarise
+from flipopt.errors import ResultsFileError
+
+RUN_FILE = "run.json"
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    """One run of the standard suite.
+
+    Attributes:
+        name: its directory under the results folder; title: its heading on the page.
+        problems: the problem set (a built-in name); planners: the planners, in order.
+        simulate: fly every plan in the cell (perception in the loop); study: the robustness study
+            (over the first ``poses`` poses) instead of a benchmark.
+    """
+
+    name: str
+    title: str
+    problems: str
+    planners: tuple[str, ...]
+    simulate: bool = False
+    study: bool = False
+    poses: int = 0
+
+
+SUITE = (
+    SuiteRun("random200-planning", "Planning: the random set", "random200", ("opt", "ik", "ruckig")),
+    SuiteRun("random200-sim-default", "Simulated flips: the default planner on the random set", "random200",
+             ("auto",), simulate=True),
+    SuiteRun("random200-sim", "Simulated flips: every planner on the random set", "random200",
+             ("ik", "ruckig", "opt"), simulate=True),
+    SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
+    SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
+             ("auto",), simulate=True),
+    SuiteRun("hard-planning", "Planning: the hard set near the edge of the workspace", "hard",
+             ("opt", "ik", "ruckig")),
+    SuiteRun("hard-sim", "Simulated flips: the hard set", "hard", ("auto",), simulate=True),
+    SuiteRun("robustness", "Robustness", "random100", ("ik", "ruckig", "opt"), study=True, poses=20),
+)
+"""The standard runs behind ``docs/results.md``, in page order."""
+
+OPTIONAL_COMPARATOR = SuiteRun("random100-drake", "The paper's method: Drake KinematicTrajectoryOptimization + SNOPT",
+                               "random100", ("drake-kto", "opt"))
+"""Run too when the ``drake`` extra is installed."""
+
+
+def write_run_info(out: Path, **info) -> Path:
+    """``run.json`` beside a run's results: how it was made (command, executor, wall time, options)."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / RUN_FILE
+    path.write_text(json.dumps(info, indent=2) + "\n")
+    return path
+
+
+def read_run_info(folder: Path) -> dict:
+    """A run directory's ``run.json``."""
+    path = Path(folder) / RUN_FILE
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ResultsFileError(f"{path}: not a run written by flipopt bench or flipopt robustness ({exc})") from exc
+
+
+def suite_commands(results: Path, workers: int, drake: bool) -> list[tuple[SuiteRun, list[str]]]:
+    """The ``flipopt`` arguments of every run of the suite, writing into ``results/<name>``."""
+    runs = list(SUITE) + ([OPTIONAL_COMPARATOR] if drake else [])
+    out = []
+    for run in runs:
+        args = ["robustness" if run.study else "bench", "--problems", run.problems, "--planners",
+                ",".join(run.planners), "--workers", str(workers), "--out", str(results / run.name)]
+        if run.study:
+            args += ["--poses", str(run.poses)]
+        elif run.simulate:
+            args.append("--sim")
+        out.append((run, args))
+    return out
+
+
+def write_page(results: Path, page: Path) -> Path:
+    """``docs/results.md`` from every run of the suite found under ``results``."""
+    from flipopt.scenario import load_problem_set
+
+    lines = ["# Results", "",
+             "Written by `flipopt report` from the runs under "
+             f"`{_relative(results, page.parent)}/` (each made by the command shown with it; "
+             "`flipopt report --run --workers 2` makes them all again). Hand-written reading of these "
+             "figures: [benchmark.md](benchmark.md).", ""]
+    found = [run for run in list(SUITE) + [OPTIONAL_COMPARATOR] if (results / run.name / RUN_FILE).exists()]
+    if not found:
+        raise ResultsFileError(f"no runs under {results}: make them with flipopt report --run")
+    lines += ["| run | problem set | planners | command |", "|---|---|---|---|"]
+    for run in found:
+        info = read_run_info(results / run.name)
+        lines.append(f"| [{run.title}](#{_anchor(run.title)}) | {run.problems} | {', '.join(run.planners)} | "
+                     f"`{info['command']}` ({info['wall_s']:.0f} s) |")
+    lines.append("")
+    for run in found:
+        folder = results / run.name
+        info = read_run_info(folder)
+        rel = _relative(folder, page.parent)
+        lines += [f"## {run.title}", "", f"`{info['command']}`: {info['executor']} executor, "
+                  f"{info['wall_s']:.0f} s wall time on {info['machine']}.", ""]
+        if run.study:
+            text = (folder / "robustness.md").read_text()
+            lines += _demote(_body(text)) + [f"![sensitivity]({rel}/sensitivity.png)", ""]
+            continue
+        problems = load_problem_set(info["problems"])
+        rows = read_results(folder / "results.csv")
+        lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True))))
+        if run.problems == "paper_table1":
+            lines += _paper_table(rows, problems)
+        lines += [f"![outcomes over x-y]({rel}/outcomes_xy.png)", "", f"![outcomes over yaw]({rel}/outcomes_yaw.png)",
+                  "", f"![planning times]({rel}/plan_times.png)", ""]
+    page.write_text("\n".join(lines))
+    return page
+
+
+def _paper_table(rows, problems) -> list[str]:
+    """The paper's Table I with the paper's outcome and ours per planner."""
+    paper = _paper_outcomes(problems)
+    planners = list(dict.fromkeys(r.planner for r in rows))
+    by = {(r.planner, r.problem_id): r for r in rows}
+    lines = ["### Table I, pose by pose", "",
+             "| pose | x [m] | y [m] | yaw [rad] | paper | " + " | ".join(planners) + " |",
+             "|---" * (5 + len(planners)) + "|"]
+    for pid, pose in problems.poses:
+        cells = []
+        for name in planners:
+            r = by.get((name, pid))
+            if r is None or not r.solved:
+                cells.append("not planned")
+            else:
+                cells.append(("upright" if r.sim_success == "true" else f"fell ({r.final_tilt_deg} deg)")
+                             if r.sim_success else "planned")
+        outcome = {True: "success", False: "fail", None: "?"}[paper.get(pid)]
+        lines.append(f"| {pid} | {pose.x:g} | {pose.y:g} | {pose.yaw:g} | {outcome} | " + " | ".join(cells) + " |")
+    ups = sum(v is True for v in paper.values())
+    lines += ["", f"The paper: {ups}/{len(paper)} ({100 * ups / len(paper):.0f} %).", ""]
+    return lines
+
+
+def _paper_outcomes(problems) -> dict[str, bool | None]:
+    """``paper_success`` per pose id, as the problem file records it."""
+    return {pid: problems.paper_success.get(pid) for pid, _ in problems.poses}
+
+
+def _body(markdown: str) -> list[str]:
+    """A summary's lines without its title and its machine line (the page says both once)."""
+    lines = markdown.splitlines()
+    return [line for line in lines[1:] if not line.startswith("Machine: ")]
+
+
+def _demote(lines: list[str]) -> list[str]:
+    return ["#" + line if line.startswith("#") else line for line in lines]
+
+
+def _anchor(title: str) -> str:
+    keep = "".join(c for c in title.lower() if c.isalnum() or c in " -")
+    return keep.replace(" ", "-")
+
+
+def _relative(path: Path, start: Path) -> str:
+    import os
+
+    return os.path.relpath(Path(path).resolve(), Path(start).resolve())

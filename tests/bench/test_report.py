@@ -1,0 +1,51 @@
+"""The results page is written from the runs' own files, and says how each run was made."""
+
+from pathlib import Path
+
+import pytest
+
+from flipopt.bench.report import SUITE, suite_commands, write_page, write_run_info
+from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
+from flipopt.cli import main
+from flipopt.errors import ResultsFileError
+from flipopt.scenario import load_problem_set, problem_set_names
+
+from tests.bench.conftest import RecordingExecutor
+
+
+def test_suite_runs_name_built_in_sets_and_real_planners():
+    from flipopt.planners.base import available_planners
+
+    for run in SUITE:
+        assert run.problems in problem_set_names()
+        assert set(run.planners) <= set(available_planners())
+    commands = dict((run.name, argv) for run, argv in suite_commands(Path("R"), 2, False))
+    assert commands["random200-sim"][:2] == ["bench", "--problems"] and "--sim" in commands["random200-sim"]
+    assert commands["robustness"][0] == "robustness" and "--poses" in commands["robustness"]
+
+
+def test_page_from_runs(tmp_path):
+    results = tmp_path / "results"
+    assert main(["bench", "--problems", "paper_table1", "--planners", "ruckig,ik", "--workers", "1",
+                 "--out", str(results / "paper-table1-sim")]) == 0
+    problems = load_problem_set("paper_table1")
+    rows = run_study(problems, ["ik"], n_poses=2, executor=RecordingExecutor())
+    folder = results / "robustness"
+    write_study(rows, folder / "robustness.csv")
+    (folder / "robustness.md").write_text(summarise_study(rows, problems, 2))
+    plot_sensitivity(rows, folder / "sensitivity.png")
+    write_run_info(folder, command="flipopt robustness ...", executor="recorder", wall_s=1.0, machine="test")
+
+    page = write_page(results, tmp_path / "results.md")
+    text = page.read_text()
+    assert "`flipopt bench --problems paper_table1 --planners ruckig,ik --workers 1 --out" in text
+    assert "### Table I, pose by pose" in text and "| paper02 | 0.62717 | -0.194997 | 0.3027 | fail | planned | planned |" in text
+    assert "The paper: 6/10 (60 %)." in text
+    assert "![outcomes over x-y](results/paper-table1-sim/outcomes_xy.png)" in text
+    assert (results / "paper-table1-sim" / "outcomes_xy.png").exists()
+    assert "### late release [ms]" in text and "![sensitivity](results/robustness/sensitivity.png)" in text
+
+
+def test_page_without_runs_says_how_to_make_them(tmp_path):
+    with pytest.raises(ResultsFileError, match="flipopt report --run"):
+        write_page(tmp_path, tmp_path / "results.md")
