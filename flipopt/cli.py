@@ -156,13 +156,10 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from flipopt.bench.report import write_run_info
     from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
     from flipopt.bench.summary import machine_summary
-    from flipopt.planners.base import get_planner
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set(args.problems)
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
-    for name in names:
-        get_planner(name)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
     rows = run_study(problems, names, args.poses, executor=executor, progress=_progress_printer("flips"))

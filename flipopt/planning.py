@@ -24,7 +24,8 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str
     Args:
         box_pose: a :class:`BoxPose` or a tuple (x, y, yaw).
         box: the box (default: 0.20 x 0.05 x 0.08 m, 0.2 kg).
-        planner: ``auto`` (default), ``opt``, ``ik`` or ``ruckig`` (see ``available_planners()``).
+        planner: ``auto`` (default), ``opt``, ``ik``, ``ruckig``, or ``drake-kto`` with the drake extra
+            (see ``available_planners()``).
         flip: a :class:`flipopt.physics.FlipSpec`, or ``"quarter"``, ``"half"``, ``"three-quarter"``, or a
             rotation to upright [rad]; default the quarter turn (the one that fits the iiwa's limits).
         start: the arm's start configuration (7,) [rad], at rest; default the home posture.

@@ -18,7 +18,7 @@ from flipopt.bench.summary import RESULT_COLUMNS, read_results, summarise, wilso
 from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
 from flipopt.scenario import ProblemSet
 
-__all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "make_executor",
+__all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "check_planners", "make_executor",
            "read_results", "run_benchmark", "summarise", "wilson_interval", "write_results"]
 
 
@@ -32,14 +32,23 @@ def bench_tasks(problems: ProblemSet, planner_names: list[str], *, simulate: boo
             for name in planner_names for pose_id, pose in problems.poses]
 
 
+def check_planners(planner_names: list[str]) -> None:
+    """Fail before any work if a planner does not exist (the error lists those that do) or needs an
+    extra that is not installed (the error says how to install it)."""
+    from flipopt.errors import InvalidValueError
+    from flipopt.planners.base import get_planner
+
+    if not planner_names:
+        raise InvalidValueError("no planner named: give one or more, e.g. --planners opt,ik,ruckig")
+    for name in planner_names:
+        get_planner(name).check_available()
+
+
 def run_benchmark(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
                   executor: Executor | None = None, progress: Progress | None = None) -> list[BenchRow]:
     """Every pose with every planner; with ``simulate``, each flip is also perceived (unless
     ``perceive`` is False), simulated and judged. Rows come planner by planner in the set's pose
     order, whichever executor (default: serial) ran them."""
-    from flipopt.planners.base import get_planner
-
-    for name in planner_names:
-        get_planner(name)  # an unknown name fails before any work, listing the planners
+    check_planners(planner_names)
     tasks = bench_tasks(problems, planner_names, simulate=simulate, perceive=perceive)
     return (executor or make_executor()).run(tasks, progress)

@@ -81,6 +81,9 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     """Every factor and level of :data:`FACTORS` over the first ``n_poses`` poses with every planner,
     perception in the loop. A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
     friction 0.8) is flown once and reported under every factor it belongs to."""
+    from flipopt.bench import check_planners
+
+    check_planners(planner_names)
     base = problems.base
     poses = problems.poses[:n_poses]
     studied = conditions()

@@ -214,6 +214,11 @@ class Planner(ABC):
 
         self.robot = robot or RobotModel()
 
+    @classmethod
+    def check_available(cls) -> None:
+        """Raise :class:`flipopt.errors.MissingExtraError` where the planner needs an optional extra
+        that is not installed (cheap: call it before a long run)."""
+
     @abstractmethod
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         """The motion for ``request`` given its grasp; raise PlanningError (or a child) on failure."""
@@ -334,7 +339,7 @@ def register_planner(cls: type[Planner]) -> type[Planner]:
 def _load_builtin_planners() -> None:
     import importlib
 
-    for module in ("optimization", "ik_interp", "ruckig_planner", "auto"):
+    for module in ("optimization", "ik_interp", "ruckig_planner", "auto", "drake_kto"):
         importlib.import_module(f"flipopt.planners.{module}")
 
 

@@ -79,3 +79,17 @@ def test_duplicate_pose_ids_are_refused(tmp_path):
     path.write_text(SET.replace('id = "far"', 'id = "near"'))
     with pytest.raises(ScenarioFileError, match="repeated: near"):
         load_problem_set(path)
+
+
+def test_a_planner_without_its_extra_fails_before_any_work(problems, monkeypatch):
+    import sys
+
+    from flipopt.errors import MissingExtraError
+
+    from tests.bench.conftest import RecordingExecutor
+
+    monkeypatch.setitem(sys.modules, "pydrake", None)  # `import pydrake` now raises ImportError
+    executor = RecordingExecutor()
+    with pytest.raises(MissingExtraError, match=r"pip install -e '\.\[drake\]'"):
+        run_benchmark(problems, ["ik", "drake-kto"], executor=executor)
+    assert executor.tasks == []
