@@ -56,7 +56,7 @@ SUITE = (
 """The standard runs behind ``docs/results.md``, in page order."""
 
 OPTIONAL_COMPARATOR = SuiteRun("random100-drake", "The paper's method: Drake KinematicTrajectoryOptimization + SNOPT",
-                               "random100", ("drake-kto", "opt"))
+                               "random100", ("drake-kto", "opt"), simulate=True)
 """Run too when the ``drake`` extra is installed."""
 
 
