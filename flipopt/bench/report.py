@@ -27,7 +27,9 @@ class SuiteRun:
         name: its directory under the results folder; title: its heading on the page.
         problems: the problem set (a built-in name); planners: the planners, in order.
         simulate: fly every plan in the cell (perception in the loop); study: the robustness study
-            (over the first ``poses`` poses) instead of a benchmark.
+            (over the first ``poses`` poses) instead of a benchmark. Runs that only plan use one
+            worker: their figures are planning times, and two processes on two cores inflate them
+            (opt's median went from 0.35 s to 0.45 s).
     """
 
     name: str
@@ -82,8 +84,9 @@ def suite_commands(results: Path, workers: int, drake: bool) -> list[tuple[Suite
     runs = list(SUITE) + ([OPTIONAL_COMPARATOR] if drake else [])
     out = []
     for run in runs:
+        n = workers if run.simulate or run.study else 1
         args = ["robustness" if run.study else "bench", "--problems", run.problems, "--planners",
-                ",".join(run.planners), "--workers", str(workers), "--out", str(results / run.name)]
+                ",".join(run.planners), "--workers", str(n), "--out", str(results / run.name)]
         if run.study:
             args += ["--poses", str(run.poses)]
         elif run.simulate:
