@@ -22,6 +22,9 @@ def test_suite_runs_name_built_in_sets_and_real_planners():
     commands = dict((run.name, argv) for run, argv in suite_commands(Path("R"), 2, False))
     assert commands["random200-sim"][:2] == ["bench", "--problems"] and "--sim" in commands["random200-sim"]
     assert commands["robustness"][0] == "robustness" and "--poses" in commands["robustness"]
+    planning = commands["random200-planning"]
+    assert "--sim" not in planning and planning[planning.index("--workers") + 1] == "1"  # timings unshared
+    assert commands["random200-sim"][commands["random200-sim"].index("--workers") + 1] == "2"
 
 
 def test_page_from_runs(tmp_path):
