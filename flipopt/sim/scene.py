@@ -153,8 +153,11 @@ class Scene:
         self.pad_friction = float(table.get("pad_friction", 0.8))
         self.finger_force = float(table.get("grip_force", table.get("finger_force", 80.0)))
         self.finger_speed = float(table.get("finger_speed", 0.42))
+        self.pad_stiffness = float(table.get("pad_stiffness", 1.0e5))
+        self.pad_damping = float(table.get("pad_damping", 300.0))
         for i in self.finger_joints:
-            pb.changeDynamics(self.robot_id, i, lateralFriction=self.pad_friction, physicsClientId=c)
+            pb.changeDynamics(self.robot_id, i, lateralFriction=self.pad_friction, contactStiffness=self.pad_stiffness,
+                              contactDamping=self.pad_damping, physicsClientId=c)
         for i in range(-1, pb.getNumJoints(self.robot_id, physicsClientId=c)):
             pb.changeDynamics(self.robot_id, i, linearDamping=0, angularDamping=0, jointDamping=0,
                               physicsClientId=c)

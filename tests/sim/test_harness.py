@@ -138,6 +138,26 @@ def test_a_planned_flip_lands_upright_deterministically(robot):
     assert v.first_contact_tilt_deg == pytest.approx(plan.predicted_landing.tilt_deg, abs=1.5)
 
 
+@pytest.mark.parametrize("truth, seen", [
+    # random200's r063 and the pose perception reported for it (0.4 mm and 0.007 deg off)
+    (BoxPose(0.173797, -0.617519, 0.856295), BoxPose(0.173618, -0.617206, 0.856165)),
+    (BoxPose(0.6, -0.2, 0.7), BoxPose(0.6, -0.2, 0.7 + math.radians(0.2))),
+])
+def test_a_box_gripped_slightly_askew_leaves_the_soft_pads_cleanly(robot, truth, seen):
+    """Perception leaves the gripper a little off the box. With rigid pads the first case's box was
+    held on the pad edges and left 18 ms late with 88 % too much spin; the soft pads
+    (robots/iiwa14_wsg50/limits.toml) let it go within 10 ms with the planned spin."""
+    from flipopt.planning import plan_flip
+
+    plan = plan_flip(seen, planner="ik")
+    with Scene(BOX, robot) as s:
+        info = s.pb.getDynamicsInfo(s.robot_id, s.finger_joints[0], physicsClientId=s.client)
+        assert (info[9], info[8]) == (s.pad_stiffness, s.pad_damping) == (1.0e5, 300.0)
+        ex = execute(s, plan.trajectory, truth)
+    assert 0 < ex.separation_time - plan.release_time < 0.010
+    assert np.linalg.norm(ex.release_state.omega_world) == pytest.approx(plan.spin, rel=0.02)
+
+
 def test_sim_config_is_validated():
     with pytest.raises(Exception, match="time_step_s"):
         SimConfig(time_step_s=0.1)
