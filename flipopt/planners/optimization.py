@@ -60,8 +60,15 @@ PALM_CHECK_S = 0.15
 """After the release, the flying box is kept clear of the palm plane for this long [s]."""
 SAMPLE_DT_S = 0.01
 
-COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 3.0, "spin": 0.15}
-"""Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2]."""
+COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3}
+"""Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2].
+
+The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2) and outweigh the
+duration; the horizontal speed of the box centre gets its own weight. Measured in the harness (random200
+r000-r089, perception in the loop): with (3, 0.15, 0) the duration drove the horizontal speed to its
+0.01 m/s bound per axis and the spin down to 3.6 rad/s with a higher throw, and 62/90 flips stood; with
+these weights the release is nearly ik's (3.86 rad/s, 0.45 m/s up, no horizontal speed) and 81/90 stood.
+Near the landing edge the horizontal speed carries about a tenth of the box's angular momentum."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,8 +179,9 @@ class FlipProgramme:
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
         duration = sum(ph.T for ph in phases.values())
+        horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
-                      + W["spin"] * launch.spin**2)
+                      + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2)
         opti.solver("ipopt", {"print_time": False, "expand": True},
                     {"print_level": 0, "sb": "yes", "max_iter": 1500, "tol": 1e-8, "acceptable_tol": 1e-6,
                      "mu_strategy": "adaptive"})
