@@ -15,10 +15,10 @@ from flipopt.grasp import Grasp
 from flipopt.planners.base import FlipPlan, Planner, PlanRequest, TrajectoryResult, get_planner, register_planner
 
 FALLBACK_ORDER = ("ik", "ruckig", "opt")
-"""The order ``auto`` tries, by simulated success with perception in the loop on 100 seeded random
-poses (``flipopt bench --problems problems/random100.toml --sim``): ``ik`` 92 %, ``ruckig`` 87 %,
-``opt`` 60 %. All three plan every pose within the limits; ``opt``'s releases are as accurate but land
-in the chaotic part of the standing range more often (docs/simulation.md)."""
+"""The order ``auto`` tries, by simulated success with perception in the loop on the 200 random poses
+(``flipopt bench --problems random200 --planners ik,ruckig,opt --sim``, docs/results.md): ``ik``
+200/200, ``ruckig`` 193/200, ``opt`` 182/200; ``ik`` is also the fastest to plan after ``ruckig``.
+All three plan every pose within the limits."""
 
 
 @register_planner
