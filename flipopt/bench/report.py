@@ -139,7 +139,7 @@ def _paper_table(rows, problems) -> list[str]:
     paper = _paper_outcomes(problems)
     planners = list(dict.fromkeys(r.planner for r in rows))
     by = {(r.planner, r.problem_id): r for r in rows}
-    lines = ["### Table I, pose by pose", "",
+    lines = ["", "### Table I, pose by pose", "",
              "| pose | x [m] | y [m] | yaw [rad] | paper | " + " | ".join(planners) + " |",
              "|---" * (5 + len(planners)) + "|"]
     for pid, pose in problems.poses:
