@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from flipopt.bench.executors import Executor, Progress, make_executor
-from flipopt.bench.summary import RESULT_COLUMNS, format_cell, machine_summary, wilson_interval
+from flipopt.bench.summary import RESULT_COLUMNS, format_cell, machine_summary, row_from_record, wilson_interval
 from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
 from flipopt.scenario import ProblemSet
 
@@ -118,6 +118,20 @@ def write_study(rows: list[StudyRow], path: Path) -> Path:
     return path
 
 
+def read_study(path: Path) -> list[StudyRow]:
+    """The rows of a ``robustness.csv`` written by :func:`write_study`."""
+    from flipopt.errors import ResultsFileError
+
+    with Path(path).open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != ("factor", "level") + RESULT_COLUMNS:
+            raise ResultsFileError(f"{path}: the header must be factor,level,{','.join(RESULT_COLUMNS)}")
+        try:
+            return [StudyRow(r["factor"], float(r["level"]), row_from_record(r)) for r in reader]
+        except ValueError as exc:
+            raise ResultsFileError(f"{path}:{reader.line_num}: {exc}") from exc
+
+
 def success_table(rows: list[StudyRow]) -> dict[tuple[str, float, str], tuple[int, int]]:
     """(factor, level, planner) -> (upright, flown)."""
     table: dict[tuple[str, float, str], list[int]] = {}
@@ -165,11 +179,12 @@ def plot_sensitivity(rows: list[StudyRow], path: Path) -> Path:
     fig, axes = plt.subplots(1, len(FACTORS), figsize=(3.3 * len(FACTORS), 3.4), sharey=True)
     for ax, factor in zip(axes, FACTORS):
         x = np.array(factor.levels) * factor.scale
-        for name in planners:
+        for k, name in enumerate(planners):
             counts = [table.get((factor.name, level, name), (0, 0)) for level in factor.levels]
             rate = np.array([100 * u / n if n else np.nan for u, n in counts])
             bounds = np.array([wilson_interval(u, n) for u, n in counts]) * 100
-            line, = ax.plot(x, rate, "o-", label=name)
+            style = ("o-", "s--", "^:", "d-.")[k % 4]  # distinct styles: equal rates overlap
+            line, = ax.plot(x, rate, style, label=name, markersize=7 - 1.5 * (k % 4), alpha=0.9)
             ax.fill_between(x, bounds[:, 0], bounds[:, 1], color=line.get_color(), alpha=0.12)
         ax.set_title(factor.name, fontsize=9)
         ax.set_xlabel(factor.unit, fontsize=8)

@@ -35,7 +35,6 @@ def write_results(rows: list[BenchRow], path: Path) -> Path:
 
 def read_results(path: Path) -> list[BenchRow]:
     """The rows of a ``results.csv`` written by :func:`write_results`."""
-    kinds = {f.name: f.type for f in fields(BenchRow)}
     rows = []
     with Path(path).open(newline="") as f:
         reader = csv.DictReader(f)
@@ -43,10 +42,16 @@ def read_results(path: Path) -> list[BenchRow]:
             raise ResultsFileError(f"{path}: the header must be {','.join(RESULT_COLUMNS)}")
         for line, record in enumerate(reader, start=2):
             try:
-                rows.append(BenchRow(**{k: _parse(v, kinds[k]) for k, v in record.items()}))
+                rows.append(row_from_record(record))
             except ValueError as exc:
                 raise ResultsFileError(f"{path}:{line}: {exc}") from exc
     return rows
+
+
+def row_from_record(record: dict) -> BenchRow:
+    """A :class:`BenchRow` from the :data:`RESULT_COLUMNS` cells of one CSV record (other keys ignored)."""
+    kinds = {f.name: f.type for f in fields(BenchRow)}
+    return BenchRow(**{k: _parse(record[k], kinds[k]) for k in RESULT_COLUMNS})
 
 
 def _parse(text: str, kind: str):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from flipopt.bench import Perturbation
-from flipopt.bench.robustness import FACTORS, plot_sensitivity, run_study, success_table, summarise_study, write_study
+from flipopt.bench.robustness import (FACTORS, plot_sensitivity, read_study, run_study, success_table,
+                                      summarise_study, write_study)
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
 from flipopt.planning import plan_flip
@@ -77,7 +78,9 @@ def test_study_outputs(tmp_path):
     rows = run_study(problems, ["ik"], n_poses=2, executor=RecordingExecutor())
     text = summarise_study(rows, problems, 2, run_info="Run: x")
     assert "## late release [ms]" in text and "| 10 | 0/2 (0-66 %) |" in text and "| 2 | 2/2 (34-100 %) |" in text
-    assert write_study(rows, tmp_path / "r.csv").read_text().splitlines()[0].startswith("factor,level,problem_id")
+    path = write_study(rows, tmp_path / "r.csv")
+    assert path.read_text().splitlines()[0].startswith("factor,level,problem_id")
+    assert read_study(path) == rows
     assert plot_sensitivity(rows, tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
 
 
