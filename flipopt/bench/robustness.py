@@ -21,7 +21,7 @@ import numpy as np
 
 from flipopt.bench.executors import Executor, Progress, make_executor
 from flipopt.bench.summary import RESULT_COLUMNS, format_cell, machine_summary, row_from_record, wilson_interval
-from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
+from flipopt.bench.tasks import BenchRow, Perturbation
 from flipopt.scenario import ProblemSet
 
 
@@ -81,7 +81,7 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     """Every factor and level of :data:`FACTORS` over the first ``n_poses`` poses with every planner,
     perception in the loop. A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
     friction 0.8) is flown once and reported under every factor it belongs to."""
-    from flipopt.bench import check_planners
+    from flipopt.bench import bench_tasks, check_planners
 
     check_planners(planner_names)
     base = problems.base
@@ -90,8 +90,8 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     unique: dict[Perturbation, int] = {}
     for _, _, p in studied:
         unique.setdefault(_canonical(p, base.box), len(unique))
-    tasks = [BenchTask(pid, name, pose, base.box, base.turn, base.aim, base.table_height, True, True, p)
-             for p in unique for name in planner_names for pid, pose in poses]
+    subset = replace(problems, poses=poses)
+    tasks = [task for p in unique for task in bench_tasks(subset, planner_names, simulate=True, perturbation=p)]
     rows = (executor or make_executor()).run(tasks, progress)
     per_condition = len(planner_names) * len(poses)
     out = []

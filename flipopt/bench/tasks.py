@@ -79,6 +79,12 @@ class BenchTask:
     perceive: bool = True
     perturbation: Perturbation = field(default_factory=Perturbation)
 
+    def flip_spec(self):
+        """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
+        from flipopt.physics import FlipSpec
+
+        return FlipSpec(self.turn, self.aim)
+
     @property
     def seed(self) -> int:
         """The depth-noise seed: a stable hash of the pose id (the same in every process and run)."""
@@ -122,7 +128,7 @@ def run_task(task: BenchTask) -> BenchRow:
     from flipopt.planning import shared_planner
 
     planner = shared_planner(task.planner)
-    request = PlanRequest(box=task.box, box_pose=task.pose, flip=_spec(task),
+    request = PlanRequest(box=task.box, box_pose=task.pose, flip=task.flip_spec(),
                           table_height=task.table_height)
     if task.planner not in _warmed:
         _warmed.add(task.planner)
@@ -156,7 +162,7 @@ def _simulated_row(task: BenchTask) -> BenchRow:
     sim_box = p.sim_box(task.box)
     started = time.perf_counter()
     try:
-        run = run_flip(task.pose, box=task.box, planner=task.planner, flip=_spec(task),
+        run = run_flip(task.pose, box=task.box, planner=task.planner, flip=task.flip_spec(),
                        perceive=task.perceive, noise_sigma=p.noise_sigma_m if task.perceive else 0.0,
                        seed=task.seed, table_height=task.table_height, scene=cell(sim_box, task.table_height),
                        sim_box=sim_box, grasp_offset_m=p.grasp_offset_m,
@@ -166,12 +172,6 @@ def _simulated_row(task: BenchTask) -> BenchRow:
                         time.perf_counter() - started)
     return _row(task, run.plan, run.timings["planning_s"], sim_success=str(run.success).lower(),
                 final_tilt_deg=f"{run.verdict.final_tilt_deg:.2f}")
-
-
-def _spec(task: BenchTask):
-    from flipopt.physics import FlipSpec
-
-    return FlipSpec(task.turn, task.aim)
 
 
 def cell(box: Box, table_height: float):
