@@ -35,12 +35,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if run.success else 1
 
 
-def _cmd_flip(args: argparse.Namespace) -> int:
-    turn = args.flip
+def _turn(text: str) -> str | float:
+    """A ``--flip`` value: a named flip, or a rotation to upright [rad]."""
     try:
-        turn = float(turn)
+        return float(text)
     except ValueError:
-        pass
+        return text
+
+
+def _cmd_flip(args: argparse.Namespace) -> int:
+    turn = _turn(args.flip)
     if args.sim:
         from flipopt.run import run_flip
 
@@ -125,6 +129,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set(args.problems)
+    if args.flip is not None:
+        problems = problems.with_turn(_turn(args.flip))
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
@@ -134,12 +140,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     write_results(rows, out / "results.csv")
     wall = time.perf_counter() - started
     command = " ".join(["flipopt bench --problems", str(args.problems), "--planners", ",".join(names)]
+                       + (["--flip", str(args.flip)] if args.flip is not None else [])
                        + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
                        + ["--workers", str(args.workers), "--out", str(args.out)])
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info)
     (out / "summary.md").write_text(summary)
-    write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=args.sim,
+    write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=args.sim, flip=args.flip,
                    perceive=not args.no_perception, executor=executor.name, workers=args.workers, wall_s=wall,
                    machine=machine_summary())
     if not args.no_plots:
@@ -159,6 +166,8 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set(args.problems)
+    if args.flip is not None:
+        problems = problems.with_turn(_turn(args.flip))
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
@@ -213,24 +222,56 @@ def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _cmd_feasibility(args: argparse.Namespace) -> int:
+    import json
+    import time
+
+    started = time.perf_counter()
     from flipopt.box import Box, BoxPose
+    from flipopt.errors import InvalidValueError
     from flipopt.grasp import plan_grasp
-    from flipopt.physics import FlipSpec, window_top_for_spin
-    from flipopt.planners.feasibility import largest_rotation
+    from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
+    from flipopt.planners.base import ACCELERATION_MARGIN, VELOCITY_MARGIN
+    from flipopt.release import envelope, flip_verdict
     from flipopt.robot.model import RobotModel
 
+    bad = [m for m in args.margins if not (math.isfinite(m) and 0.0 < m <= 1.0)]
+    if bad:
+        raise InvalidValueError(f"--margins: each margin is a fraction of the velocity limits in (0, 1], got "
+                                f"{', '.join(map(str, bad))}; e.g. --margins 1.0 0.9")
     robot, box = RobotModel(), Box()
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
-    top = window_top_for_spin(box, grasp.grip_axis, box.longest_axis)
-    for margin in args.margins:
-        limit = largest_rotation(robot, box, grasp.T_link7_box, grasp.grip_axis, velocity_margin=margin,
-                                 acceleration_margin=min(1.0, margin))
-        print(f"at {margin:.2f} of the limits: {limit.summary()}")
-        for turn in ("quarter", "half", "three-quarter"):
-            spec = FlipSpec(turn)
-            need = spec.upright_turn - spec.aimed_tilt(top)
-            verdict = "feasible" if need <= limit.rotation else f"infeasible ({need / limit.rotation - 1:+.0%} beyond)"
-            print(f"  {turn:13s} needs {need:.3f} rad in the air: {verdict}")
+    limits = envelope(robot, box, grasp.T_link7_box, grasp.grip_axis, margins=tuple(args.margins))
+    verdicts = {turn: flip_verdict(robot, box, FlipSpec(turn), grasp.T_link7_box, grasp.grip_axis,
+                                   velocity_margin=VELOCITY_MARGIN, acceleration_margin=ACCELERATION_MARGIN)
+                for turn in TURNS_TO_UPRIGHT}
+    data = {"box_size_m": list(box.size), "planning_margin": VELOCITY_MARGIN,
+            "margins": [limit.as_dict() for limit in limits],
+            "flips": {turn: v.as_dict() for turn, v in verdicts.items()}}
+    if args.out is not None:
+        from pathlib import Path
+
+        from flipopt.bench.report import ENVELOPE_FILE, write_run_info
+        from flipopt.bench.summary import machine_summary
+
+        out = Path(args.out)
+        write_run_info(out, command="flipopt feasibility --margins " + " ".join(f"{m:g}" for m in args.margins)
+                       + f" --out {args.out}", wall_s=time.perf_counter() - started, executor="serial",
+                       machine=machine_summary())
+        (out / ENVELOPE_FILE).write_text(json.dumps(data, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    for limit in limits:
+        print(f"at {limit.velocity_margin:.2f} of the limits: {limit.summary()}")
+    print(f"named flips at the planning margin ({VELOCITY_MARGIN:.2f} of the velocity limits):")
+    for turn, v in verdicts.items():
+        if v.feasible:
+            t = v.target
+            verdict = (f"feasible: {t.rotation:.3f} rad at {t.spin:.2f} rad/s, {t.flight_time:.3f} s of flight, "
+                       f"{t.impact_speed:.2f} m/s impact")
+        else:
+            verdict = "infeasible"
+        print(f"  {turn:13s} needs {v.rotation:.3f} rad in the air (at least {v.least_rotation:.3f}): {verdict}")
     return 0
 
 
@@ -298,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--planners", default="opt,ik,ruckig",
                        help="comma-separated planner names (also drake-kto, with the drake extra)")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
+    bench.add_argument("--flip", default=None,
+                       help="the flip for every pose instead of the set's own: quarter, half, three-quarter or a "
+                       "rotation to upright [rad]")
     bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
     bench.add_argument("--no-perception", action="store_true", help="with --sim: plan for the true pose")
     _add_executor_arguments(bench)
@@ -322,9 +366,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --run: also run the Drake comparator (auto: if the drake extra is installed)")
     rep.set_defaults(run=_cmd_report)
 
-    feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits")
-    feas.add_argument("--margins", type=float, nargs="+", default=[0.9, 1.0],
-                      help="fractions of the velocity limits to study (default: 0.9 1.0)")
+    feas = sub.add_parser("feasibility", help="the largest in-air rotation of the default box within the limits, "
+                          "and which named flips land")
+    feas.add_argument("--margins", type=float, nargs="+", default=[1.0, 0.9],
+                      help="fractions of the velocity limits to study, in (0, 1] (default: 1.0 0.9); smaller "
+                      "margins are followed down from the largest by continuation")
+    feas.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of text")
+    feas.add_argument("--out", default=None, help="also write envelope.json and run.json into this directory")
     feas.set_defaults(run=_cmd_feasibility)
 
     robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")

@@ -38,12 +38,14 @@ class GripperGeometry:
         fingertip_beyond_tcp: how far the fingers reach past the tcp along its approach axis [m].
         palm_behind_tcp: distance from the tcp back to the palm along -tcp z [m].
         pad_friction: Coulomb coefficient of the pads [-].
+        finger_speed: largest speed of each finger [m/s] (the WSG-50's 0.42 m/s).
     """
 
     stroke: float
     fingertip_beyond_tcp: float
     palm_behind_tcp: float
     pad_friction: float
+    finger_speed: float
 
     @classmethod
     def of(cls, robot) -> "GripperGeometry":
@@ -51,7 +53,7 @@ class GripperGeometry:
         table = tomllib.loads(robot.description.limits_path.read_text()).get("gripper", {})
         try:
             return cls(robot.finger_stroke, float(table["fingertip_beyond_tcp"]),
-                       float(table["palm_behind_tcp"]), float(table["pad_friction"]))
+                       float(table["palm_behind_tcp"]), float(table["pad_friction"]), float(table["finger_speed"]))
         except KeyError as exc:
             raise InvalidValueError(f"{robot.description.limits_path}: [gripper] needs {exc.args[0]!r}") from exc
 

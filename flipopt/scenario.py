@@ -29,7 +29,7 @@ class Scenario:
         name: the scenario's name.
         box: the box.
         box_pose: where it rests on the table (world x, y [m], yaw [rad]).
-        turn, aim: the flip asked for (see :class:`flipopt.physics.FlipSpec`).
+        turn, aim: the flip asked for (see :class:`flipopt.physics.FlipSpec`; aim None: the flip's default).
         table_height: the table plane's height [m], world frame.
     """
 
@@ -37,7 +37,7 @@ class Scenario:
     box: Box
     box_pose: BoxPose
     turn: str | float = "quarter"
-    aim: float = 0.9
+    aim: float | None = None
     table_height: float = 0.0
 
     def flip_spec(self):
@@ -62,6 +62,14 @@ class ProblemSet:
     base: Scenario
     poses: tuple[tuple[str, BoxPose], ...]
     paper_success: dict[str, bool] = field(default_factory=dict)
+
+    def with_turn(self, turn: str | float) -> "ProblemSet":
+        """The same poses with another flip (a name or a turn to upright [rad], checked by FlipSpec) at
+        that flip's default aim (the set's aim was chosen for its own flip)."""
+        from dataclasses import replace
+
+        spec = _flip_spec(turn, None)
+        return replace(self, base=replace(self.base, turn=spec.turn, aim=None))
 
     def scenario(self, pose_id: str) -> Scenario:
         """The scenario of one pose."""
@@ -141,7 +149,7 @@ _KEYS: dict[str, dict[str, _Key]] = {
     "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
     "flip": {
         "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
-        "aim": _Key((float,), 0.9, "aim = 0.9  # fraction of the landing window's top, in (0, 1]"),
+        "aim": _Key((float,), None, "aim = 0.9  # fraction of the landing window's top, in (0, 1]; default: the flip's"),
     },
     "pose": {
         "id": _Key((str,), None, 'id = "p000"'),

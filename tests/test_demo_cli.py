@@ -73,3 +73,31 @@ def test_errors_exit_non_zero_with_a_message(tmp_path, capsys):
 def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "flipopt.cli", "robot"], capture_output=True, text=True, check=True)
     assert "iiwa_joint_7" in out.stdout and "175.0" in out.stdout and "135.0" in out.stdout
+
+
+def test_feasibility_json_reports_the_envelope_and_the_named_flips(tmp_path, capsys):
+    assert main(["feasibility", "--json", "--margins", "1.0", "0.9", "--out", str(tmp_path)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    full, planning = data["margins"]
+    assert full["margin"] == 1.0 and full["largest_rotation_rad"] >= 3.77
+    assert planning["largest_rotation_rad"] <= full["largest_rotation_rad"]
+    assert all(isinstance(b, str) and ("velocity" in b or "position" in b) for b in full["binding"])
+    for key in ("spin_rad_s", "flight_s", "impact_speed_m_s"):
+        assert full[key] > 0
+    flips = data["flips"]
+    assert flips["quarter"]["feasible"] and flips["half"]["feasible"] and not flips["three-quarter"]["feasible"]
+    assert flips["half"]["rotation_rad"] == json.loads((tmp_path / "envelope.json").read_text())["flips"]["half"][
+        "rotation_rad"]
+
+
+def test_feasibility_refuses_a_margin_outside_0_1(capsys):
+    assert main(["feasibility", "--margins", "-1"]) == 2
+    assert "--margins" in capsys.readouterr().err
+
+
+def test_flip_command_plans_and_exports_the_half_flip(tmp_path, capsys):
+    assert main(["flip", "--x", "0.55", "--y", "0.1", "--yaw", "0.3", "--flip", "half", "--planner", "ik",
+                 "--out", str(tmp_path)]) == 0
+    assert "ik: duration" in capsys.readouterr().out
+    record = json.loads((tmp_path / "flip.json").read_text())
+    assert record["diagnostics"]["flip"]["turn"] == "half"

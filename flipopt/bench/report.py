@@ -27,7 +27,9 @@ class SuiteRun:
         name: its directory under the results folder; title: its heading on the page.
         problems: the problem set (a built-in name); planners: the planners, in order.
         simulate: fly every plan in the cell (perception in the loop); study: the robustness study
-            (over the first ``poses`` poses) instead of a benchmark. Runs that only plan use one
+            (over the first ``poses`` poses) instead of a benchmark; envelope: ``flipopt feasibility``
+            (the largest rotation per margin, the named flips) instead of a benchmark; flip: the flip
+            for every pose (None: the set's own). Runs that only plan use one
             worker: their figures are planning times, and two processes on two cores inflate them
             (opt's median went from 0.35 s to 0.45 s).
     """
@@ -39,14 +41,26 @@ class SuiteRun:
     simulate: bool = False
     study: bool = False
     poses: int = 0
+    envelope: bool = False
+    flip: str | None = None
 
+
+ENVELOPE_MARGINS = ("1.0", "0.95", "0.9")
+"""The velocity margins of the suite's envelope run."""
+
+ENVELOPE_FILE = "envelope.json"
 
 SUITE = (
+    SuiteRun("envelope", "The flip envelope of the iiwa 14", "", (), envelope=True),
     SuiteRun("random200-planning", "Planning: the random set", "random200", ("opt", "ik", "ruckig")),
     SuiteRun("random200-sim-default", "Simulated flips: the default planner on the random set", "random200",
              ("auto",), simulate=True),
     SuiteRun("random200-sim", "Simulated flips: every planner on the random set", "random200",
              ("ik", "ruckig", "opt"), simulate=True),
+    SuiteRun("random200-sim-half", "Simulated half flips: the default planner on the random set", "random200",
+             ("auto",), simulate=True, flip="half"),
+    SuiteRun("random200-planning-half", "Planning half flips: every planner on the random set", "random200",
+             ("ik", "ruckig", "opt")),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),
@@ -84,9 +98,14 @@ def suite_commands(results: Path, workers: int, drake: bool) -> list[tuple[Suite
     runs = list(SUITE) + ([OPTIONAL_COMPARATOR] if drake else [])
     out = []
     for run in runs:
+        if run.envelope:
+            out.append((run, ["feasibility", "--margins", *ENVELOPE_MARGINS, "--out", str(results / run.name)]))
+            continue
         n = workers if run.simulate or run.study else 1
         args = ["robustness" if run.study else "bench", "--problems", run.problems, "--planners",
                 ",".join(run.planners), "--workers", str(n), "--out", str(results / run.name)]
+        if run.flip is not None:
+            args += ["--flip", run.flip]
         if run.study:
             args += ["--poses", str(run.poses)]
         elif run.simulate:
@@ -110,7 +129,7 @@ def write_page(results: Path, page: Path) -> Path:
     lines += ["| run | problem set | planners | command |", "|---|---|---|---|"]
     for run in found:
         info = read_run_info(results / run.name)
-        lines.append(f"| [{run.title}](#{_anchor(run.title)}) | {run.problems} | {', '.join(run.planners)} | "
+        lines.append(f"| [{run.title}](#{_anchor(run.title)}) | {run.problems or '-'} | {', '.join(run.planners) or '-'} | "
                      f"`{info['command']}` ({info['wall_s']:.0f} s) |")
     lines.append("")
     for run in found:
@@ -119,6 +138,9 @@ def write_page(results: Path, page: Path) -> Path:
         rel = _relative(folder, page.parent)
         lines += [f"## {run.title}", "", f"`{info['command']}`: {info['executor']} executor, "
                   f"{info['wall_s']:.0f} s wall time on {info['machine']}.", ""]
+        if run.envelope:
+            lines += _envelope_table(json.loads((folder / ENVELOPE_FILE).read_text()))
+            continue
         if run.study:
             text = (folder / "robustness.md").read_text()
             lines += _demote(_body(text)) + [f"![sensitivity]({rel}/sensitivity.png)", ""]
@@ -132,6 +154,24 @@ def write_page(results: Path, page: Path) -> Path:
                   "", f"![planning times]({rel}/plan_times.png)", ""]
     page.write_text("\n".join(lines))
     return page
+
+
+def _envelope_table(data: dict) -> list[str]:
+    """The largest rotation per margin and the named flips' verdicts (``flipopt feasibility --json``)."""
+    lines = ["| margin of the limits | largest rotation [rad] | spin [rad/s] | flight [s] | impact [m/s] | binding |",
+             "|---|---|---|---|---|---|"]
+    for m in data["margins"]:
+        lines.append(f"| {m['margin']:.2f} | {m['largest_rotation_rad']:.3f} | {m['spin_rad_s']:.2f} | "
+                     f"{m['flight_s']:.3f} | {m['impact_speed_m_s']:.2f} | {', '.join(m['binding'])} |")
+    lines += ["", f"Named flips at the planning margin ({data['planning_margin']:.2f} of the limits):", "",
+              "| flip | rotation in the air [rad] | at least [rad] | feasible | spin [rad/s] | impact [m/s] |",
+              "|---|---|---|---|---|---|"]
+    for name, f in data["flips"].items():
+        spin = f"{f['spin_rad_s']:.2f}" if f["feasible"] else "-"
+        impact = f"{f['impact_speed_m_s']:.2f}" if f["feasible"] else "-"
+        lines.append(f"| {name} | {f['rotation_rad']:.3f} | {f['least_rotation_rad']:.3f} | "
+                     f"{'yes' if f['feasible'] else 'no'} | {spin} | {impact} |")
+    return lines + [""]
 
 
 def _paper_table(rows, problems) -> list[str]:

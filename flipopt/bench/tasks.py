@@ -73,7 +73,7 @@ class BenchTask:
     pose: BoxPose
     box: Box = field(default_factory=Box)
     turn: str | float = "quarter"
-    aim: float = 0.9
+    aim: float | None = None
     table_height: float = 0.0
     simulate: bool = False
     perceive: bool = True

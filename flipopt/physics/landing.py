@@ -38,11 +38,28 @@ MAX_TURN_RAD = 4.0 * math.pi
 """Largest explicit turn to upright accepted [rad] (two full turns)."""
 
 DEFAULT_AIM = 0.9
-"""Fraction of the window's top aimed at. Measured in flipopt's PyBullet harness with ideal releases of
-the default box (docs/simulation.md): first contacts at 0.75-1.05 of atan(W/H) stand for impacts of
-1.7-2.7 m/s; 0.9 is the middle of that range (NOTES.md's 0.75 sat on its lower edge)."""
+"""Fraction of the window's top aimed at by a quarter flip (and any shorter one). Measured in flipopt's
+PyBullet harness with ideal releases of the default box (docs/simulation.md): first contacts at
+0.75-1.05 of atan(W/H) stand for impacts of 1.7-2.7 m/s; 0.9 is the middle of that range (NOTES.md's
+0.75 sat on its lower edge)."""
+
+HALF_FLIP_AIM = 0.975
+"""Fraction of the window's top aimed at by a half flip (and any longer one). Its release lands the box
+at 3.4 m/s, where the range that stands narrows and rises: ideal releases of the planned half flip,
+the spin scaled by 0.93-1.07 (box alone in the cell), stood from 19.6 to 22.7 deg of first-contact tilt
+and fell at 18.1 and 24.2 deg (window top 21.8 deg); 0.975 (21.3 deg) is the middle. At aim 0.9 the
+cell's half flips landed within 1 deg below 19.6 deg and 15 of 20 tipped over (docs/simulation.md)."""
 
 _TINY = 1e-12
+
+
+def default_aim(upright_turn: float) -> float:
+    """The aim of a flip turning ``upright_turn`` [rad] to upright when none is given: DEFAULT_AIM up to
+    the quarter turn, HALF_FLIP_AIM from the half turn on, linear in between (impact speed grows with the
+    rotation, and with it the lowest tilt that stands)."""
+    quarter, half = 0.5 * math.pi, math.pi
+    s = min(1.0, max(0.0, (upright_turn - quarter) / (half - quarter)))
+    return DEFAULT_AIM + s * (HALF_FLIP_AIM - DEFAULT_AIM)
 
 
 def check_axis(name: str, axis: int) -> int:
@@ -204,11 +221,12 @@ class FlipSpec:
             onto [0, pi/2] (see :attr:`release_tilt`).
             The box touches down ``theta`` before upright, so the rotation in the air is ``turn - theta``:
             the paper's ``3 pi/2 - theta0`` for the three-quarter turn with ``theta = theta0 = atan(W/H)``.
-        aim: the impact tilt aimed at, as a fraction of the window's top atan(W/H) [-], in (0, 1].
+        aim: the impact tilt aimed at, as a fraction of the window's top atan(W/H) [-], in (0, 1];
+            None: :func:`default_aim` of the turn (0.9 for the quarter flip, 0.975 for the half).
     """
 
     turn: str | float = "three-quarter"
-    aim: float = DEFAULT_AIM
+    aim: float | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.turn, str):
@@ -225,7 +243,7 @@ class FlipSpec:
                     f"got {self.turn!r}"
                 )
             object.__setattr__(self, "turn", turn)
-        aim = float(self.aim)
+        aim = default_aim(self.upright_turn) if self.aim is None else float(self.aim)
         if not (math.isfinite(aim) and 0.0 < aim <= 1.0):
             raise InvalidValueError(f"FlipSpec.aim must lie in (0, 1] (fraction of atan(W/H)), got {self.aim!r}")
         object.__setattr__(self, "aim", aim)

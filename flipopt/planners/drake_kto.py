@@ -19,7 +19,7 @@ margins (KTO imposes them on the B-spline's control points, so they hold at ever
 * ``brake``: from the release state ``(q, qd)`` to rest, duration cost only. The release instant is
   its first sample.
 
-The launch state comes from :func:`flipopt.planners.release_target.find_release_target` (the launch
+The launch state comes from :func:`flipopt.release.targets.find_release_target` (the launch
 condition every flipopt planner uses): the box pose ``T_world_box`` and twist at that target's
 ``(q_r, qd_r)`` through the grasp. The programme constrains only these Cartesian quantities (Drake's
 ``PositionConstraint``, ``OrientationConstraint``, ``SpatialVelocityConstraint``), not ``q_r``,
@@ -49,7 +49,7 @@ from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 
 logger = logging.getLogger(__name__)
 

@@ -9,16 +9,20 @@ Phases and their joint-space paths (all configurations [rad], (7,)):
   (:func:`flipopt.planners.keyposes.key_configurations`), a cubic spline through them, rest to rest.
 * ``grasp``: at rest at the pick for ``request.grasp_dwell_s``.
 * ``lift``: the descent path reversed, rest to rest.
-* ``throw``: above -> run-up start ``q_b = q_r - 0.5 * run_up_time * qd_r`` (straight, rest to rest),
+* ``throw``: above -> run-up start ``q_b = q_r - 0.5 * run_up_time * qd_r`` (straight lines, rest to
+  rest, through lifted waypoints where a single line would bring the box within 2 cm of the table:
+  :func:`flipopt.planners.clearance.clear_waypoints`),
   then the straight line ``q(s) = q_b + s * u`` with ``u = qd_r / |qd_r|`` (so ``s`` is arc length in
   joint space [rad] and a path speed ``sd = |qd_r|`` [rad/s] maps exactly to ``qd_r``) from rest to
   ``(q_r, qd_r)``.
-* ``brake``: the follow-through ``q(s) = q_r + s * u`` from ``sd = |qd_r|`` to rest at
-  ``q_f = q_r + 0.5 * run_up_time * qd_r``. The release is the first sample of this phase.
+* ``brake``: the release programme's brake (:class:`flipopt.release.programme.Brake`), sampled exactly:
+  the joints keep ``qd_r`` for 15 ms while the fingers open, then a cubic Hermite brings them to rest
+  at a configuration the programme chose clear of the flying and falling box. The release is the
+  first sample of this phase.
 
-On the throw line and the follow-through the path speed is capped at ``|qd_r|``: the joints reach the
-release velocity, hold it into the release and past it, then stop (the paper's follow-through: the
-release velocity is held near its peak instead of being passed through while slowing down).
+On the run-up line the path speed is capped at ``|qd_r|``: the joints reach the release velocity and
+hold it into the release and past it (the paper's follow-through: the release velocity is held near its
+peak instead of being passed through while slowing down).
 
 Timing: TOPP-RA (seidel solver) with ``JointVelocityConstraint`` and ``JointAccelerationConstraint``
 at ``robot.limits`` scaled by ``request.velocity_margin`` / ``request.acceleration_margin`` and shrunk
@@ -44,10 +48,11 @@ import numpy as np
 
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, hold
+from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 from flipopt.robot.limits import JointLimits
 
 logger = logging.getLogger(__name__)
@@ -149,7 +154,7 @@ class SegmentTiming:
 @register_planner
 class IKInterpolationPlanner(Planner):
     """The paper's IK planner: key configurations by placo IK, joint-space interpolation, a straight
-    run-up and follow-through through the release (:mod:`flipopt.planners.release_target`), every path
+    run-up and follow-through through the release (:mod:`flipopt.release.programme`), every path
     timed by TOPP-RA.
 
     Args:
@@ -203,7 +208,7 @@ class IKInterpolationPlanner(Planner):
             raise PlanningError("ik: the release target has zero joint velocity: nothing to throw",
                                 status=target.status, binding="release target")
         run_up = 0.5 * target.run_up_time * qd_r
-        q_b, q_f = q_r - run_up, q_r + run_up
+        q_b = q_r - run_up
         # on the throw line and the follow-through the path speed is capped at |qd_r|
         moving = np.abs(qd_r) > 1e-12
         cap = np.where(moving, np.abs(qd_r), limits.velocity)
@@ -215,12 +220,16 @@ class IKInterpolationPlanner(Planner):
         segments += timed("descend", descent)
         segments.append(hold("grasp", keys.pick, request.grasp_dwell_s, dt=SAMPLE_DT_S))
         segments += timed("lift", ascent)
-        segments += timed("throw", _line(keys.above, q_b))
+        # above the box -> run-up start: straight lines through waypoints that keep the box off the table
+        transfer = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
+                                   table_height=request.table_height)
+        for a, b in zip(transfer[:-1], transfer[1:]):
+            segments += timed("throw", _line(a, b))
         run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)
         segments += [_snap_end(throw[0], q_r, qd_r)]
-        follow_through = _LinePath(q_r, qd_r / speed, float(np.linalg.norm(q_f - q_r)))
-        segments += timed("brake", follow_through, sd_start=speed, velocity_cap=cap)
+        # after the release: the release programme's brake (coast, then a Hermite to rest clear of the box)
+        segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)
         self.last_timings = tuple(timings)

@@ -9,7 +9,7 @@ knots, and exported samples are exact.
 
 Constraints: the start state; rest at the pre-grasp (tcp above the box) and the pick; the descent and
 the lift on the vertical line through the pick with the pick orientation; the launch condition of
-:mod:`flipopt.planners.launch` at the release, so the programme chooses the release height,
+:mod:`flipopt.release.condition` at the release, so the programme chooses the release height,
 orientation and speeds itself; rest at the end of the brake; after the release, the flying box stays
 clear of the palm; joint position, velocity (scaled by the planning margin) and acceleration limits at
 every knot. Costs: total duration, smoothness (acceleration changes), impact speed and spin (landing
@@ -34,7 +34,7 @@ from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
-from flipopt.planners.launch import LaunchGeometry, add_launch_constraints
+from flipopt.release.condition import LaunchGeometry, add_launch_constraints
 
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1, "hold_out": 1, "brake": 8}
 """Constant-acceleration intervals per phase of the programme (the grasp dwell is a fixed hold).
@@ -111,6 +111,7 @@ class FlipProgramme:
         self.p_pick = opti.parameter(3)
         self.p_closing = opti.parameter(3)  # tcp y at the pick (world)
         self.p_T_link7_box = opti.parameter(4, 4)
+        self.p_end = opti.parameter()  # the landing end, +1 or -1 (flipopt.release.condition.LANDING_ENDS)
         self.geometry = LaunchGeometry.of(box, spec, np.eye(4), spin_axis, table_height)
         phases = {}
         for name, K in INTERVALS.items():
@@ -172,7 +173,7 @@ class FlipProgramme:
         pose_constraints(l.Q[:, l.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
         # the release and the launch condition
         launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
-                                        T_link7_box=self.p_T_link7_box)
+                                        T_link7_box=self.p_T_link7_box, end=self.p_end)
         self.launch = launch
         opti.subject_to(b.V[:, b.K] == 0)
         self._palm_clearance(opti, kin, [(hold_out, 0.0), (b, RELEASE_HOLD_S)], launch, palm_behind_tcp)
@@ -210,8 +211,9 @@ class FlipProgramme:
             opti.subject_to(gap + 10.0 * ca.fmax(0, tk - PALM_CHECK_S) >= 0)
 
     # --- solving -----------------------------------------------------------------------------------
-    def set_problem(self, start: np.ndarray, grasp: Grasp) -> None:
-        """Set the parameters: start configuration and the grasp's key poses and frame."""
+    def set_problem(self, start: np.ndarray, grasp: Grasp, end: int = 1) -> None:
+        """Set the parameters: start configuration, the grasp's key poses and frame, the landing end."""
+        self.opti.set_value(self.p_end, end)
         self.opti.set_value(self.p_start, start)
         self.opti.set_value(self.p_above, grasp.T_world_tcp_above[:3, 3])
         self.opti.set_value(self.p_pick, grasp.T_world_tcp_pick[:3, 3])
@@ -344,12 +346,12 @@ class OptimizationPlanner(Planner):
         self._palm = GripperGeometry.of(self.robot).palm_behind_tcp
         self._warm = None
 
-    def programme(self, request: PlanRequest, grasp: Grasp) -> FlipProgramme:
+    def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1) -> FlipProgramme:
         """The (cached) programme for this request's box, flip and margins, with its parameters set."""
         prog = _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                           request.table_height, request.velocity_margin, request.acceleration_margin,
                           request.grasp_dwell_s, self._palm)
-        prog.set_problem(np.asarray(request.start), grasp)
+        prog.set_problem(np.asarray(request.start), grasp, end)
         return prog
 
     def warm_start(self, request: PlanRequest, grasp: Grasp):
@@ -361,11 +363,26 @@ class OptimizationPlanner(Planner):
         return self._warm.plan_trajectory(request, grasp).trajectory
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
-        prog = self.programme(request, grasp)
-        prog.set_initial_guess(knot_guess(self.warm_start(request, grasp)))
+        """Solve on the landing end of the best release (where the warm start lies), then, if IPOPT fails
+        there, on the other end from the same warm start; the error of the first is raised if both fail."""
+        from flipopt.release.targets import release_for_flip
+
+        preferred = release_for_flip(self.robot, request.box, request.flip, grasp.T_link7_box, grasp.grip_axis,
+                                     table_height=request.table_height, velocity_margin=request.velocity_margin,
+                                     acceleration_margin=request.acceleration_margin).end
+        guess = knot_guess(self.warm_start(request, grasp))
         started = time.perf_counter()
-        sol, stats = prog.solve()
-        solve_s = time.perf_counter() - started
-        traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
-        return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
-                                notes=(f"IPOPT {solve_s * 1000:.0f} ms",))
+        first_error: PlanningError | None = None
+        for end in (preferred, -preferred):
+            prog = self.programme(request, grasp, end)
+            prog.set_initial_guess(guess)
+            try:
+                sol, stats = prog.solve()
+            except PlanningError as exc:
+                first_error = first_error or exc
+                continue
+            solve_s = time.perf_counter() - started
+            traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
+            return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
+                                    notes=(f"IPOPT {solve_s * 1000:.0f} ms, landing end {end:+d}",))
+        raise first_error

@@ -10,9 +10,13 @@ Pipeline (one Ruckig problem per motion, all joint space, all 7 joints synchroni
 - ``grasp``: still at the pick for ``request.grasp_dwell_s``;
 - ``lift``: pick -> above, the descent's legs in reverse;
 - ``throw``: above (at rest) -> the release state (q_r [rad], qd_r [rad/s], zero acceleration) of
-  :func:`flipopt.planners.release_target.find_release_target`, time-optimal;
-- ``brake``: from the release state to rest with Ruckig's velocity control interface (target velocity
-  and acceleration zero, each joint stopping as fast as its limits allow).
+  :func:`flipopt.release.targets.find_release_target`, time-optimal;
+  Where the straight line from above to the release programme's run-up start would bring the held box
+  within 2 cm of the table, the motion first passes rest to rest through lifted waypoints
+  (:func:`flipopt.planners.clearance.clear_waypoints`);
+- ``brake``: the release programme's brake (a 15 ms coast at the release velocity, then a cubic Hermite
+  to rest clear of the box in flight), sampled exactly; not jerk-limited. Ruckig's own per-joint brake
+  (each joint stopping as fast as its limits allow) let the hand strike the flying box.
 
 Limits given to Ruckig: velocity ``request.velocity_margin`` x published [rad/s], acceleration
 ``request.acceleration_margin`` x the robot's [rad/s^2], jerk the robot's [rad/s^3] (see
@@ -35,10 +39,11 @@ import ruckig
 
 from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, hold
+from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
+from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 
 logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
@@ -128,8 +133,17 @@ class RuckigPlanner(Planner):
         segments.append(self._chain("descend", limits, keys.descent))
         segments.append(hold("grasp", keys.pick, request.grasp_dwell_s, dt=SAMPLE_DT_S))
         segments.append(self._chain("lift", limits, keys.descent[::-1]))
-        segments.append(self.motion("throw", limits, keys.above, zero, target.q, target.qd))
-        segments.append(self.motion("brake", limits, target.q, target.qd, None, zero))
+        # above -> the release state, through the waypoints that keep the box off the table on the way to
+        # the run-up start (rest to rest between them, phase-synchronised: straight lines)
+        q_b = target.q - 0.5 * target.run_up_time * target.qd
+        vias = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
+                               table_height=request.table_height)[:-1]
+        if len(vias) > 1:
+            segments.append(self._chain("throw", limits, np.array(vias)))
+        segments.append(self.motion("throw", limits, vias[-1], zero, target.q, target.qd))
+        # after the release: the release programme's brake (coast, then a Hermite to rest clear of the box);
+        # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
+        segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
         trajectory = assemble(segments, grasp)
 
         durations = ", ".join(f"{s.phase} {s.duration:.3f} s" for s in segments)

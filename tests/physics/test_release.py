@@ -45,8 +45,8 @@ def test_solution_lands_at_the_aim_in_the_full_simulation(turn, vz):
     solution = solve_release(BOX, spec, 0.5, R, vertical_velocity=vz)
     flight, landing = _simulated_landing(BOX, solution)
     assert landing.inside
-    assert landing.tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-7)
-    assert solution.predicted_tilt == pytest.approx(DEFAULT_AIM * TOP, abs=1e-9)
+    assert landing.tilt == pytest.approx(spec.aim * TOP, abs=1e-7)
+    assert solution.predicted_tilt == pytest.approx(spec.aim * TOP, abs=1e-9)
     assert flight.contact_time == pytest.approx(solution.flight_time, abs=1e-9)
     assert solution.rotation == pytest.approx(spec.aimed_rotation(TOP), abs=1e-9)
     assert solution.impact_speed == pytest.approx(np.linalg.norm(flight.contact_state.velocity), rel=1e-9)

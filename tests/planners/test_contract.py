@@ -16,7 +16,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import GraspError, InfeasibleFlipError, UnreachableError
 from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight
 from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
-from flipopt.planners.launch import MAX_HORIZONTAL_SPEED_M_S
+from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
 from flipopt.robot.ik import pose_error
 
 PLANNERS = ["opt", "ik", "ruckig", "auto"]
@@ -125,9 +125,32 @@ def test_box_too_wide_for_the_gripper(robot):
         get_planner("ik")(robot).plan(PlanRequest(Box(size=(0.20, 0.12, 0.12)), BoxPose(0.55, 0.0, 0.0)))
 
 
-@pytest.mark.parametrize("turn", ["half", "three-quarter"])
+@pytest.mark.parametrize("turn", ["three-quarter", 5.0])
 def test_infeasible_flip_names_the_binding_limits_and_the_largest_rotation(robot, turn):
     with pytest.raises(InfeasibleFlipError) as info:
         get_planner("auto")(robot).plan(PlanRequest(Box(), BoxPose(0.55, 0.0, 0.0), flip=FlipSpec(turn)))
     message = str(info.value)
     assert "largest rotation" in message and "binding: " in message and "velocity" in message
+    assert "within reach" in message and "--flip" in message
+
+
+@pytest.mark.parametrize("name", ["ik", "ruckig", "opt"])
+def test_every_planner_plans_the_half_flip_within_the_limits_and_the_window(robot, name):
+    """The half flip through the same contract: within the limits at every sample, the release (from
+    forward kinematics) landing the other end of the box inside the window in an independent flight."""
+    planner = get_planner(name)(robot)
+    for pose in random_poses(3, seed=11):
+        plan = planner.plan(PlanRequest(Box(), pose, flip=FlipSpec("half")))
+        report = plan.trajectory.limits_report(robot.limits)
+        for quantity in ("position", "velocity", "acceleration"):
+            assert report.ratios(quantity).max() <= 1.0 + 1e-9, (name, quantity)
+        state = plan.box_state
+        assert np.all(np.abs(state.velocity[:2]) <= MAX_HORIZONTAL_SPEED_M_S + 1e-4), name
+        landing = evaluate_landing(plan.request.box, simulate_flight(plan.request.box, state).contact_state)
+        assert landing.inside, name
+        # half a turn: the box leaves the hand with its long axis near vertical and lands on the end
+        # that was on top at release
+        u = plan.request.box.longest_axis
+        assert abs(state.R_world_box[2, u]) >= math.cos(math.radians(21.0)), name
+        top_end = 1 if state.R_world_box[2, u] > 0 else -1
+        assert landing.bottom_sign == top_end, name

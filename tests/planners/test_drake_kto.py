@@ -20,7 +20,7 @@ from flipopt.errors import MissingExtraError, PlanningError
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
 from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 from flipopt.robot.ik import pose_error
 from flipopt.scenario import load_problem_set
 

@@ -14,7 +14,7 @@ from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
 from flipopt.planners.ik_interp import SAMPLE_DT_S, _line, time_path
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 
 N_POSES = 8
 REL_TOL = 1e-9  # round-off only

@@ -16,7 +16,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
-from flipopt.planners.release_target import find_release_target
+from flipopt.release.targets import find_release_target
 from flipopt.planners.ruckig_planner import (
     RELEASE_VELOCITY_HEADROOM, SAMPLE_DT_S, RuckigPlanner, ruckig_limits,
 )

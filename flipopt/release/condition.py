@@ -1,7 +1,7 @@
 """The launch condition as CasADi constraints: what the arm's state at release must satisfy for the
-held box to land inside the flip physics' window.
+held box to land inside the flip physics' window, on either end.
 
-Both the release-only programme (:mod:`flipopt.planners.release_target`) and the whole-trajectory
+Both the release-only programme (:mod:`flipopt.release.programme`) and the whole-trajectory
 programme (:mod:`flipopt.planners.optimization`) add these same constraints on their symbolic release
 configuration ``q`` and joint velocity ``qd``.
 
@@ -13,6 +13,14 @@ touches down at ``phi = k pi - theta`` with ``theta = aim * atan(W/H)``, when it
 ``h_c = H/2 cos(theta) + W/2 sin(theta)`` above the table, after the ballistic flight time ``t_f``:
 ``z + vz t_f - g t_f^2 / 2 = table + h_c`` and ``phi_0 + s t_f = k pi - theta``. The centre's horizontal
 speed is cancelled (at most ``max_horizontal_speed``). The full flight simulation checks every plan.
+
+Both ends: the box is symmetric end to end and the judge accepts either end standing, so the angle is
+measured on ``a = end * (box upright axis)`` with ``end`` in :data:`LANDING_ENDS`. The two values land
+opposite ends of the box for the same k; with ``s > 0`` about the
+signed grip axis these two classes cover every release (the other spin sign with the other end is the
+same motion seen through the symmetric grasp). They are different regions of the arm's configuration
+space: a solver started in one never reaches the other, so the programmes solve both
+(``end`` is a parameter of one built programme) and keep the better.
 """
 
 from __future__ import annotations
@@ -40,6 +48,9 @@ MIN_CLEARANCE_M = 0.15
 MIN_SPIN_RAD_S = 0.5
 MIN_DESCENT_SPEED_M_S = 0.5
 """The box must be falling at least this fast at first contact [m/s] (a clean first contact)."""
+
+LANDING_ENDS = (1, -1)
+"""The two classes of release: which end of the box the angle is measured on (see the module docstring)."""
 
 LANDING_RADIUS_M = (0.35, 0.85)
 """Release (and so landing) distance from the robot's base axis [m]: clear of the base, on the table."""
@@ -109,11 +120,12 @@ class LaunchExpressions:
 
 def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,
                            max_horizontal_speed: float = MAX_HORIZONTAL_SPEED_M_S,
-                           angle_band: float = RELEASE_ANGLE_BAND_RAD, T_link7_box=None) -> LaunchExpressions:
+                           angle_band: float = RELEASE_ANGLE_BAND_RAD, T_link7_box=None, end=1) -> LaunchExpressions:
     """Add the launch condition on release state (q, qd) to a ``casadi.Opti``; returns its expressions.
 
     ``T_link7_box`` (4x4, numeric or an Opti parameter) overrides ``geom.T_link7_box``, so one programme
-    serves both symmetric grasps."""
+    serves both symmetric grasps. ``end`` (+1 or -1, numeric or an Opti parameter) chooses the landing
+    end (:data:`LANDING_ENDS`)."""
     import casadi as ca
 
     link7 = kin.robot.description.link7_frame
@@ -125,7 +137,7 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     centre = p7 + R7 @ T[:3, 3]
     vc = v7 + ca.cross(w7, centre - p7)
     n = R_box[:, geom.spin_axis]
-    a = R_box[:, geom.upright_axis]
+    a = end * R_box[:, geom.upright_axis]
     z = ca.DM([0.0, 0.0, 1.0])
     w_dir = ca.cross(n, z)
     e0 = math.cos(geom.phi0) * z + math.sin(geom.phi0) * w_dir

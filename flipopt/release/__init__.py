@@ -1,0 +1,22 @@
+"""Which release states land a flip: the one place that owns the launch condition, the release
+programme and the envelope of the flips within the limits. Every planner and ``flipopt feasibility``
+use it; :mod:`flipopt.physics` keeps the forward models (flight, landing) it is checked against.
+
+Modules, imported one way:
+
+* :mod:`~flipopt.release.condition`: the launch condition as CasADi constraints, on either landing end;
+* :mod:`~flipopt.release.programme`: the release-state programme (q, qd at release) and its targets;
+* :mod:`~flipopt.release.envelope`: the largest in-air rotation per margin, flip verdicts, refusals;
+* :mod:`~flipopt.release.targets`: the cached release for a request, turned towards the box.
+"""
+
+from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
+from flipopt.release.envelope import RotationLimit, envelope, explain_infeasible, largest_rotation, largest_turn
+from flipopt.release.programme import ReleaseProgramme, ReleaseTarget
+from flipopt.release.targets import FlipVerdict, find_release_target, flip_verdict, release_for_flip
+
+__all__ = [
+    "LANDING_ENDS", "LaunchGeometry", "add_launch_constraints", "FlipVerdict", "RotationLimit", "envelope",
+    "explain_infeasible", "flip_verdict", "largest_rotation", "largest_turn", "ReleaseProgramme",
+    "ReleaseTarget", "find_release_target", "release_for_flip",
+]

@@ -1,0 +1,194 @@
+"""What flips the arm can do: the largest in-air rotation within the limits, per margin, and why a flip
+is refused.
+
+:func:`largest_rotation` solves the release-state programme of :mod:`flipopt.release.programme` with the
+release angle about the spin axis free and the in-air rotation maximised, on both landing ends, from
+seeded starts and by continuation from the next larger margin (the optimum at 1.00 of the limits,
+followed down in small steps, beats random starts at 0.9: NOTES.md found 3.65 rad that way against 3.43
+from multi-start alone). The joints on their (scaled) velocity limits at the optimum are the binding
+limits. :func:`explain_infeasible` says why a flip is refused.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flipopt.errors import InfeasibleFlipError, InvalidValueError
+from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
+from flipopt.release.programme import ReleaseProgramme, ReleaseTarget
+
+POSITION_BINDING_RAD = 0.035
+"""A joint (with its run-up) this close to a position limit counts as binding [rad] (the programme keeps 0.03)."""
+
+VELOCITY_BINDING_RATIO = 0.995
+"""A joint at this fraction of its scaled velocity limit or more counts as binding."""
+
+CONTINUATION_STEP = 0.02
+"""Largest change of the velocity margin between two continuation solves [-]."""
+
+ENVELOPE_STARTS = 8
+"""Seeded starts per landing end of the largest-rotation programme at the largest margin studied."""
+
+CONTINUED_STARTS = 3
+"""Seeded starts per landing end at a margin that is also reached by continuation."""
+
+
+@dataclass(frozen=True, eq=False)
+class RotationLimit:
+    """The largest in-air rotation within the limits.
+
+    Attributes:
+        rotation: release to first contact [rad]; spin [rad/s]; flight_time [s]; impact_speed [m/s].
+        binding: the limits active there, e.g. ``iiwa_joint_2 velocity`` (at the scaled velocity limit) or
+            ``iiwa_joint_6 position`` (the joint or its run-up at its position limit).
+        velocity_margin, acceleration_margin: the fractions of the limits it was computed for.
+        target: the release that reaches it (a warm start for the flips near the edge).
+    """
+
+    rotation: float
+    spin: float
+    flight_time: float
+    impact_speed: float
+    binding: tuple[str, ...]
+    velocity_margin: float
+    acceleration_margin: float
+    target: ReleaseTarget
+
+    def summary(self) -> str:
+        return (f"largest rotation {self.rotation:.3f} rad ({math.degrees(self.rotation):.0f} deg) at "
+                f"{self.spin:.2f} rad/s, {self.flight_time:.3f} s of flight, {self.impact_speed:.2f} m/s impact; "
+                f"binding: {', '.join(self.binding) or 'none'} (at {self.velocity_margin:.2f} of the velocity limits)")
+
+    def as_dict(self) -> dict:
+        """The JSON form (``flipopt feasibility --json``): SI units in the key names."""
+        return {"margin": self.velocity_margin, "acceleration_margin": self.acceleration_margin,
+                "largest_rotation_rad": self.rotation, "spin_rad_s": self.spin, "flight_s": self.flight_time,
+                "impact_speed_m_s": self.impact_speed, "binding": list(self.binding),
+                "release_height_m": float(self.target.centre[2]),
+                "release_vertical_speed_m_s": float(self.target.centre_velocity[2])}
+
+
+def _binding(robot, target: ReleaseTarget, velocity_margin: float) -> tuple[str, ...]:
+    lim = robot.limits
+    ratios = np.abs(target.qd) / (lim.velocity * velocity_margin)
+    binding = [f"{lim.names[i]} velocity" for i in np.flatnonzero(ratios > VELOCITY_BINDING_RATIO)]
+    room = np.minimum(target.q - lim.lower, lim.upper - target.q) - 0.5 * target.run_up_time * np.abs(target.qd)
+    binding += [f"{lim.names[i]} position" for i in np.flatnonzero(room < POSITION_BINDING_RAD)]
+    return tuple(binding)
+
+
+def _max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
+    from flipopt.physics import DEFAULT_AIM, FlipSpec
+
+    # the envelope lands at the quarter flip's aim (0.9 of the window top), as NOTES.md measured it
+    return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis, table_height=table_height,
+                            velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
+                            maximise_rotation=True)
+
+
+def _acceleration_margin(velocity_margin: float, acceleration_margin: float | None) -> float:
+    return min(1.0, velocity_margin) if acceleration_margin is None else acceleration_margin
+
+
+@functools.lru_cache(maxsize=16)
+def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin,
+                      continue_from):
+    candidates: list[ReleaseTarget] = []
+    try:
+        candidates.append(_max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin,
+                                         acceleration_margin).solve(
+            n_starts=ENVELOPE_STARTS if continue_from is None else CONTINUED_STARTS))
+    except InfeasibleFlipError:
+        pass
+    # continuation: from the optimum at a larger margin, down in steps of CONTINUATION_STEP
+    if continue_from is not None and continue_from > velocity_margin:
+        previous = _largest_rotation(robot, box, T_key, spin_axis, table_height, continue_from,
+                                     _acceleration_margin(continue_from, None), None).target
+        steps = max(1, math.ceil((continue_from - velocity_margin) / CONTINUATION_STEP - 1e-9))
+        for m in np.linspace(continue_from, velocity_margin, steps + 1)[1:]:
+            am = acceleration_margin if m == velocity_margin else _acceleration_margin(float(m), None)
+            try:
+                previous = _max_programme(robot, box, T_key, spin_axis, table_height, float(m), am).solve_from(previous)
+            except InfeasibleFlipError:
+                break
+        else:
+            candidates.append(previous)
+    if not candidates:
+        raise InfeasibleFlipError(f"no release within {velocity_margin:.2f} of the velocity limits lands any flip "
+                                  "of this box on either end")
+    best = max(candidates, key=lambda t: t.rotation)
+    return RotationLimit(best.rotation, best.spin, best.flight_time, best.impact_speed,
+                         _binding(robot, best, velocity_margin), velocity_margin, acceleration_margin, best)
+
+
+def _key(T_link7_box) -> tuple:
+    return tuple(tuple(round(float(x), 12) for x in row) for row in np.asarray(T_link7_box))
+
+
+def largest_rotation(robot, box, T_link7_box, spin_axis: int, *, table_height: float = 0.0,
+                     velocity_margin: float = 0.9, acceleration_margin: float | None = None,
+                     continue_from: float | None = 1.0) -> RotationLimit:
+    """The largest in-air rotation [rad] of ``box`` held at ``T_link7_box`` within the scaled limits.
+
+    Args:
+        velocity_margin, acceleration_margin: fractions of the limits (acceleration: default
+            ``min(1, velocity_margin)``).
+        continue_from: also follow the optimum from this larger velocity margin down (None: seeded
+            starts only); the better of the two is kept.
+
+    Raises:
+        InfeasibleFlipError: no release lands any flip within these limits.
+    """
+    if not 0.0 < velocity_margin <= 1.0:
+        raise InvalidValueError(f"velocity_margin must lie in (0, 1], got {velocity_margin!r}")
+    am = _acceleration_margin(velocity_margin, acceleration_margin)
+    return _largest_rotation(robot, box, _key(T_link7_box), spin_axis, table_height, float(velocity_margin),
+                             float(am), None if continue_from is None else float(continue_from))
+
+
+def envelope(robot, box, T_link7_box, spin_axis: int, margins=(1.0, 0.9), *,
+             table_height: float = 0.0) -> list[RotationLimit]:
+    """The largest rotation at each velocity margin (acceleration margin ``min(1, margin)``), every margin
+    below the largest followed down from it by continuation. Returned in the order of ``margins``."""
+    top = max(margins)
+    return [largest_rotation(robot, box, T_link7_box, spin_axis, table_height=table_height, velocity_margin=m,
+                             continue_from=top if m < top else None) for m in margins]
+
+
+def flip_rotation(box, spec, spin_axis: int) -> tuple[float, float]:
+    """(nominal, least) in-air rotation of ``spec`` [rad]: ``turn - aim * atan(W/H)``, and that less the
+    release-angle band."""
+    from flipopt.physics import window_top_for_spin
+
+    nominal = spec.aimed_rotation(window_top_for_spin(box, spin_axis, box.longest_axis))
+    return nominal, max(0.0, nominal - RELEASE_ANGLE_BAND_RAD)
+
+
+def explain_infeasible(robot, box, spec, T_link7_box, spin_axis, table_height, velocity_margin,
+                       acceleration_margin) -> InfeasibleFlipError:
+    """An InfeasibleFlipError for ``spec`` that names the binding limits and the largest feasible rotation."""
+    nominal, least = flip_rotation(box, spec, spin_axis)
+    asked = (f"the {spec.turn} flip needs {nominal:.3f} rad ({math.degrees(nominal):.0f} deg) of rotation in "
+             f"the air (at least {least:.3f} rad with the release turned {math.degrees(RELEASE_ANGLE_BAND_RAD):.0f} "
+             "deg towards upright)")
+    try:
+        limit = largest_rotation(robot, box, T_link7_box, spin_axis, table_height=table_height,
+                                 velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
+    except InfeasibleFlipError:
+        return InfeasibleFlipError(
+            f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box")
+    return InfeasibleFlipError(
+        f"{asked}; within {velocity_margin:.2f} of the joint velocity limits the {limit.summary()}; flips up to "
+        f"about --flip {math.floor(100 * largest_turn(limit, spec.upright_turn - nominal)) / 100:.2f} "
+        "(rad to upright) are within reach"
+    )
+
+
+def largest_turn(limit: RotationLimit, aimed_tilt: float) -> float:
+    """The largest turn to upright [rad] whose release programme can land within ``limit``: the largest
+    rotation, plus the release-angle band, plus the aimed tilt at contact."""
+    return limit.rotation + RELEASE_ANGLE_BAND_RAD + aimed_tilt
