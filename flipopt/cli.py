@@ -196,7 +196,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     results, page = Path(args.results), Path(args.page)
     if args.make_runs:
         drake = args.drake == "yes" or (args.drake == "auto" and _has_drake())
-        for run, argv in suite_commands(results, args.workers, drake):
+        only = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else ()
+        for run, argv in suite_commands(results, args.workers, drake, only):
             print(f"== {run.title}: flipopt {' '.join(argv)}", file=sys.stderr, flush=True)
             status = main(argv)
             if status != 0:
@@ -362,6 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
     rep.add_argument("--run", action="store_true", dest="make_runs", help="make every run of the suite first (long: see docs/benchmark.md)")
     rep.add_argument("--workers", type=int, default=2, help="with --run: worker processes (default 2)")
+    rep.add_argument("--only", default=None,
+                     help="with --run: make only these runs of the suite (comma-separated names, e.g. envelope,"
+                     "random200-sim-half); the page is written from every run found")
     rep.add_argument("--drake", choices=("auto", "yes", "no"), default="auto",
                      help="with --run: also run the Drake comparator (auto: if the drake extra is installed)")
     rep.set_defaults(run=_cmd_report)

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import ScenarioFileError
+from flipopt.errors import InvalidValueError, ScenarioFileError
 from flipopt.scenario import load_problem_set, load_scenario, problem_set_names
 
 GOOD = """\
@@ -223,3 +223,15 @@ def test_an_existing_path_wins_over_a_built_in_name(tmp_path, monkeypatch):
 def test_missing_file(tmp_path):
     with pytest.raises(ScenarioFileError, match="cannot read scenario .*nope.toml'?: no such file"):
         load_scenario(tmp_path / "nope.toml")
+
+
+def test_a_problem_set_with_another_flip_takes_that_flips_default_aim():
+    from flipopt.physics import HALF_FLIP_AIM
+
+    problems = load_problem_set("random200")
+    half = problems.with_turn("half")
+    assert half.poses == problems.poses and half.base.turn == "half"
+    assert half.base.flip_spec().aim == HALF_FLIP_AIM
+    assert problems.with_turn(2.5).base.turn == 2.5
+    with pytest.raises(InvalidValueError, match="not a named flip"):
+        problems.with_turn("double")

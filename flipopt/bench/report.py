@@ -60,7 +60,9 @@ SUITE = (
     SuiteRun("random200-sim-half", "Simulated half flips: the default planner on the random set", "random200",
              ("auto",), simulate=True, flip="half"),
     SuiteRun("random200-planning-half", "Planning half flips: every planner on the random set", "random200",
-             ("ik", "ruckig", "opt")),
+             ("ik", "ruckig", "opt"), flip="half"),
+    SuiteRun("random100-sim-half", "Simulated half flips: every planner", "random100", ("ik", "ruckig", "opt"),
+             simulate=True, flip="half"),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),
@@ -93,9 +95,23 @@ def read_run_info(folder: Path) -> dict:
         raise ResultsFileError(f"{path}: not a run written by flipopt bench or flipopt robustness ({exc})") from exc
 
 
-def suite_commands(results: Path, workers: int, drake: bool) -> list[tuple[SuiteRun, list[str]]]:
-    """The ``flipopt`` arguments of every run of the suite, writing into ``results/<name>``."""
+def suite_commands(results: Path, workers: int, drake: bool,
+                   only: tuple[str, ...] = ()) -> list[tuple[SuiteRun, list[str]]]:
+    """The ``flipopt`` arguments of every run of the suite (or of the runs named in ``only``), writing into
+    ``results/<name>``.
+
+    Raises:
+        UnknownNameError: a name in ``only`` is not a run of the suite (the error lists them).
+    """
+    from flipopt.errors import UnknownNameError
+
     runs = list(SUITE) + ([OPTIONAL_COMPARATOR] if drake else [])
+    names = [run.name for run in list(SUITE) + [OPTIONAL_COMPARATOR]]
+    for name in only:
+        if name not in names:
+            raise UnknownNameError("suite run", name, names)
+    if only:
+        runs = [run for run in list(SUITE) + [OPTIONAL_COMPARATOR] if run.name in only]
     out = []
     for run in runs:
         if run.envelope:

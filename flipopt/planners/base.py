@@ -4,7 +4,8 @@ A planner subclasses :class:`Planner`, sets ``name`` and implements ``plan_traje
 only); :meth:`Planner.plan` then checks the result against the same contract for every planner
 (:func:`verify_plan`): joint limits at every sample, velocities the derivative of positions, the pick
 pose reached, and the box's release state (from the trajectory through forward kinematics and the
-grasp) landing inside the window in the full flight simulation. Register a planner with
+grasp) landing inside the window in the full flight simulation, and the held box above the table
+through the throw. Register a planner with
 :func:`register_planner`; look one up with :func:`get_planner`.
 
 Phases of a flip, in order (the ``phase`` label of each trajectory sample): ``approach`` (start to
@@ -33,8 +34,7 @@ logger = logging.getLogger(__name__)
 
 PHASES = ("approach", "descend", "grasp", "lift", "throw", "brake")
 
-HOME_Q = (0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0)
-"""Default start configuration [rad]: the tcp pointing down 0.44 m above the table, 0.49 m in front."""
+from flipopt.robot.model import HOME_Q  # noqa: E402  (the default start configuration [rad])
 
 VELOCITY_MARGIN = 0.9
 """Default fraction of the published velocity limits the planners plan for (room for a controller)."""
@@ -45,6 +45,8 @@ ACCELERATION_MARGIN = 0.9
 PICK_POSITION_TOL_M = 1e-3
 PICK_ORIENTATION_TOL_RAD = math.radians(1.0)
 VELOCITY_CONSISTENCY_TOL_RAD_S = 1e-3
+TABLE_CONTACT_TOL_M = 1e-3
+"""The held box may come this close to touching the table during the throw [m] (round-off), no closer."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +264,7 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
     if not consistency.within(VELOCITY_CONSISTENCY_TOL_RAD_S):
         raise PlanningError(f"{planner}: velocities are not the derivative of positions: {consistency}",
                             status=result.status, binding="trajectory consistency")
+    _check_box_above_table(robot, request, grasp, traj, planner, result.status)
     pick_error_m, pick_error_rad = _pick_error(robot, traj, grasp)
     if pick_error_m > PICK_POSITION_TOL_M or pick_error_rad > PICK_ORIENTATION_TOL_RAD:
         raise PlanningError(
@@ -308,6 +311,19 @@ def release_box_state(robot, trajectory: Trajectory, grasp: Grasp):
     v_link7, w = robot.frame_velocity(sample.q, sample.qd, link7)
     r = T_world_box[:3, 3] - robot.frame_pose(sample.q, link7)[:3, 3]
     return BoxState(T_world_box[:3, 3], T_world_box[:3, :3], v_link7 + np.cross(w, r), w)
+
+
+def _check_box_above_table(robot, request: PlanRequest, grasp: Grasp, traj: Trajectory, planner: str,
+                           status: str) -> None:
+    """The held box clear of the table from the end of the lift to the release (the ``throw`` phase)."""
+    from flipopt.planners.clearance import lowest_box_height
+
+    for i in (i for i, p in enumerate(traj.phase) if p == "throw"):
+        height = lowest_box_height(robot, traj.q[i], grasp.T_link7_box, request.box, request.table_height)
+        if height < -TABLE_CONTACT_TOL_M:
+            raise PlanningError(
+                f"{planner}: the held box goes {-height * 1000:.1f} mm into the table at t = {traj.t[i]:.3f} s "
+                "(throw phase)", status=status, binding="table clearance")
 
 
 def _pick_error(robot, traj: Trajectory, grasp: Grasp) -> tuple[float, float]:

@@ -36,6 +36,12 @@ ROUND_OFF_M = 1e-4
 """Clearance deficits up to this are round-off (the release programme puts the run-up start on its bound) [m]."""
 
 
+def lowest_box_height(robot, q: np.ndarray, T_link7_box: np.ndarray, box, table_height: float = 0.0) -> float:
+    """Height of the held box's lowest corner above the table at ``q`` [m] (negative: inside it)."""
+    T = robot.frame_pose(q, robot.description.link7_frame) @ T_link7_box
+    return float(np.min((T[:3, :3] @ box.corners().T)[2] + T[2, 3])) - table_height
+
+
 def table_clearance(robot, q: np.ndarray, T_link7_box: np.ndarray, box, table_height: float = 0.0) -> float:
     """Smallest margin [m] at ``q``: the box's lowest corner above ``table_height + TABLE_CLEARANCE_M``,
     or the link-7 origin above ``table_height + WRIST_CLEARANCE_M``, whichever is smaller (negative: too low)."""

@@ -35,6 +35,7 @@ from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints
+from flipopt.release.programme import add_table_clearance
 
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1, "hold_out": 1, "brake": 8}
 """Constant-acceleration intervals per phase of the programme (the grasp dwell is a fixed hold).
@@ -158,6 +159,7 @@ class FlipProgramme:
                 opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
                 opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
         a, d, l, b = (phases[n] for n in ("approach", "descend", "lift", "brake"))
+        t_throw = phases["throw"]
         t, hold_out = phases["hold_in"], phases["hold_out"]
         opti.subject_to(a.Q[:, 0] == self.p_start)
         opti.subject_to(a.V[:, 0] == 0)
@@ -175,6 +177,14 @@ class FlipProgramme:
         launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
                                         T_link7_box=self.p_T_link7_box, end=self.p_end)
         self.launch = launch
+        # the held box and the wrist above the table from the lift to the release (a straight low swing
+        # dragged half flips' boxes across the table)
+        for ph in (t_throw, t):
+            h = ph.T / ph.K
+            for k in range(ph.K):
+                middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
+                for qk in (middle, ph.Q[:, k + 1]):
+                    add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
         opti.subject_to(b.V[:, b.K] == 0)
         self._palm_clearance(opti, kin, [(hold_out, 0.0), (b, RELEASE_HOLD_S)], launch, palm_behind_tcp)
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2

@@ -125,7 +125,8 @@ def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margi
                          _binding(robot, best, velocity_margin), velocity_margin, acceleration_margin, best)
 
 
-def _key(T_link7_box) -> tuple:
+def transform_key(T_link7_box) -> tuple:
+    """A hashable key of a 4x4 transform (rounded to 1e-12), for the caches."""
     return tuple(tuple(round(float(x), 12) for x in row) for row in np.asarray(T_link7_box))
 
 
@@ -146,7 +147,7 @@ def largest_rotation(robot, box, T_link7_box, spin_axis: int, *, table_height: f
     if not 0.0 < velocity_margin <= 1.0:
         raise InvalidValueError(f"velocity_margin must lie in (0, 1], got {velocity_margin!r}")
     am = _acceleration_margin(velocity_margin, acceleration_margin)
-    return _largest_rotation(robot, box, _key(T_link7_box), spin_axis, table_height, float(velocity_margin),
+    return _largest_rotation(robot, box, transform_key(T_link7_box), spin_axis, table_height, float(velocity_margin),
                              float(am), None if continue_from is None else float(continue_from))
 
 

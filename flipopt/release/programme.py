@@ -38,7 +38,7 @@ POSITION_MARGIN_RAD = 0.03
 N_STARTS = 8
 """Seeded starting points of the release programme per landing end, at most (the best solution is kept)."""
 
-CANDIDATES = 3
+CANDIDATES = 6
 """Best distinct optima of the core programme (per end) that start the full programme."""
 
 STOP_AFTER_REPEATS = 3
@@ -53,6 +53,12 @@ HORIZONTAL_SPEED_WEIGHT = 1e3
 (weight 1): within its 0.01 m/s bound per axis the speed was otherwise free, and half flips released at
 0.014-0.02 m/s with the centre moving towards the side the box leans to tipped back (12 of 12 above
 0.010 m/s along that side, against 5 of 17 below; perception in the loop)."""
+
+POSTURE_WEIGHT = 1e-3
+"""Weight of the release posture's distance from the home configuration (joints 2-7) in the cost
+[1/rad^2]. The box's release state leaves the arm's posture nearly free, and the seeded starts found
+postures of equal cost as different as joint 2 at +1.71 and -1.46 rad; the one reaching back over the
+arm stood 2 of 7 perception-noise seeds that the one near home stood 7 of 7 (quarter flips)."""
 
 RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""
@@ -69,9 +75,10 @@ holds it exactly (TOPP-RA, Ruckig) does not step over a limit by round-off."""
 WRIST_CLEARANCE_M = 0.10
 """Least height of the link-7 origin above the table along the run-up and the brake [m]."""
 
-COAST_S = 0.015
-"""After the release the joints keep the release velocity this long [s] before braking, so the hand moves
-with the box while the fingers open (they clear it 5-8 ms after the release, docs/simulation.md)."""
+COAST_S = 0.0
+"""How long the joints keep the release velocity before braking [s]. None: the brake slows along the
+release velocity from the release on, as `ik`'s time-optimal follow-through did before (200/200 quarter
+flips). A 15 ms coast (what `opt` holds) stood 2 of 7 perception-noise seeds that no coast stood 3-7 of 7."""
 
 LINE_BRAKE_S = 0.04
 """After the coast the joints first decelerate along the release velocity (a straight joint-space line,
@@ -80,7 +87,12 @@ them) for this long [s], while the fingers finish opening; then the Hermite take
 A Hermite straight after the coast swung the pads into the box: quarter flips landed 1-2 deg short."""
 
 BRAKE_SAMPLES = 9
-"""Points of the brake's Hermite at which velocity, position and table clearance are imposed."""
+"""Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
+
+BRAKE_VELOCITY_SAMPLES = 41
+"""Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
+time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range (with 9 points
+quarter flips reached 0.914 of the limits against a 0.9 margin)."""
 
 BRAKE_TIME_S = (0.1, 2.0)
 """Bounds of the brake's duration after the coast [s]."""
@@ -118,6 +130,21 @@ FALL_CLEARANCE_M = 0.05
 vertical fall line, beyond the box's half diagonal [m]. The box leaves with its horizontal speed
 cancelled, so it falls back through the column above its release point; without this a box thrown up
 fell back onto the braked hand 0.25-0.37 s after the release (half flips, perception in the loop)."""
+
+
+def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0.0) -> None:
+    """Constraints: at configuration ``qk`` (symbolic) the held box's lowest corner is TABLE_CLEARANCE_M
+    and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
+    import casadi as ca
+
+    T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
+    half = ca.DM(box.half_extents)
+    p7, R7 = kin.frame_pose(qk, kin.robot.description.link7_frame)
+    R_box = R7 @ T[:3, :3]
+    centre_z = p7[2] + ca.dot(R7[2, :].T, T[:3, 3])
+    lowest = centre_z - ca.sum1(half * ca.sqrt(R_box[2, :].T ** 2 + 1e-8))
+    opti.subject_to(lowest >= table_height + TABLE_CLEARANCE_M)
+    opti.subject_to(p7[2] >= table_height + WRIST_CLEARANCE_M)
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,12 +315,12 @@ class ReleaseProgramme:
         opti.subject_to(opti.bounded(-amax, (1 - line_ratio) / LINE_BRAKE_S * qd, amax))
         self._brake = (q, qd, q_rest, t_brake, line_ratio)
         for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):
-            qk, vk, ak = self._brake_state(float(tau))
+            qk, _, ak = self._brake_state(float(tau))
             opti.subject_to(opti.bounded(lo, qk, hi))
-            if tau < 1.0:  # at rest at the end
-                opti.subject_to(opti.bounded(-vmax, vk, vmax))
-            opti.subject_to(opti.bounded(-amax, ak, amax))
+            opti.subject_to(opti.bounded(-amax, ak, amax))  # linear in tau: its ends bound it
             self._table_clearance(opti, kin, qk, table_height)
+        for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
+            opti.subject_to(opti.bounded(-vmax, self._brake_state(float(tau))[1], vmax))
         if in_flight_clearance:
             self._fall_clearance(opti, kin, q_rest, launch)
             self._palm_clearance(opti, kin, launch)
@@ -303,7 +330,10 @@ class ReleaseProgramme:
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         impact_speed2 = launch.impact_vz**2 + horizontal2
-        regulariser = 1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + t_brake)
+        from flipopt.robot.model import HOME_Q
+
+        regulariser = (1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + t_brake)
+                       + POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:])))
         if maximise_rotation:
             opti.minimize(-launch.spin * launch.flight_time + regulariser)
         else:
@@ -341,17 +371,7 @@ class ReleaseProgramme:
 
     def _table_clearance(self, opti, kin, qk, table_height: float) -> None:
         """The held box's lowest corner and the wrist above the table at configuration ``qk``."""
-        import casadi as ca
-
-        link7 = self.robot.description.link7_frame
-        T = ca.DM(self.geometry.T_link7_box)
-        half = ca.DM(self.box.half_extents)
-        p7, R7 = kin.frame_pose(qk, link7)
-        R_box = R7 @ T[:3, :3]
-        centre_z = p7[2] + ca.dot(R7[2, :].T, T[:3, 3])
-        lowest = centre_z - ca.sum1(half * ca.sqrt(R_box[2, :].T ** 2 + 1e-8))
-        opti.subject_to(lowest >= table_height + TABLE_CLEARANCE_M)
-        opti.subject_to(p7[2] >= table_height + WRIST_CLEARANCE_M)
+        add_table_clearance(opti, kin, qk, self.geometry.T_link7_box, self.box, table_height)
 
     def _palm_clearance(self, opti, kin, launch) -> None:
         """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at

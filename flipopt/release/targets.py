@@ -14,12 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
-from flipopt.release.envelope import explain_infeasible, flip_rotation, largest_rotation
+from flipopt.release.envelope import explain_infeasible, flip_rotation, largest_rotation, transform_key
 from flipopt.release.programme import POSITION_MARGIN_RAD, ReleaseProgramme, ReleaseTarget
-
-
-def _key(T) -> tuple:
-    return tuple(tuple(round(float(x), 12) for x in row) for row in np.asarray(T))
 
 
 _ROBOTS: dict[str, object] = {}
@@ -62,7 +58,7 @@ def release_for_flip(robot, box, spec, T_link7_box, spin_axis: int, *, table_hei
         InfeasibleFlipError: no release within the limits lands it; the message gives the largest
             rotation within the limits and the binding limits.
     """
-    return _cached_target(_robot_key(robot), box, spec.turn, spec.aim, _key(T_link7_box), spin_axis, table_height,
+    return _cached_target(_robot_key(robot), box, spec.turn, spec.aim, transform_key(T_link7_box), spin_axis, table_height,
                           velocity_margin, acceleration_margin)
 
 

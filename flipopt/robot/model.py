@@ -22,6 +22,10 @@ from flipopt.resources import robot_dir
 from flipopt.robot.limits import JointLimits
 
 ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+
+HOME_Q = (0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0)
+"""The home configuration [rad]: the tcp pointing down 0.44 m above the table, 0.49 m in front. The
+planners start there by default; the release programme prefers release postures near it."""
 FINGER_JOINTS = ("wsg_finger_left_joint", "wsg_finger_right_joint")
 
 

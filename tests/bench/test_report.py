@@ -17,6 +17,8 @@ def test_suite_runs_name_built_in_sets_and_real_planners():
     from flipopt.planners.base import available_planners
 
     for run in SUITE:
+        if run.envelope:
+            continue
         assert run.problems in problem_set_names()
         assert set(run.planners) <= set(available_planners())
     commands = dict((run.name, argv) for run, argv in suite_commands(Path("R"), 2, False))
@@ -25,6 +27,25 @@ def test_suite_runs_name_built_in_sets_and_real_planners():
     planning = commands["random200-planning"]
     assert "--sim" not in planning and planning[planning.index("--workers") + 1] == "1"  # timings unshared
     assert commands["random200-sim"][commands["random200-sim"].index("--workers") + 1] == "2"
+    half = commands["random200-sim-half"]
+    assert half[half.index("--flip") + 1] == "half" and "--sim" in half
+    assert commands["envelope"][:3] == ["feasibility", "--margins", "1.0"]
+
+
+def test_report_can_make_only_some_runs_and_refuses_unknown_names(tmp_path, capsys):
+    only = suite_commands(Path("R"), 2, False, ("envelope", "random100-drake"))
+    assert [run.name for run, _ in only] == ["envelope", "random100-drake"]
+    assert main(["report", "--run", "--only", "no-such-run", "--results", str(tmp_path)]) == 2
+    assert "suite run 'no-such-run' does not exist; available: envelope" in capsys.readouterr().err
+
+
+def test_page_shows_the_envelope(tmp_path, capsys):
+    results = tmp_path / "results"
+    assert main(["feasibility", "--margins", "1.0", "--out", str(results / "envelope")]) == 0
+    capsys.readouterr()
+    text = write_page(results, tmp_path / "results.md").read_text()
+    assert "## The flip envelope of the iiwa 14" in text and "| 1.00 | 3." in text
+    assert "| half | 2.771 |" in text and "| three-quarter | 4.341 |" in text
 
 
 def test_page_from_runs(tmp_path):

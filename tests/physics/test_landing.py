@@ -119,3 +119,14 @@ def test_flip_spec_named_turns_and_release_tilts():
 def test_flip_spec_validation(kwargs, match):
     with pytest.raises(InvalidValueError, match=match):
         FlipSpec(**kwargs)
+
+
+def test_each_flip_aims_at_the_middle_of_its_measured_standing_range_unless_told():
+    from flipopt.physics import DEFAULT_AIM, HALF_FLIP_AIM, default_aim
+
+    assert FlipSpec("quarter").aim == DEFAULT_AIM == default_aim(0.5 * math.pi)
+    assert FlipSpec("half").aim == HALF_FLIP_AIM == default_aim(math.pi)
+    assert FlipSpec(0.3).aim == DEFAULT_AIM and FlipSpec(4.0).aim == HALF_FLIP_AIM
+    middle = FlipSpec(0.75 * math.pi).aim
+    assert middle == pytest.approx(0.5 * (DEFAULT_AIM + HALF_FLIP_AIM))
+    assert FlipSpec("half", 0.8).aim == 0.8

@@ -17,7 +17,8 @@ from flipopt.release import (
     largest_turn,
     release_for_flip,
 )
-from flipopt.release.programme import TABLE_CLEARANCE_M, RUN_UP_SAMPLES
+from flipopt.planners.clearance import lowest_box_height
+from flipopt.release.programme import TABLE_CLEARANCE_M
 
 BOX = Box()
 
@@ -68,16 +69,75 @@ def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, gr
     assert np.all(np.abs(target.centre_velocity[:2]) <= 0.01 + 1e-6)
 
 
-def test_run_up_and_follow_through_keep_the_box_above_the_table(robot, grasp):
+def test_run_up_and_brake_keep_the_box_above_the_table(robot, grasp):
     target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
     run_up = 0.5 * target.run_up_time * target.qd
-    for f in np.linspace(0.0, 1.0, 21):
-        for q in (target.q - f * run_up, target.q + f * run_up):
-            T = robot.frame_pose(q, robot.description.link7_frame) @ grasp.T_link7_box
-            lowest = min((T[:3, :3] @ corner + T[:3, 3])[2] for corner in BOX.corners())
-            # imposed at RUN_UP_SAMPLES; between them the sampled line may dip a few millimetres
-            assert lowest >= TABLE_CLEARANCE_M - 0.01, (f, lowest)
-    assert RUN_UP_SAMPLES[-1] == 1.0
+    run_up_line = [target.q - f * run_up for f in np.linspace(0.0, 1.0, 21)]
+    brake = target.brake.state(np.linspace(0.0, target.brake.total_s, 81))[0]
+    for q in [*run_up_line, *brake]:
+        # imposed at samples; between them the box may dip a few millimetres below the 2 cm clearance
+        assert lowest_box_height(robot, q, grasp.T_link7_box, BOX) >= TABLE_CLEARANCE_M - 0.01
+
+
+def test_the_brake_is_continuous_consistent_within_the_limits_and_ends_at_rest(robot, grasp):
+    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+    brake = target.brake
+    t = np.linspace(0.0, brake.total_s + 0.1, 4001)
+    q, qd, qdd = brake.state(t)
+    assert np.allclose(q[0], target.q) and np.allclose(qd[0], target.qd)
+    assert np.allclose(q[-1], brake.q_rest) and np.allclose(qd[-1], 0.0) and np.allclose(qdd[-1], 0.0)
+    # positions continuous, velocities their derivative (central differences), accelerations theirs
+    dt = t[1] - t[0]
+    assert np.abs(np.diff(q, axis=0)).max() < 0.9 * robot.limits.velocity.max() * dt * 1.01
+    assert np.allclose(np.gradient(q, dt, axis=0)[1:-1], qd[1:-1], atol=2e-3)
+    # the coast holds the release velocity; the line brake slows along it
+    coast = t < brake.coast_s
+    assert np.allclose(qd[coast], target.qd)
+    line = (t > brake.coast_s) & (t < brake.coast_s + brake.line_s)
+    unit = target.qd / np.linalg.norm(target.qd)
+    assert np.allclose(qd[line] - np.outer(qd[line] @ unit, unit), 0.0, atol=1e-9)
+    lim = robot.limits
+    assert np.all(np.abs(qd) <= 0.9 * lim.velocity * (1 + 1e-3))
+    assert np.all(np.abs(qdd) <= 0.9 * lim.acceleration * (1 + 1e-3))
+    assert np.all((q >= lim.lower) & (q <= lim.upper))
+
+
+def hand_points(robot, q, gripper):
+    T = robot.frame_pose(q, robot.description.tcp_frame)
+    return T[:3, 3], T[:3, :3]
+
+
+def test_the_hand_stays_clear_of_the_box_in_flight(robot, grasp):
+    """Between the programme's samples too: the palm plane, the fingers' slab and the fall column,
+    checked every 5 ms of the half flip's flight against the box's ballistic, steadily spinning flight."""
+    from flipopt.grasp import GripperGeometry
+    from flipopt.physics import rotation_about_axis
+
+    gripper = GripperGeometry.of(robot)
+    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+    state = box_state(robot, grasp, target)
+    n = state.omega_world / np.linalg.norm(state.omega_world)
+    width = BOX.size[grasp.grip_axis]
+    g = np.array([0.0, 0.0, -9.81])
+    for t in np.arange(0.03, target.flight_time, 0.005):
+        q = target.brake.state([t])[0][0]
+        p, R = hand_points(robot, q, gripper)
+        centre = state.position + state.velocity * t + 0.5 * g * t**2
+        Rt = rotation_about_axis(n, target.spin * t) @ state.R_world_box
+        if t <= 0.24:
+            extent = float(np.sum(BOX.half_extents * np.abs(Rt.T @ R[:, 2])))
+            palm = p - gripper.palm_behind_tcp * R[:, 2]
+            assert (centre - palm) @ R[:, 2] - extent >= -0.002, t
+            side = np.sign(R[:, 1] @ n)
+            half_gap = 0.5 * min(width + 0.03, width - 0.004 + 2 * gripper.finger_speed * t)
+            for y in (half_gap, -half_gap):
+                for x in (-0.015, 0.015):
+                    for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
+                        point = p + R @ np.array([x, y, z])
+                        assert side * np.sign(y) * ((point - centre) @ n) >= 0.5 * width - 0.002, t
+    rest = target.brake.q_rest
+    p, _ = hand_points(robot, rest, gripper)
+    assert np.hypot(*(p[:2] - state.position[:2])) >= 0.5 * np.linalg.norm(BOX.size)
 
 
 def test_the_programme_agrees_with_the_closed_form_release_solver(robot, grasp):

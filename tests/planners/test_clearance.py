@@ -1,0 +1,68 @@
+"""Transfer paths that keep the held box off the table (flipopt.planners.clearance)."""
+
+import numpy as np
+import pytest
+
+from flipopt.box import Box, BoxPose
+from flipopt.errors import PlanningError
+from flipopt.grasp import plan_grasp
+from flipopt.physics import FlipSpec
+from flipopt.planners.clearance import CHECK_STEP_RAD, clear_waypoints, lowest_box_height, table_clearance
+from flipopt.planners.keyposes import key_configurations
+from flipopt.release import find_release_target
+from flipopt.planners.base import PlanRequest
+from flipopt.robot.ik import PoseIK
+
+BOX = Box()
+
+
+@pytest.fixture(scope="module")
+def half_flip_transfer(robot):
+    """Above the pick -> the half flip's run-up start: a straight joint line that drags the box on the table."""
+    pose = BoxPose(0.6, 0.2, 0.4)
+    grasp = plan_grasp(BOX, pose, robot)
+    request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
+    keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
+    target = find_release_target(robot, grasp, request, keys.pick)
+    q_b = target.q - 0.5 * target.run_up_time * target.qd
+    return grasp, keys.above, q_b
+
+
+def line_minimum(robot, a, b, grasp):
+    n = int(np.ceil(np.linalg.norm(b - a) / (0.25 * CHECK_STEP_RAD))) + 2
+    return min(table_clearance(robot, (1 - s) * a + s * b, grasp.T_link7_box, BOX) for s in np.linspace(0, 1, n))
+
+
+def test_lowest_box_height_is_the_lowest_corner(robot):
+    grasp = plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
+    q = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 1.0, 0.0])
+    T = robot.frame_pose(q, robot.description.link7_frame) @ grasp.T_link7_box
+    corners = [(T @ np.array([*c, 1.0]))[2] for c in BOX.corners()]
+    assert lowest_box_height(robot, q, grasp.T_link7_box, BOX) == pytest.approx(min(corners), abs=1e-12)
+
+
+def test_a_dipping_line_is_lifted_clear(robot, half_flip_transfer):
+    grasp, above, q_b = half_flip_transfer
+    assert line_minimum(robot, above, q_b, grasp) < 0  # the straight line dips
+    waypoints = clear_waypoints(robot, above, q_b, grasp.T_link7_box, BOX)
+    assert np.array_equal(waypoints[0], above) and np.array_equal(waypoints[-1], q_b) and len(waypoints) > 2
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        assert line_minimum(robot, a, b, grasp) >= -2e-3
+    lim = robot.limits
+    assert all(np.all((w >= lim.lower) & (w <= lim.upper)) for w in waypoints)
+
+
+def test_a_clear_line_is_left_alone(robot):
+    grasp = plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
+    a = np.array([0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0])
+    b = np.array([0.3, 0.1, 0.0, -1.6, 0.0, 1.3, 0.2])
+    assert [w.tolist() for w in clear_waypoints(robot, a, b, grasp.T_link7_box, BOX)] == [a.tolist(), b.tolist()]
+
+
+def test_an_end_inside_the_table_is_refused(robot):
+    grasp = plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
+    a = np.array([0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0])
+    low = np.array([0.0, 1.2, 0.0, -0.3, 0.0, 0.3, 0.0])  # reaching down through the table
+    assert table_clearance(robot, low, grasp.T_link7_box, BOX) < -0.05
+    with pytest.raises(PlanningError, match="table clearance|below its table clearance"):
+        clear_waypoints(robot, a, low, grasp.T_link7_box, BOX)
