@@ -95,10 +95,18 @@ class DaskExecutor(Executor):
     def run(self, tasks, progress=None):
         from distributed import Client, LocalCluster, as_completed as dask_completed
 
+        import dask.config
+
         cluster = None
         if self.address is None:
-            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            # Dask's nanny sets OMP/MKL/OpenBLAS to one thread in its workers; the thread count changes
+            # IPOPT's round-off (opt's plans differed from a serial run's in the 10th digit), so the local
+            # workers keep this process's settings and give the serial run's rows exactly
+            keep = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                    if not k.endswith("_NUM_THREADS")}
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": keep}):
+                cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
         rows: list[BenchRow | None] = [None] * len(tasks)
         try:
             with Client(cluster if cluster is not None else self.address) as client:

@@ -28,13 +28,12 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
+from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
 
 logger = logging.getLogger(__name__)
 
 PHASES = ("approach", "descend", "grasp", "lift", "throw", "brake")
-
-from flipopt.robot.model import HOME_Q  # noqa: E402  (the default start configuration [rad])
 
 VELOCITY_MARGIN = 0.9
 """Default fraction of the published velocity limits the planners plan for (room for a controller)."""

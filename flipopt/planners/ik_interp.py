@@ -16,7 +16,7 @@ Phases and their joint-space paths (all configurations [rad], (7,)):
   joint space [rad] and a path speed ``sd = |qd_r|`` [rad/s] maps exactly to ``qd_r``) from rest to
   ``(q_r, qd_r)``.
 * ``brake``: the release programme's brake (:class:`flipopt.release.programme.Brake`), sampled exactly:
-  the joints keep ``qd_r`` for 15 ms while the fingers open, then a cubic Hermite brings them to rest
+  the joints slow along ``qd_r`` for 40 ms while the fingers open, then a cubic Hermite brings them to rest
   at a configuration the programme chose clear of the flying and falling box. The release is the
   first sample of this phase.
 
@@ -228,7 +228,7 @@ class IKInterpolationPlanner(Planner):
         run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)
         segments += [_snap_end(throw[0], q_r, qd_r)]
-        # after the release: the release programme's brake (coast, then a Hermite to rest clear of the box)
+        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest clear of the box)
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)

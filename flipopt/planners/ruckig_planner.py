@@ -14,7 +14,7 @@ Pipeline (one Ruckig problem per motion, all joint space, all 7 joints synchroni
   Where the straight line from above to the release programme's run-up start would bring the held box
   within 2 cm of the table, the motion first passes rest to rest through lifted waypoints
   (:func:`flipopt.planners.clearance.clear_waypoints`);
-- ``brake``: the release programme's brake (a 15 ms coast at the release velocity, then a cubic Hermite
+- ``brake``: the release programme's brake (40 ms of deceleration along the release velocity, then a cubic Hermite
   to rest clear of the box in flight), sampled exactly; not jerk-limited. Ruckig's own per-joint brake
   (each joint stopping as fast as its limits allow) let the hand strike the flying box.
 
@@ -140,8 +140,16 @@ class RuckigPlanner(Planner):
                                table_height=request.table_height)[:-1]
         if len(vias) > 1:
             segments.append(self._chain("throw", limits, np.array(vias)))
-        segments.append(self.motion("throw", limits, vias[-1], zero, target.q, target.qd))
-        # after the release: the release programme's brake (coast, then a Hermite to rest clear of the box);
+        try:
+            segments.append(self.motion("throw", limits, vias[-1], zero, target.q, target.qd))
+        except PlanningError:
+            # the time-optimal motion left the position limits: go to the run-up start at rest, then
+            # along the run-up (phase-synchronised from rest: the straight line)
+            segments.append(self.motion("throw", limits, vias[-1], zero, q_b, zero,
+                                        synchronization=ruckig.Synchronization.Phase))
+            segments.append(self.motion("throw", limits, q_b, zero, target.q, target.qd,
+                                        synchronization=ruckig.Synchronization.Phase))
+        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
         trajectory = assemble(segments, grasp)

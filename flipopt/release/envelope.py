@@ -31,10 +31,8 @@ CONTINUATION_STEP = 0.02
 """Largest change of the velocity margin between two continuation solves [-]."""
 
 ENVELOPE_STARTS = 8
-"""Seeded starts per landing end of the largest-rotation programme at the largest margin studied."""
+"""Seeded starts per landing end of the largest-rotation programme at each margin."""
 
-CONTINUED_STARTS = 3
-"""Seeded starts per landing end at a margin that is also reached by continuation."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,12 +96,18 @@ def _acceleration_margin(velocity_margin: float, acceleration_margin: float | No
 def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin,
                       continue_from):
     candidates: list[ReleaseTarget] = []
-    try:
-        candidates.append(_max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin,
-                                         acceleration_margin).solve(
-            n_starts=ENVELOPE_STARTS if continue_from is None else CONTINUED_STARTS))
-    except InfeasibleFlipError:
-        pass
+    if continue_from is None:
+        try:
+            candidates.append(_max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin,
+                                             acceleration_margin).solve(n_starts=ENVELOPE_STARTS))
+        except InfeasibleFlipError:
+            pass
+    else:  # the seeded starts' optimum at this margin (cached), beside the continuation below
+        try:
+            candidates.append(_largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margin,
+                                                acceleration_margin, None).target)
+        except InfeasibleFlipError:
+            pass
     # continuation: from the optimum at a larger margin, down in steps of CONTINUATION_STEP
     if continue_from is not None and continue_from > velocity_margin:
         previous = _largest_rotation(robot, box, T_key, spin_axis, table_height, continue_from,

@@ -256,7 +256,8 @@ class Brake:
         coasting, on_line = t < self.coast_s, t < self.coast_s + L
         q = np.where(coasting, self.q_release + t * qd0, np.where(on_line, q_line, q_h))
         qd = np.where(coasting, qd0, np.where(on_line, qd0 * (1.0 - decel * u), qd_h))
-        qdd = np.where(coasting, 0.0, np.where(on_line, -decel * qd0, np.where(t >= self.total_s, 0.0, qdd_h)))
+        # at the end the Hermite's deceleration steps to zero: the end sample carries its left value
+        qdd = np.where(coasting, 0.0, np.where(on_line, -decel * qd0, np.where(t > self.total_s, 0.0, qdd_h)))
         return q, qd, qdd
 
 

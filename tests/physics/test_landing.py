@@ -99,7 +99,7 @@ def test_flip_spec_named_turns_and_release_tilts():
     assert FlipSpec("quarter").upright_turn == pytest.approx(math.pi / 2)
     assert FlipSpec("half").release_tilt == pytest.approx(0.0)
     assert FlipSpec("three-quarter").release_tilt == pytest.approx(math.pi / 2)
-    spec = FlipSpec("three-quarter")
+    spec = FlipSpec("three-quarter", aim=DEFAULT_AIM)
     assert spec.rotation(TOP) == pytest.approx(1.5 * math.pi - TOP)  # the paper's 3 pi/2 - theta0
     assert spec.aimed_rotation(TOP) == pytest.approx(1.5 * math.pi - DEFAULT_AIM * TOP)
     assert FlipSpec(2.0).release_tilt == pytest.approx(math.pi - 2.0)

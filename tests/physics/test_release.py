@@ -197,7 +197,7 @@ def test_solutions_for_random_boxes_land_in_the_window_in_the_full_simulation(si
 def test_grid_scan_finds_the_same_spin_as_the_guided_search():
     from flipopt.physics import release as rel
 
-    spec = FlipSpec("three-quarter")
+    spec = FlipSpec("three-quarter", aim=DEFAULT_AIM)
     R = nominal_release_orientation(BOX, spec)
     solution = solve_release(BOX, spec, 0.5, R, vertical_velocity=0.5)
     n = solution.omega_world / solution.spin

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flipopt.box import Box, BoxPose
+from flipopt.box import Box, BoxPose  # noqa: F401
 from flipopt.errors import PlanningError
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
@@ -19,7 +19,9 @@ BOX = Box()
 @pytest.fixture(scope="module")
 def half_flip_transfer(robot):
     """Above the pick -> the half flip's run-up start: a straight joint line that drags the box on the table."""
-    pose = BoxPose(0.6, 0.2, 0.4)
+    from flipopt.scenario import load_problem_set
+
+    pose = dict(load_problem_set("random200").poses)["r001"]  # one whose straight transfer dragged the box
     grasp = plan_grasp(BOX, pose, robot)
     request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
     keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
@@ -59,10 +61,11 @@ def test_a_clear_line_is_left_alone(robot):
     assert [w.tolist() for w in clear_waypoints(robot, a, b, grasp.T_link7_box, BOX)] == [a.tolist(), b.tolist()]
 
 
-def test_an_end_inside_the_table_is_refused(robot):
-    grasp = plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
-    a = np.array([0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0])
-    low = np.array([0.0, 1.2, 0.0, -0.3, 0.0, 0.3, 0.0])  # reaching down through the table
-    assert table_clearance(robot, low, grasp.T_link7_box, BOX) < -0.05
-    with pytest.raises(PlanningError, match="table clearance|below its table clearance"):
-        clear_waypoints(robot, a, low, grasp.T_link7_box, BOX)
+def test_an_end_that_cannot_be_lifted_is_refused(robot, half_flip_transfer):
+    grasp, above, _ = half_flip_transfer
+    pose = grasp.box_pose
+    request = PlanRequest(BOX, pose)
+    pick = key_configurations(robot, PoseIK(robot), grasp, request.start).pick  # the box on the table
+    assert table_clearance(robot, pick, grasp.T_link7_box, BOX) < 0
+    with pytest.raises(PlanningError, match="could not be lifted clear"):
+        clear_waypoints(robot, above, pick, grasp.T_link7_box, BOX)

@@ -57,7 +57,7 @@ def test_registered_and_returns_checked_plans(plans):
         assert plan.diagnostics.planner == "ik"
         assert plan.diagnostics.status == "ok"
         assert plan.landing.inside
-        assert plan.diagnostics.residuals["velocity_consistency_rad_s"] < 1e-4
+        assert plan.diagnostics.residuals["velocity_consistency_rad_s"] < 1e-5
 
 
 def test_release_sample_is_the_target(robot, plans):
@@ -106,9 +106,10 @@ def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
         k = traj.release_index
         assert traj.phase[k - 1] == "throw"
         np.testing.assert_allclose(traj.qd[k - 1], target.qd, rtol=0, atol=1e-6 * speed)
-        # the brake ends at the far end of the straight follow-through, at rest
-        np.testing.assert_allclose(traj.q[-1], target.q + 0.5 * target.run_up_time * target.qd, rtol=0, atol=1e-6)
-        # on the straight run-up and follow-through the joint speed peaks at the release and is held a while
+        # the brake is the release programme's: it ends at rest where the programme chose
+        np.testing.assert_allclose(traj.q[-1], target.brake.q_rest, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(traj.qd[-1], 0.0, atol=1e-9)
+        # on the straight run-up the joint speed peaks at the release
         speeds = np.linalg.norm(traj.qd, axis=1)
         rel = traj.q - target.q
         off_line = np.linalg.norm(rel - np.outer(rel @ (target.qd / speed), target.qd / speed), axis=1)
@@ -118,15 +119,12 @@ def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
             start -= 1
         assert traj.t[k] - traj.t[start] > 0.05  # a run-up, not just the release sample
         assert speeds[start:].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
-        held = np.abs(speeds - speed) <= 1e-6 * speed
+        # held into the release, then slowed along the release velocity's line for the line brake
         t_rel = traj.release_time
-        assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel + 0.005)])
-        # the run-up and follow-through move along the release velocity's direction
-        window = _indices(traj, "brake")
-        direction = target.qd / speed
-        for i in window:
-            off_line = traj.q[i] - target.q - np.dot(traj.q[i] - target.q, direction) * direction
-            assert np.linalg.norm(off_line) < 1e-9
+        held = np.abs(speeds - speed) <= 1e-6 * speed
+        assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel)])
+        line = (traj.t >= t_rel) & (traj.t <= t_rel + target.brake.coast_s + target.brake.line_s)
+        assert np.all(on_line[line]) and np.all(np.diff(speeds[line]) <= 1e-12)
 
 
 def test_descent_follows_the_vertical_line(robot, plans):

@@ -63,7 +63,7 @@ def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, gr
     assert target.end == -1
     landing = landing_of(robot, grasp, target)
     assert landing.inside
-    assert math.degrees(landing.tilt) == pytest.approx(0.9 * math.degrees(landing.window_top), abs=0.5)
+    assert math.degrees(landing.tilt) == pytest.approx(FlipSpec("half").aim * math.degrees(landing.window_top), abs=0.5)
     # within the planning margin, and the box's horizontal speed cancelled
     assert np.all(np.abs(target.qd) <= 0.9 * robot.limits.velocity * (1 + 1e-9))
     assert np.all(np.abs(target.centre_velocity[:2]) <= 0.01 + 1e-6)
@@ -160,7 +160,8 @@ def test_the_envelope_reaches_the_measured_rotation_and_continuation_helps(robot
     assert any("velocity" in b for b in full.binding)
     seeded = largest_rotation(robot, BOX, grasp.T_link7_box, grasp.grip_axis, velocity_margin=0.9,
                               continue_from=None)
-    assert planning.rotation >= seeded.rotation - 1e-6
+    # the better of seeded starts and the continuation from the full limits
+    assert planning.rotation >= seeded.rotation - 1e-9 and planning.rotation >= 3.6
     for limit in (full, planning):
         assert landing_of(robot, grasp, limit.target).inside
         assert limit.target.rotation == pytest.approx(limit.rotation)
