@@ -161,3 +161,44 @@ def test_a_box_gripped_slightly_askew_leaves_the_soft_pads_cleanly(robot, truth,
 def test_sim_config_is_validated():
     with pytest.raises(Exception, match="time_step_s"):
         SimConfig(time_step_s=0.1)
+
+
+@pytest.fixture(scope="module")
+def half_flip_release(robot):
+    from flipopt.planners.base import PlanRequest, get_planner
+
+    plan = get_planner("ik")(robot).plan(PlanRequest(BOX, BoxPose(0.55, 0.1, 0.3), flip=FlipSpec("half")))
+    return plan.box_state
+
+
+def stands(scene, state) -> bool:
+    scene.set_box_state(state)
+    return tilt_deg(BOX, settle(scene, 4.0).R_world_box) < 5.0
+
+
+def test_the_planned_half_flip_released_ideally_stands_on_its_other_end(scene, half_flip_release):
+    s = half_flip_release
+    assert stands(scene, s)
+    # a percent or so of spin either way still stands (about 19-23 deg of first-contact tilt)
+    for factor in (0.99, 1.015):
+        assert stands(scene, BoxState(s.position, s.R_world_box, s.velocity, factor * s.omega_world)), factor
+
+
+def test_the_half_flip_is_toppled_by_a_small_spin_about_the_other_axes(scene, half_flip_release):
+    """What limits the half flip in the cell (docs/simulation.md): at its 3 m/s impact the box lands on an
+    edge, and 0.05 rad/s about an axis other than the spin axis (1 % of the spin) brings one corner
+    down first; the horizontal speed the release leaves (0.02 m/s) does not matter."""
+    s = half_flip_release
+    n = s.omega_world / np.linalg.norm(s.omega_world)
+    rng = np.random.default_rng(3)
+    toppled = 0
+    for _ in range(6):
+        d = rng.normal(size=3)
+        d -= (d @ n) * n
+        toppled += not stands(scene, BoxState(s.position, s.R_world_box, s.velocity,
+                                              s.omega_world + 0.05 * d / np.linalg.norm(d)))
+        h = rng.normal(size=3)
+        h[2] = 0.0
+        assert stands(scene, BoxState(s.position, s.R_world_box, s.velocity + 0.02 * h / np.linalg.norm(h),
+                                      s.omega_world))
+    assert toppled >= 4
