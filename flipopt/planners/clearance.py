@@ -16,12 +16,8 @@ import numpy as np
 
 from flipopt.errors import PlanningError
 
-TABLE_CLEARANCE_M = 0.02
-"""Least height of the held box's lowest corner above the table on a transfer path [m] (as in the
-release programme's run-up, :data:`flipopt.release.programme.TABLE_CLEARANCE_M`)."""
-
-WRIST_CLEARANCE_M = 0.10
-"""Least height of the link-7 origin above the table on a transfer path [m]."""
+# the same clearances as the release programme's run-up and brake (one definition, there)
+from flipopt.release.programme import TABLE_CLEARANCE_M, WRIST_CLEARANCE_M
 
 CHECK_STEP_RAD = 0.02
 """Largest joint-space distance between two checked configurations of a line [rad]."""
