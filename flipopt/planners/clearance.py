@@ -17,7 +17,7 @@ import numpy as np
 from flipopt.errors import PlanningError
 
 # the same clearances as the release programme's run-up and brake (one definition, there)
-from flipopt.release.programme import TABLE_CLEARANCE_M, WRIST_CLEARANCE_M
+from flipopt.release.brake import TABLE_CLEARANCE_M, WRIST_CLEARANCE_M
 
 CHECK_STEP_RAD = 0.02
 """Largest joint-space distance between two checked configurations of a line [rad]."""

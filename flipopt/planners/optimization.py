@@ -1,7 +1,7 @@
 """``opt``: the whole flip as one CasADi/IPOPT nonlinear programme.
 
 The motion from the start configuration through the pre-grasp and the pick, the grasp dwell and the
-lift, to the release and a braking segment, is one kinematic programme (the approach the paper's SNOPT
+lift, to the release and the brake after it, is one kinematic programme (the approach the paper's SNOPT
 set-up "was often unable" to solve). Each phase has its own duration (a decision variable) split into
 equal intervals of constant joint acceleration, so positions are exactly piecewise quadratic and
 velocities piecewise linear: velocity and acceleration limits hold everywhere when they hold at the
@@ -10,10 +10,12 @@ knots, and exported samples are exact.
 Constraints: the start state; rest at the pre-grasp (tcp above the box) and the pick; the descent and
 the lift on the vertical line through the pick with the pick orientation; the launch condition of
 :mod:`flipopt.release.condition` at the release, so the programme chooses the release height,
-orientation and speeds itself; rest at the end of the brake; after the release, the flying box stays
-clear of the palm; joint position, velocity (scaled by the planning margin) and acceleration limits at
-every knot. Costs: total duration, smoothness (acceleration changes), impact speed and spin (landing
-margin).
+orientation and speeds itself; after it the release programme's brake (:mod:`flipopt.release.brake`:
+a line brake along the release velocity, then a cubic Hermite to rest at a configuration the programme
+chooses, with the hand clear of the flying box); the held box above the table from the lift to the
+release; joint position, velocity (scaled by the planning margin) and acceleration limits at every knot
+and along the brake. Costs: total duration, smoothness (acceleration changes), impact speed, spin and
+the box's horizontal speed (landing margin).
 
 Building the programme (:class:`FlipProgramme`) is separate from solving it: it is built once per box,
 flip and margins, with the start configuration, the key poses and the grasp frame as parameters, and
@@ -32,23 +34,35 @@ import numpy as np
 
 from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, hold
+from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints
-from flipopt.release.programme import add_table_clearance
+from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
+from flipopt.release.brake import (
+    BRAKE_TIME_S,
+    COAST_S,
+    LINE_BRAKE_S,
+    BrakeLimits,
+    SymbolicBrake,
+    add_brake,
+    add_table_clearance,
+)
 
-INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1, "hold_out": 1, "brake": 8}
-"""Constant-acceleration intervals per phase of the programme (the grasp dwell is a fixed hold).
-``hold_in`` and ``hold_out`` are the paper's follow-through: the joints keep the release velocity
-(zero acceleration) for RELEASE_HOLD_S before and after the release, so the hand moves with the box
-while the fingers open; they are labelled ``throw`` and ``brake`` in the trajectory."""
+INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1}
+"""Constant-acceleration intervals per phase of the programme up to the release (the grasp dwell is a
+fixed hold; the brake after the release is :class:`flipopt.release.brake.Brake`). ``hold_in`` is the
+paper's follow-through: the joints keep the release velocity (zero acceleration) for RELEASE_HOLD_S
+before the release; it is labelled ``throw`` in the trajectory."""
 
 RELEASE_HOLD_S = 0.015
-"""How long the joints keep the release velocity on each side of the release [s]. Measured in the
-harness: releases in the middle of a full-acceleration interval dragged the box off its spin as the
-fingers opened; the fingers clear the box 5-8 ms after the release (docs/simulation.md)."""
+"""How long the joints keep the release velocity before the release [s]. Releases in the middle of a
+full-acceleration interval dragged the box off its spin as the fingers opened (docs/simulation.md)."""
 
-TRAJECTORY_PHASE = {"hold_in": "throw", "hold_out": "brake"}
+TRAJECTORY_PHASE = {"hold_in": "throw"}
+
+BRAKE_POSITION_MARGIN_RAD = RELEASE_POSITION_MARGIN_RAD
+"""The brake's samples stay this far inside the position limits [rad], as in the release programme: its
+cubic can bulge past them between samples (with the knots' 0.005 rad, joint 6 reached 1.001 of its limit)."""
 
 DURATION_BOUNDS_S = (0.08, 8.0)
 POSITION_MARGIN_RAD = 0.005
@@ -56,9 +70,6 @@ POSITION_MARGIN_RAD = 0.005
 bounds the quadratic's extreme exactly (it lies at tau* = -V_k/A_k <= h with value q_k + V_k tau*/2)."""
 POSE_TOL_M = {"above": 2e-3, "line": 1e-3, "pick": 3e-4}
 ORIENTATION_TOL_RAD = {"above": math.radians(1.0), "line": math.radians(1.0), "pick": math.radians(0.3)}
-PALM_CLEARANCE_M = 0.01
-PALM_CHECK_S = 0.15
-"""After the release, the flying box is kept clear of the palm plane for this long [s]."""
 SAMPLE_DT_S = 0.01
 
 COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3}
@@ -90,12 +101,11 @@ class FlipProgramme:
         box, spec: the box and the flip asked for.
         spin_axis: the box axis the grasp closes across.
         table_height: [m]; velocity_margin, acceleration_margin: fractions of the limits planned for.
-        palm_behind_tcp: distance from the tcp to the palm along -tcp z [m].
+        grasp_dwell_s: how long the gripper closes at the pick [s].
     """
 
     def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,
-                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, palm_behind_tcp: float = 0.083,
-                 grasp_dwell_s: float = 0.3):
+                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, grasp_dwell_s: float = 0.3):
         import casadi as ca
 
         from flipopt.robot.symbolic import SymbolicKinematics
@@ -158,9 +168,8 @@ class FlipProgramme:
                 prev = phases[order[i - 1]]
                 opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
                 opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
-        a, d, l, b = (phases[n] for n in ("approach", "descend", "lift", "brake"))
-        t_throw = phases["throw"]
-        t, hold_out = phases["hold_in"], phases["hold_out"]
+        a, d, l = (phases[n] for n in ("approach", "descend", "lift"))
+        t_throw, t = phases["throw"], phases["hold_in"]
         opti.subject_to(a.Q[:, 0] == self.p_start)
         opti.subject_to(a.V[:, 0] == 0)
         # rest above the box, descend on the vertical line, rest at the pick, lift back on it
@@ -185,11 +194,14 @@ class FlipProgramme:
                 middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
                 for qk in (middle, ph.Q[:, k + 1]):
                     add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
-        opti.subject_to(b.V[:, b.K] == 0)
-        self._palm_clearance(opti, kin, [(hold_out, 0.0), (b, RELEASE_HOLD_S)], launch, palm_behind_tcp)
+        # after the release: the release programme's brake, to rest clear of the flying box
+        self.brake = SymbolicBrake.of(opti, t.Q[:, t.K], t.V[:, t.K])
+        add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
+                  BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
+                              table_height))
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
-        duration = sum(ph.T for ph in phases.values())
+        duration = sum(ph.T for ph in phases.values()) + self.brake.total
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2)
@@ -197,28 +209,6 @@ class FlipProgramme:
                     {"print_level": 0, "sb": "yes", "max_iter": 1500, "tol": 1e-8, "acceptable_tol": 1e-6,
                      "mu_strategy": "adaptive"})
         self.duration = duration
-
-    def _palm_clearance(self, opti, kin, after_release, launch, palm_behind_tcp: float) -> None:
-        """After release the box (ballistic centre, steady spin) stays in front of the palm plane, at
-        the knots of each (phase, its start time after the release [s]) in ``after_release``."""
-        import casadi as ca
-
-        half = ca.DM(self.box.half_extents)
-        n, s = launch.spin_axis, launch.spin
-        K = ca.skew(n)
-        g = ca.DM([0.0, 0.0, -9.81])
-        tcp = self.robot.description.tcp_frame
-        knots = [(ph, k, t0 + k * ph.T / ph.K) for ph, t0 in after_release for k in range(1, ph.K + 1)]
-        for brake, k, tk in knots:
-            Rk = (ca.DM.eye(3) + ca.sin(s * tk) * K + (1 - ca.cos(s * tk)) * (K @ K)) @ launch.R_world_box
-            centre = launch.centre + launch.centre_velocity * tk + 0.5 * g * tk**2
-            p, R = kin.frame_pose(brake.Q[:, k], tcp)
-            z = R[:, 2]
-            palm = p - palm_behind_tcp * z
-            extent = ca.sum1(half * ca.sqrt((Rk.T @ z) ** 2 + 1e-8))  # box half-extent along z
-            gap = ca.dot(centre - palm, z) - extent - PALM_CLEARANCE_M
-            # only while the box is still near the hand: the constraint switches off smoothly after PALM_CHECK_S
-            opti.subject_to(gap + 10.0 * ca.fmax(0, tk - PALM_CHECK_S) >= 0)
 
     # --- solving -----------------------------------------------------------------------------------
     def set_problem(self, start: np.ndarray, grasp: Grasp, end: int = 1) -> None:
@@ -230,8 +220,10 @@ class FlipProgramme:
         self.opti.set_value(self.p_closing, grasp.T_world_tcp_pick[:3, 1])
         self.opti.set_value(self.p_T_link7_box, grasp.T_link7_box)
 
-    def set_initial_guess(self, guess: dict[str, tuple[float, np.ndarray, np.ndarray]], flight_time: float = 0.3):
-        """Warm start: per phase (duration [s], positions (K+1, 7), velocities (K+1, 7)) at its knots."""
+    def set_initial_guess(self, guess: dict[str, tuple[float, np.ndarray, np.ndarray]], flight_time: float = 0.3,
+                          brake: BrakeGuess | None = None):
+        """Warm start: per phase (duration [s], positions (K+1, 7), velocities (K+1, 7)) at its knots, the
+        flight time [s] and the brake."""
         for name, (T, Q, V) in guess.items():
             ph = self.phases[name]
             self.opti.set_initial(ph.T, T)
@@ -240,6 +232,8 @@ class FlipProgramme:
             h = T / ph.K
             self.opti.set_initial(ph.A, (np.diff(V, axis=0) / h).T)
         self.opti.set_initial(self.launch.flight_time, flight_time)
+        if brake is not None:
+            self.brake.set_initial(brake.q_rest, brake.duration_s, brake.line_ratio)
 
     def solve(self):
         """Run IPOPT; returns (solution, stats). Raises PlanningError with IPOPT's status on failure."""
@@ -267,6 +261,9 @@ class FlipProgramme:
             if name == "descend":
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
+        q_release = np.asarray(sol.value(self.brake.q)).ravel()
+        qd_release = np.asarray(sol.value(self.brake.qd)).ravel()
+        out.append(brake_segment(self.brake.value(sol, q_release, qd_release)))
         return out
 
 
@@ -303,8 +300,18 @@ def _binding_hint(programme: FlipProgramme, status: str) -> str:
     return "solver convergence"
 
 
-def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
-    """Sample a flip trajectory at each programme phase's knots: a warm start.
+@dataclass(frozen=True)
+class BrakeGuess:
+    """A warm start of the brake: where the arm comes to rest [rad] (7,), the Hermite's duration [s] and
+    the line brake's end velocity as a fraction of the release velocity [-]."""
+
+    q_rest: np.ndarray
+    duration_s: float
+    line_ratio: float
+
+
+def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, np.ndarray, np.ndarray]], BrakeGuess]:
+    """Sample a flip trajectory at each programme phase's knots, and read its brake: a warm start.
 
     Phase boundaries follow :func:`flipopt.planners.assembly.assemble`: a phase runs from the last
     sample of the phase before it (the shared sample) to its own last sample; the throw ends at the
@@ -323,24 +330,27 @@ def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.nda
         "lift": (last["grasp"], last["lift"]),
         "throw": (last["lift"], release - RELEASE_HOLD_S),
         "hold_in": (release - RELEASE_HOLD_S, release),
-        "hold_out": (release, release + RELEASE_HOLD_S),
-        "brake": (release + RELEASE_HOLD_S, last["brake"]),
     }
     guess = {}
     for name, K in intervals.items():
         t0, t1 = bounds[name]
         samples = trajectory.at_times(np.linspace(t0, t1, K + 1))
         guess[name] = (t1 - t0, np.asarray(samples.q), np.asarray(samples.qd))
-    return guess
+    # the brake: at rest at the trajectory's end; the line brake's end velocity along the release velocity
+    at = trajectory.at_times(np.array([release, release + COAST_S + LINE_BRAKE_S]))
+    qd0, qd1 = np.asarray(at.qd)
+    ratio = float(np.clip(np.dot(qd1, qd0) / max(float(np.dot(qd0, qd0)), 1e-12), 0.0, 1.0))
+    duration = float(np.clip(last["brake"] - release - COAST_S - LINE_BRAKE_S, *BRAKE_TIME_S))
+    return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 
 @functools.lru_cache(maxsize=8)
-def _programme(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell, palm):
+def _programme(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell):
     from flipopt.physics import FlipSpec
 
     return FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
                          velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
-                         palm_behind_tcp=palm, grasp_dwell_s=dwell)
+                         grasp_dwell_s=dwell)
 
 
 @register_planner
@@ -351,16 +361,13 @@ class OptimizationPlanner(Planner):
 
     def __init__(self, robot=None):
         super().__init__(robot)
-        from flipopt.grasp import GripperGeometry
-
-        self._palm = GripperGeometry.of(self.robot).palm_behind_tcp
         self._warm = None
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1) -> FlipProgramme:
         """The (cached) programme for this request's box, flip and margins, with its parameters set."""
         prog = _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                           request.table_height, request.velocity_margin, request.acceleration_margin,
-                          request.grasp_dwell_s, self._palm)
+                          request.grasp_dwell_s)
         prog.set_problem(np.asarray(request.start), grasp, end)
         return prog
 
@@ -377,15 +384,16 @@ class OptimizationPlanner(Planner):
         there, on the other end from the same warm start; the error of the first is raised if both fail."""
         from flipopt.release.targets import release_for_flip
 
-        preferred = release_for_flip(self.robot, request.box, request.flip, grasp.T_link7_box, grasp.grip_axis,
-                                     table_height=request.table_height, velocity_margin=request.velocity_margin,
-                                     acceleration_margin=request.acceleration_margin).end
-        guess = knot_guess(self.warm_start(request, grasp))
+        target = release_for_flip(self.robot, request.box, request.flip, grasp.T_link7_box, grasp.grip_axis,
+                                  table_height=request.table_height, velocity_margin=request.velocity_margin,
+                                  acceleration_margin=request.acceleration_margin)
+        preferred = target.end
+        guess, brake = knot_guess(self.warm_start(request, grasp))
         started = time.perf_counter()
         first_error: PlanningError | None = None
         for end in (preferred, -preferred):
             prog = self.programme(request, grasp, end)
-            prog.set_initial_guess(guess)
+            prog.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
             try:
                 sol, stats = prog.solve()
             except PlanningError as exc:

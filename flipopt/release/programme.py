@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
+from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
 
 RUN_UP_SLACK = 1.15
@@ -63,89 +64,9 @@ arm stood 2 of 7 perception-noise seeds that the one near home stood 7 of 7 (qua
 RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""
 
-TABLE_CLEARANCE_M = 0.02
-"""Least height of the box's lowest point above the table along the run-up and follow-through [m].
-Imposed on the run-up and the brake. A straight low run-up without it drove the box 5-87 mm into the
-table on long flips (NOTES.md)."""
-
 VELOCITY_ROUND_OFF = 1e-6
 """The release velocity stays this fraction inside the scaled velocity limits, so that a retiming that
 holds it exactly (TOPP-RA, Ruckig) does not step over a limit by round-off."""
-
-WRIST_CLEARANCE_M = 0.10
-"""Least height of the link-7 origin above the table along the run-up and the brake [m]."""
-
-COAST_S = 0.0
-"""How long the joints keep the release velocity before braking [s]. None: the brake slows along the
-release velocity from the release on, as `ik`'s time-optimal follow-through did before (200/200 quarter
-flips). A 15 ms coast (what `opt` holds) stood 2 of 7 perception-noise seeds that no coast stood 3-7 of 7."""
-
-LINE_BRAKE_S = 0.04
-"""After the coast the joints first decelerate along the release velocity (a straight joint-space line,
-so the hand slows within the box's plane of motion: the pads slide along its faces instead of closing on
-them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere.
-A Hermite straight after the coast swung the pads into the box: quarter flips landed 1-2 deg short."""
-
-BRAKE_SAMPLES = 9
-"""Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
-
-BRAKE_VELOCITY_SAMPLES = 41
-"""Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
-time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range (with 9 points
-quarter flips reached 0.914 of the limits against a 0.9 margin)."""
-
-BRAKE_TIME_S = (0.1, 2.0)
-"""Bounds of the brake's duration after the coast [s]."""
-
-PALM_CLEARANCE_M = 0.01
-"""Least distance of the flying, spinning box from the palm plane while it leaves the hand [m]; it grows
-by PALM_RETREAT_M_S, so that the constraint holds between its samples too."""
-
-PALM_RETREAT_M_S = 0.1
-"""How fast the required palm clearance grows after the release [m/s]."""
-
-PALM_CHECK_S = tuple(round(0.02 * k, 2) for k in range(1, 13))
-"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s). With checks only
-up to 0.2 s, a brake that dwelt near the box let its end strike the flange 0.22 s after a half-flip
-release; before any check it struck at 0.15 s."""
-
-FINGER_CHECK_S = tuple(round(0.03 + 0.02 * k, 2) for k in range(12))
-"""Times after the release (0.03-0.25 s) at which the fingers must stay outside the slab the spinning box
-sweeps along its grip axis [s]. The box spins about that axis, so it stays within +-W/2 along it; fingers
-that move or tilt into the slab strike it (a Hermite brake let a finger strike half-flip boxes 0.12 s
-after the release, and they landed 4-14 deg short)."""
-
-FINGER_MARGIN_M = 0.004
-"""Least distance of the finger points from the box's slab along the grip axis [m]."""
-
-LATE_FLIGHT_SAMPLES = 6
-"""Times, spread evenly from 0.2 s after the release to first contact, at which the hand (link-7 origin,
-flange, palm, tcp, fingertips) must be FALL_CLEARANCE_M beyond the box's half diagonal from its centre."""
-
-LATE_FLIGHT_FROM_S = 0.2
-"""Start of the late-flight clearance [s] (overlapping the palm checks)."""
-
-FALL_CLEARANCE_M = 0.05
-"""Least horizontal distance of the braked hand (link-7 origin, tcp, fingertips, palm) from the box's
-vertical fall line, beyond the box's half diagonal [m]. The box leaves with its horizontal speed
-cancelled, so it falls back through the column above its release point; without this a box thrown up
-fell back onto the braked hand 0.25-0.37 s after the release (half flips, perception in the loop)."""
-
-
-def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0.0) -> None:
-    """Constraints: at configuration ``qk`` (symbolic) the held box's lowest corner is TABLE_CLEARANCE_M
-    and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
-    import casadi as ca
-
-    T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
-    half = ca.DM(box.half_extents)
-    p7, R7 = kin.frame_pose(qk, kin.robot.description.link7_frame)
-    R_box = R7 @ T[:3, :3]
-    centre_z = p7[2] + ca.dot(R7[2, :].T, T[:3, 3])
-    lowest = centre_z - ca.sum1(half * ca.sqrt(R_box[2, :].T ** 2 + 1e-8))
-    opti.subject_to(lowest >= table_height + TABLE_CLEARANCE_M)
-    opti.subject_to(p7[2] >= table_height + WRIST_CLEARANCE_M)
-
 
 @dataclass(frozen=True, eq=False)
 class ReleaseTarget:
@@ -196,71 +117,6 @@ class ReleaseTarget:
                        omega=Rz @ self.omega, brake=brake)
 
 
-def hermite_basis(tau):
-    """Cubic Hermite basis (h00, h10, h01) and its first and second derivatives in tau, for a curve from
-    (p0, m0) to (p1, 0): ``p(tau) = h00 p0 + h10 m0 + h01 p1`` (works on floats, arrays and CasADi)."""
-    t2, t3 = tau * tau, tau * tau * tau
-    value = (2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + tau, -2 * t3 + 3 * t2)
-    first = (6 * t2 - 6 * tau, 3 * t2 - 4 * tau + 1, -6 * t2 + 6 * tau)
-    second = (12 * tau - 6, 6 * tau - 4, -12 * tau + 6)
-    return value, first, second
-
-
-@dataclass(frozen=True, eq=False)
-class Brake:
-    """The motion after the release, in three pieces (times from the release [s], joints [rad]):
-    ``coast_s`` at the release velocity; ``line_s`` decelerating uniformly along it to
-    ``line_ratio * qd_release`` (a straight joint-space line); then a cubic Hermite from there to rest at
-    ``q_rest`` over ``duration_s``.
-
-    Attributes:
-        q_release, qd_release: the release state (7,); q_rest: where the arm stops (7,).
-        coast_s, line_s, line_ratio, duration_s: as above ([s], [s], [-], [s]).
-    """
-
-    q_release: np.ndarray
-    qd_release: np.ndarray
-    q_rest: np.ndarray
-    coast_s: float
-    line_s: float
-    line_ratio: float
-    duration_s: float
-
-    @property
-    def total_s(self) -> float:
-        """Release to rest [s]."""
-        return self.coast_s + self.line_s + self.duration_s
-
-    def turned(self, delta: float) -> "Brake":
-        q_r, q_f = self.q_release.copy(), self.q_rest.copy()
-        q_r[0] += delta
-        q_f[0] += delta
-        return replace(self, q_release=q_r, q_rest=q_f)
-
-    def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q, qd, qdd) at times ``t`` (N,) after the release, each (N, 7); at rest after the end."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
-        qd0, L, r = self.qd_release, self.line_s, self.line_ratio
-        q_c = self.q_release + self.coast_s * qd0
-        decel = (1.0 - r) / L  # of qd0 [1/s]
-        u = np.clip(t - self.coast_s, 0.0, L)
-        q_line = q_c + qd0 * (u - 0.5 * decel * u**2)
-        q1 = q_c + qd0 * (L - 0.5 * decel * L**2)
-        T = self.duration_s
-        tau = np.clip((t - self.coast_s - L) / T, 0.0, 1.0)
-        (h00, h10, h01), (d00, d10, d01), (s00, s10, s01) = hermite_basis(tau)
-        m0 = T * r * qd0
-        q_h = h00 * q1 + h10 * m0 + h01 * self.q_rest
-        qd_h = (d00 * q1 + d10 * m0 + d01 * self.q_rest) / T
-        qdd_h = (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2
-        coasting, on_line = t < self.coast_s, t < self.coast_s + L
-        q = np.where(coasting, self.q_release + t * qd0, np.where(on_line, q_line, q_h))
-        qd = np.where(coasting, qd0, np.where(on_line, qd0 * (1.0 - decel * u), qd_h))
-        # at the end the Hermite's deceleration steps to zero: the end sample carries its left value
-        qdd = np.where(coasting, 0.0, np.where(on_line, -decel * qd0, np.where(t > self.total_s, 0.0, qdd_h)))
-        return q, qd, qdd
-
-
 class ReleaseProgramme:
     """The release-state programme for one box, flip, grasp frame and set of margins (built once).
 
@@ -292,7 +148,7 @@ class ReleaseProgramme:
         self.geometry = LaunchGeometry.of(box, spec, T_link7_box, spin_axis, table_height)
         opti = ca.Opti()
         q, qd, t_run = opti.variable(7), opti.variable(7), opti.variable()
-        q_rest, t_brake, line_ratio = opti.variable(7), opti.variable(), opti.variable()
+        brake = SymbolicBrake.of(opti, q, qd)
         end = opti.parameter()
         # maximising the rotation: any release angle about the spin axis (k = 1, phi0 = 0, wide band)
         band = math.pi - 0.05 if maximise_rotation else None
@@ -310,30 +166,17 @@ class ReleaseProgramme:
             opti.subject_to(opti.bounded(lo, position, hi))
         for f in RUN_UP_SAMPLES:
             self._table_clearance(opti, kin, q - f * run_up, table_height)
-        # the brake after it: coast, then a Hermite to rest at q_rest, within the limits and above the table
-        opti.subject_to(opti.bounded(*BRAKE_TIME_S, t_brake))
-        opti.subject_to(opti.bounded(0.0, line_ratio, 1.0))
-        opti.subject_to(opti.bounded(-amax, (1 - line_ratio) / LINE_BRAKE_S * qd, amax))
-        self._brake = (q, qd, q_rest, t_brake, line_ratio)
-        for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):
-            qk, _, ak = self._brake_state(float(tau))
-            opti.subject_to(opti.bounded(lo, qk, hi))
-            opti.subject_to(opti.bounded(-amax, ak, amax))  # linear in tau: its ends bound it
-            self._table_clearance(opti, kin, qk, table_height)
-        for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
-            opti.subject_to(opti.bounded(-vmax, self._brake_state(float(tau))[1], vmax))
-        if in_flight_clearance:
-            self._fall_clearance(opti, kin, q_rest, launch)
-            self._palm_clearance(opti, kin, launch)
-            self._late_flight_clearance(opti, kin, launch)
-            self._finger_clearance(opti, kin, launch)
+        # the brake after it: a line brake, then a Hermite to rest, within the limits, above the table and clear of the box
+        limits = BrakeLimits(lo, hi, vmax, amax, table_height)
+        add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits, in_flight_clearance=in_flight_clearance)
+        self._brake = brake
         # joint 1 is turned towards the box afterwards: keep the release near its middle
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         impact_speed2 = launch.impact_vz**2 + horizontal2
         from flipopt.robot.model import HOME_Q
 
-        regulariser = (1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + t_brake)
+        regulariser = (1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + brake.duration)
                        + POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:])))
         if maximise_rotation:
             opti.minimize(-launch.spin * launch.flight_time + regulariser)
@@ -341,120 +184,11 @@ class ReleaseProgramme:
             opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + regulariser)
         opti.solver("ipopt", {"print_time": False, "expand": True}, {"print_level": 0, "sb": "yes", "max_iter": 400})
         self._opti, self._q, self._qd, self._t_run, self._launch, self._end = opti, q, qd, t_run, launch, end
-        self._q_rest, self._t_brake, self._line_ratio = q_rest, t_brake, line_ratio
         self._lim = lim
-
-    def _line_start(self):
-        """Symbolic configuration at the start of the Hermite (end of the coast and the line brake)."""
-        q, qd, _, _, r = self._brake
-        return q + COAST_S * qd + qd * LINE_BRAKE_S * 0.5 * (1 + r)
-
-    def _brake_state(self, tau):
-        """Symbolic (q, qd, qdd) of the brake's Hermite at ``tau`` in [0, 1] (numeric or symbolic)."""
-        _, qd, q_rest, T, r = self._brake
-        q1 = self._line_start()
-        m0 = T * r * qd
-        (h00, h10, h01), (d00, d10, d01), (s00, s10, s01) = hermite_basis(tau)
-        return (h00 * q1 + h10 * m0 + h01 * q_rest, (d00 * q1 + d10 * m0 + d01 * q_rest) / T,
-                (s00 * q1 + s10 * m0 + s01 * q_rest) / T**2)
-
-    def _arm_at(self, t: float):
-        """Symbolic configuration ``t`` [s] after the release (coast, line brake, Hermite, then at rest)."""
-        import casadi as ca
-
-        q, qd, _, T, r = self._brake
-        if t <= COAST_S:
-            return q + t * qd
-        if t <= COAST_S + LINE_BRAKE_S:
-            u = t - COAST_S
-            return q + COAST_S * qd + qd * (u - 0.5 * (1 - r) / LINE_BRAKE_S * u**2)
-        return self._brake_state(ca.fmin((t - COAST_S - LINE_BRAKE_S) / T, 1))[0]
 
     def _table_clearance(self, opti, kin, qk, table_height: float) -> None:
         """The held box's lowest corner and the wrist above the table at configuration ``qk``."""
         add_table_clearance(opti, kin, qk, self.geometry.T_link7_box, self.box, table_height)
-
-    def _palm_clearance(self, opti, kin, launch) -> None:
-        """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at
-        PALM_CHECK_S after the release, the arm on its brake."""
-        import casadi as ca
-
-        from flipopt.grasp import GripperGeometry
-
-        palm_behind = GripperGeometry.of(self.robot).palm_behind_tcp
-        half = ca.DM(self.box.half_extents)
-        n, s = launch.spin_axis, launch.spin
-        K = ca.skew(n)
-        g = ca.DM([0.0, 0.0, -9.81])
-        tcp = self.robot.description.tcp_frame
-        for t in PALM_CHECK_S:
-            p, R = kin.frame_pose(self._arm_at(t), tcp)
-            z = R[:, 2]
-            Rt = (ca.DM.eye(3) + ca.sin(s * t) * K + (1 - ca.cos(s * t)) * (K @ K)) @ launch.R_world_box
-            centre = launch.centre + launch.centre_velocity * t + 0.5 * g * t**2
-            extent = ca.sum1(half * ca.sqrt((Rt.T @ z) ** 2 + 1e-8))  # the box's half-extent along z
-            opti.subject_to(ca.dot(centre - (p - palm_behind * z), z) - extent >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
-
-    def _finger_clearance(self, opti, kin, launch) -> None:
-        """Each finger's points (palm to tip, both edges) stay on their own side of the slab
-        ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at
-        FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
-        import casadi as ca
-
-        from flipopt.grasp import SQUEEZE_M, GripperGeometry
-
-        gripper = GripperGeometry.of(self.robot)
-        width = float(self.box.size[self.geometry.spin_axis])
-        closed, opened = width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
-        g = ca.DM([0.0, 0.0, -9.81])
-        n = launch.spin_axis
-        tcp = self.robot.description.tcp_frame
-        # the tcp frame's y axis is the closing axis, +-n (sign fixed by the grasp)
-        for t in FINGER_CHECK_S:
-            p, R = kin.frame_pose(self._arm_at(t), tcp)
-            centre = launch.centre + launch.centre_velocity * t + 0.5 * g * t**2
-            half_gap = 0.5 * min(opened, closed + 2 * gripper.finger_speed * t)
-            side = ca.sign(ca.dot(R[:, 1], n))
-            for y in (half_gap, -half_gap):
-                for x in (-0.015, 0.015):
-                    for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
-                        point = p + R @ ca.DM([x, y, z])
-                        s_n = ca.dot(point - centre, n) * side * (1 if y > 0 else -1)
-                        opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
-
-    def _hand_points(self, kin, qk) -> tuple:
-        """Symbolic world points of the hand at ``qk``: link-7 origin, tcp, fingertips, palm."""
-        from flipopt.grasp import GripperGeometry
-
-        gripper = GripperGeometry.of(self.robot)
-        p_tcp, R_tcp = kin.frame_pose(qk, self.robot.description.tcp_frame)
-        p7, _ = kin.frame_pose(qk, self.robot.description.link7_frame)
-        palm = p_tcp - gripper.palm_behind_tcp * R_tcp[:, 2]
-        return (p7, 0.5 * (p7 + palm), palm, p_tcp, p_tcp + gripper.fingertip_beyond_tcp * R_tcp[:, 2])
-
-    def _late_flight_clearance(self, opti, kin, launch) -> None:
-        """From LATE_FLIGHT_FROM_S to first contact, the hand stays clear of the box's bounding sphere.
-        (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
-        import casadi as ca
-
-        T = self._brake[3]
-        radius = 0.5 * float(np.linalg.norm(self.box.size)) + FALL_CLEARANCE_M
-        g = ca.DM([0.0, 0.0, -9.81])
-        t0, tf = LATE_FLIGHT_FROM_S, launch.flight_time
-        for j in range(1, LATE_FLIGHT_SAMPLES + 1):
-            t = t0 + (tf - t0) * j / LATE_FLIGHT_SAMPLES
-            qk = self._brake_state(ca.fmin(ca.fmax(t - COAST_S - LINE_BRAKE_S, 0) / T, 1))[0]
-            centre = launch.centre + launch.centre_velocity * t + 0.5 * g * t**2
-            for point in self._hand_points(kin, qk):
-                opti.subject_to(ca.sumsqr(point - centre) - radius**2 + 10.0 * ca.fmax(0, t0 - t) >= 0)
-
-    def _fall_clearance(self, opti, kin, q_rest, launch) -> None:
-        """The hand at rest after the brake (``q_rest``) stands clear of the box's fall column."""
-        import casadi as ca
-
-        radius = 0.5 * float(np.linalg.norm(self.box.size)) + FALL_CLEARANCE_M
-        for point in self._hand_points(kin, q_rest):
-            opti.subject_to(ca.sumsqr(point[:2] - launch.centre[:2]) >= radius**2)
 
     @property
     def opti(self):
@@ -548,9 +282,7 @@ class ReleaseProgramme:
         """One IPOPT run; the target, or IPOPT's status where it failed."""
         opti = self._opti
         opti.set_value(self._end, end)
-        opti.set_initial(self._q_rest, q_rest0)
-        opti.set_initial(self._t_brake, t_brake0)
-        opti.set_initial(self._line_ratio, 0.5)
+        self._brake.set_initial(q_rest0, t_brake0)
         opti.set_initial(self._q, q0)
         opti.set_initial(self._qd, qd0)
         opti.set_initial(self._t_run, t_run0)
@@ -568,8 +300,7 @@ class ReleaseProgramme:
         impact = math.hypot(float(sol.value(L.impact_vz)), math.hypot(vc[0], vc[1]))
         stats = self._opti.stats()
         q = np.asarray(sol.value(self._q)).ravel()
-        brake = Brake(q, qd, np.asarray(sol.value(self._q_rest)).ravel(), COAST_S, LINE_BRAKE_S,
-                      float(sol.value(self._line_ratio)), float(sol.value(self._t_brake)))
+        brake = self._brake.value(sol, q, qd)
         return ReleaseTarget(
             q=q, qd=qd, brake=brake,
             rotation=float(sol.value(L.spin * L.flight_time)), run_up_time=RUN_UP_SLACK * float(sol.value(self._t_run)),

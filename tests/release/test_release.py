@@ -18,7 +18,7 @@ from flipopt.release import (
     release_for_flip,
 )
 from flipopt.planners.clearance import lowest_box_height
-from flipopt.release.programme import TABLE_CLEARANCE_M
+from flipopt.release.brake import TABLE_CLEARANCE_M
 
 BOX = Box()
 

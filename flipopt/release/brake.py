@@ -1,0 +1,355 @@
+"""The motion after the release, and what keeps the hand clear of the box while it flies.
+
+Both programmes that choose a release (the release-state programme of :mod:`flipopt.release.programme`
+and ``opt``'s whole-trajectory programme) end the same way: :func:`add_brake` gives them the brake
+(:class:`Brake`: a short coast at the release velocity, a straight-line deceleration while the fingers
+open, then a cubic Hermite to rest at a configuration the programme chooses) as CasADi variables and
+constraints, with the table clearance along it and the in-flight clearances (palm plane, finger slab,
+the box's bounding sphere late in the flight, the fall column at rest). Joints [rad], times after the
+release [s], world frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+TABLE_CLEARANCE_M = 0.02
+"""Least height of the box's lowest point above the table along the run-up and follow-through [m].
+Imposed on the run-up and the brake. A straight low run-up without it drove the box 5-87 mm into the
+table on long flips (docs/simulation.md)."""
+
+WRIST_CLEARANCE_M = 0.10
+"""Least height of the link-7 origin above the table along the run-up and the brake [m]."""
+
+COAST_S = 0.0
+"""How long the joints keep the release velocity before braking [s]. None: the brake slows along the
+release velocity from the release on, as `ik`'s time-optimal follow-through did before (200/200 quarter
+flips). A 15 ms coast stood 2 of 7 perception-noise seeds that no coast stood 3-7 of 7."""
+
+LINE_BRAKE_S = 0.04
+"""After the coast the joints first decelerate along the release velocity (a straight joint-space line,
+so the hand slows within the box's plane of motion: the pads slide along its faces instead of closing on
+them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere.
+A Hermite straight after the coast swung the pads into the box: quarter flips landed 1-2 deg short."""
+
+BRAKE_SAMPLES = 9
+"""Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
+
+BRAKE_VELOCITY_SAMPLES = 41
+"""Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
+time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range (with 9 points
+quarter flips reached 0.914 of the limits against a 0.9 margin)."""
+
+BRAKE_TIME_S = (0.1, 2.0)
+"""Bounds of the brake's duration after the coast [s]."""
+
+PALM_CLEARANCE_M = 0.01
+"""Least distance of the flying, spinning box from the palm plane while it leaves the hand [m]; it grows
+by PALM_RETREAT_M_S, so that the constraint holds between its samples too."""
+
+PALM_RETREAT_M_S = 0.1
+"""How fast the required palm clearance grows after the release [m/s]."""
+
+PALM_CHECK_S = tuple(round(0.02 * k, 2) for k in range(1, 13))
+"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s). With checks only
+up to 0.2 s, a brake that dwelt near the box let its end strike the flange 0.22 s after a half-flip
+release; before any check it struck at 0.15 s."""
+
+FINGER_CHECK_S = tuple(round(0.03 + 0.02 * k, 2) for k in range(12))
+"""Times after the release (0.03-0.25 s) at which the fingers must stay outside the slab the spinning box
+sweeps along its grip axis [s]. The box spins about that axis, so it stays within +-W/2 along it; fingers
+that move or tilt into the slab strike it (a Hermite brake let a finger strike half-flip boxes 0.12 s
+after the release, and they landed 4-14 deg short)."""
+
+FINGER_MARGIN_M = 0.004
+"""Least distance of the finger points from the box's slab along the grip axis [m]."""
+
+LATE_FLIGHT_SAMPLES = 6
+"""Times, spread evenly from 0.2 s after the release to first contact, at which the hand (link-7 origin,
+flange, palm, tcp, fingertips) must be FALL_CLEARANCE_M beyond the box's half diagonal from its centre."""
+
+LATE_FLIGHT_FROM_S = 0.2
+"""Start of the late-flight clearance [s] (overlapping the palm checks)."""
+
+FALL_CLEARANCE_M = 0.05
+"""Least horizontal distance of the braked hand (link-7 origin, tcp, fingertips, palm) from the box's
+vertical fall line, beyond the box's half diagonal [m]. The box leaves with its horizontal speed
+cancelled, so it falls back through the column above its release point; without this a box thrown up
+fell back onto the braked hand 0.25-0.37 s after the release (half flips, perception in the loop)."""
+
+GRAVITY = (0.0, 0.0, -9.81)
+"""World gravity [m/s^2]."""
+
+
+def hermite_basis(tau):
+    """Cubic Hermite basis (h00, h10, h01) and its first and second derivatives in tau, for a curve from
+    (p0, m0) to (p1, 0): ``p(tau) = h00 p0 + h10 m0 + h01 p1`` (works on floats, arrays and CasADi)."""
+    t2, t3 = tau * tau, tau * tau * tau
+    value = (2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + tau, -2 * t3 + 3 * t2)
+    first = (6 * t2 - 6 * tau, 3 * t2 - 4 * tau + 1, -6 * t2 + 6 * tau)
+    second = (12 * tau - 6, 6 * tau - 4, -12 * tau + 6)
+    return value, first, second
+
+
+@dataclass(frozen=True, eq=False)
+class Brake:
+    """The motion after the release, in three pieces (times from the release [s], joints [rad]):
+    ``coast_s`` at the release velocity; ``line_s`` decelerating uniformly along it to
+    ``line_ratio * qd_release`` (a straight joint-space line); then a cubic Hermite from there to rest at
+    ``q_rest`` over ``duration_s``.
+
+    Attributes:
+        q_release, qd_release: the release state (7,); q_rest: where the arm stops (7,).
+        coast_s, line_s, line_ratio, duration_s: as above ([s], [s], [-], [s]).
+    """
+
+    q_release: np.ndarray
+    qd_release: np.ndarray
+    q_rest: np.ndarray
+    coast_s: float
+    line_s: float
+    line_ratio: float
+    duration_s: float
+
+    @property
+    def total_s(self) -> float:
+        """Release to rest [s]."""
+        return self.coast_s + self.line_s + self.duration_s
+
+    def turned(self, delta: float) -> Brake:
+        """The same brake with joint 1 turned by ``delta`` [rad]."""
+        q_r, q_f = self.q_release.copy(), self.q_rest.copy()
+        q_r[0] += delta
+        q_f[0] += delta
+        return replace(self, q_release=q_r, q_rest=q_f)
+
+    def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) at times ``t`` (N,) after the release, each (N, 7); at rest after the end."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
+        qd0, L, r = self.qd_release, self.line_s, self.line_ratio
+        q_c = self.q_release + self.coast_s * qd0
+        decel = (1.0 - r) / L  # of qd0 [1/s]
+        u = np.clip(t - self.coast_s, 0.0, L)
+        q_line = q_c + qd0 * (u - 0.5 * decel * u**2)
+        q1 = q_c + qd0 * (L - 0.5 * decel * L**2)
+        T = self.duration_s
+        tau = np.clip((t - self.coast_s - L) / T, 0.0, 1.0)
+        (h00, h10, h01), (d00, d10, d01), (s00, s10, s01) = hermite_basis(tau)
+        m0 = T * r * qd0
+        q_h = h00 * q1 + h10 * m0 + h01 * self.q_rest
+        qd_h = (d00 * q1 + d10 * m0 + d01 * self.q_rest) / T
+        qdd_h = (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2
+        coasting, on_line = t < self.coast_s, t < self.coast_s + L
+        q = np.where(coasting, self.q_release + t * qd0, np.where(on_line, q_line, q_h))
+        qd = np.where(coasting, qd0, np.where(on_line, qd0 * (1.0 - decel * u), qd_h))
+        # at the end the Hermite's deceleration steps to zero: the end sample carries its left value
+        qdd = np.where(coasting, 0.0, np.where(on_line, -decel * qd0, np.where(t > self.total_s, 0.0, qdd_h)))
+        return q, qd, qdd
+
+
+def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0.0) -> None:
+    """Constraints: at configuration ``qk`` (symbolic) the held box's lowest corner is TABLE_CLEARANCE_M
+    and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
+    import casadi as ca
+
+    T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
+    half = ca.DM(box.half_extents)
+    p7, R7 = kin.frame_pose(qk, kin.robot.description.link7_frame)
+    R_box = R7 @ T[:3, :3]
+    centre_z = p7[2] + ca.dot(R7[2, :].T, T[:3, 3])
+    lowest = centre_z - ca.sum1(half * ca.sqrt(R_box[2, :].T ** 2 + 1e-8))
+    opti.subject_to(lowest >= table_height + TABLE_CLEARANCE_M)
+    opti.subject_to(p7[2] >= table_height + WRIST_CLEARANCE_M)
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicBrake:
+    """A :class:`Brake` as CasADi expressions after a symbolic release state ``(q, qd)``: its decision
+    variables are ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :func:`add_brake`."""
+
+    opti: object
+    q: object
+    qd: object
+    q_rest: object
+    duration: object
+    line_ratio: object
+
+    @classmethod
+    def of(cls, opti, q, qd) -> SymbolicBrake:
+        """New brake variables in ``opti`` after the release state ``(q, qd)``; constrain with :func:`add_brake`."""
+        return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable())
+
+    @property
+    def total(self):
+        """Release to rest [s] (symbolic)."""
+        return COAST_S + LINE_BRAKE_S + self.duration
+
+    def line_start(self):
+        """Configuration at the start of the Hermite (end of the coast and the line brake)."""
+        return self.q + COAST_S * self.qd + self.qd * LINE_BRAKE_S * 0.5 * (1 + self.line_ratio)
+
+    def hermite(self, tau):
+        """(q, qd, qdd) of the Hermite at ``tau`` in [0, 1] (numeric or symbolic)."""
+        q1, T = self.line_start(), self.duration
+        m0 = T * self.line_ratio * self.qd
+        (h00, h10, h01), (d00, d10, d01), (s00, s10, s01) = hermite_basis(tau)
+        return (h00 * q1 + h10 * m0 + h01 * self.q_rest, (d00 * q1 + d10 * m0 + d01 * self.q_rest) / T,
+                (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2)
+
+    def arm_at(self, t):
+        """Configuration ``t`` [s] after the release (coast, line brake, Hermite, then at rest); ``t`` a
+        number, or symbolic once past the line brake."""
+        import casadi as ca
+
+        q, qd, r = self.q, self.qd, self.line_ratio
+        if isinstance(t, (int, float)) and t <= COAST_S:
+            return q + t * qd
+        if isinstance(t, (int, float)) and t <= COAST_S + LINE_BRAKE_S:
+            u = t - COAST_S
+            return q + COAST_S * qd + qd * (u - 0.5 * (1 - r) / LINE_BRAKE_S * u**2)
+        if isinstance(t, (int, float)):
+            return self.hermite(ca.fmin((t - COAST_S - LINE_BRAKE_S) / self.duration, 1))[0]
+        return self.hermite(ca.fmin(ca.fmax(t - COAST_S - LINE_BRAKE_S, 0) / self.duration, 1))[0]
+
+    def set_initial(self, q_rest, duration_s: float, line_ratio: float = 0.5) -> None:
+        """Warm start of the brake's variables."""
+        self.opti.set_initial(self.q_rest, q_rest)
+        self.opti.set_initial(self.duration, duration_s)
+        self.opti.set_initial(self.line_ratio, line_ratio)
+
+    def value(self, sol, q_release: np.ndarray, qd_release: np.ndarray) -> Brake:
+        """The solved brake after the (solved) release state."""
+        return Brake(q_release, qd_release, np.asarray(sol.value(self.q_rest)).ravel(), COAST_S, LINE_BRAKE_S,
+                     float(sol.value(self.line_ratio)), float(sol.value(self.duration)))
+
+
+@dataclass(frozen=True)
+class BrakeLimits:
+    """What the brake must respect: joint position bounds [rad] (7,), velocity and acceleration bounds
+    [rad/s, rad/s^2] (7,) as planned (the margins applied), and the table height [m]."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    table_height: float = 0.0
+
+
+def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
+              in_flight_clearance: bool = True) -> SymbolicBrake:
+    """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
+    limits and above the table along it, at rest at its end, and (``in_flight_clearance``) the hand clear
+    of the box in flight (``launch``: the launch condition's expressions,
+    :func:`flipopt.release.condition.add_launch_constraints`). ``spin_axis``: the box axis it spins
+    about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter)."""
+    lo, hi, vmax, amax = limits.lower, limits.upper, limits.velocity, limits.acceleration
+    opti.subject_to(opti.bounded(*BRAKE_TIME_S, brake.duration))
+    opti.subject_to(opti.bounded(0.0, brake.line_ratio, 1.0))
+    opti.subject_to(opti.bounded(-amax, (1 - brake.line_ratio) / LINE_BRAKE_S * brake.qd, amax))
+    for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):
+        qk, _, ak = brake.hermite(float(tau))
+        opti.subject_to(opti.bounded(lo, qk, hi))
+        opti.subject_to(opti.bounded(-amax, ak, amax))  # linear in tau: its ends bound it
+        add_table_clearance(opti, kin, qk, T_link7_box, box, limits.table_height)
+    for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
+        opti.subject_to(opti.bounded(-vmax, brake.hermite(float(tau))[1], vmax))
+    if in_flight_clearance:
+        _fall_clearance(opti, kin, brake, launch, box)
+        _palm_clearance(opti, kin, brake, launch, box)
+        _late_flight_clearance(opti, kin, brake, launch, box)
+        _finger_clearance(opti, kin, brake, launch, box, spin_axis)
+    return brake
+
+
+def _centre_at(launch, t):
+    """The box centre ``t`` after the release on its ballistic flight (symbolic) [m]."""
+    import casadi as ca
+
+    return launch.centre + launch.centre_velocity * t + 0.5 * ca.DM(GRAVITY) * t**2
+
+
+def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+    """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at
+    PALM_CHECK_S after the release, the arm on its brake."""
+    import casadi as ca
+
+    from flipopt.grasp import GripperGeometry
+
+    robot = kin.robot
+    palm_behind = GripperGeometry.of(robot).palm_behind_tcp
+    half = ca.DM(box.half_extents)
+    n, s = launch.spin_axis, launch.spin
+    K = ca.skew(n)
+    tcp = robot.description.tcp_frame
+    for t in PALM_CHECK_S:
+        p, R = kin.frame_pose(brake.arm_at(t), tcp)
+        z = R[:, 2]
+        Rt = (ca.DM.eye(3) + ca.sin(s * t) * K + (1 - ca.cos(s * t)) * (K @ K)) @ launch.R_world_box
+        extent = ca.sum1(half * ca.sqrt((Rt.T @ z) ** 2 + 1e-8))  # the box's half-extent along z
+        gap = ca.dot(_centre_at(launch, t) - (p - palm_behind * z), z) - extent
+        opti.subject_to(gap >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
+
+
+def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
+    """Each finger's points (palm to tip, both edges) stay on their own side of the slab
+    ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at
+    FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
+    import casadi as ca
+
+    from flipopt.grasp import SQUEEZE_M, GripperGeometry
+
+    robot = kin.robot
+    gripper = GripperGeometry.of(robot)
+    n = launch.spin_axis
+    width = float(box.size[spin_axis])
+    closed, opened = width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
+    tcp = robot.description.tcp_frame
+    # the tcp frame's y axis is the closing axis, +-n (sign fixed by the grasp)
+    for t in FINGER_CHECK_S:
+        p, R = kin.frame_pose(brake.arm_at(t), tcp)
+        centre = _centre_at(launch, t)
+        half_gap = 0.5 * min(opened, closed + 2 * gripper.finger_speed * t)
+        side = ca.sign(ca.dot(R[:, 1], n))
+        for y in (half_gap, -half_gap):
+            for x in (-0.015, 0.015):
+                for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
+                    point = p + R @ ca.DM([x, y, z])
+                    s_n = ca.dot(point - centre, n) * side * (1 if y > 0 else -1)
+                    opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
+
+
+def hand_points(kin, qk) -> tuple:
+    """Symbolic world points of the hand at ``qk``: link-7 origin, flange, palm, tcp, fingertips."""
+    from flipopt.grasp import GripperGeometry
+
+    robot = kin.robot
+    gripper = GripperGeometry.of(robot)
+    p_tcp, R_tcp = kin.frame_pose(qk, robot.description.tcp_frame)
+    p7, _ = kin.frame_pose(qk, robot.description.link7_frame)
+    palm = p_tcp - gripper.palm_behind_tcp * R_tcp[:, 2]
+    return (p7, 0.5 * (p7 + palm), palm, p_tcp, p_tcp + gripper.fingertip_beyond_tcp * R_tcp[:, 2])
+
+
+def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+    """From LATE_FLIGHT_FROM_S to first contact, the hand stays clear of the box's bounding sphere.
+    (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
+    import casadi as ca
+
+    radius = 0.5 * float(np.linalg.norm(box.size)) + FALL_CLEARANCE_M
+    t0, tf = LATE_FLIGHT_FROM_S, launch.flight_time
+    for j in range(1, LATE_FLIGHT_SAMPLES + 1):
+        t = t0 + (tf - t0) * j / LATE_FLIGHT_SAMPLES
+        centre = _centre_at(launch, t)
+        for point in hand_points(kin, brake.arm_at(t)):
+            opti.subject_to(ca.sumsqr(point - centre) - radius**2 + 10.0 * ca.fmax(0, t0 - t) >= 0)
+
+
+def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+    """The hand at rest after the brake stands clear of the box's fall column."""
+    import casadi as ca
+
+    radius = 0.5 * float(np.linalg.norm(box.size)) + FALL_CLEARANCE_M
+    for point in hand_points(kin, brake.q_rest):
+        opti.subject_to(ca.sumsqr(point[:2] - launch.centre[:2]) >= radius**2)
