@@ -72,6 +72,16 @@ POSE_TOL_M = {"above": 2e-3, "line": 1e-3, "pick": 3e-4}
 ORIENTATION_TOL_RAD = {"above": math.radians(1.0), "line": math.radians(1.0), "pick": math.radians(0.3)}
 SAMPLE_DT_S = 0.01
 
+MAX_ITERATIONS = 1500
+"""IPOPT's iteration limit."""
+
+IPOPT_TOLERANCES = {"tol": 1e-6, "constr_viol_tol": 1e-7, "acceptable_tol": 1e-4, "acceptable_iter": 5,
+                    "acceptable_constr_viol_tol": 1e-6}
+"""IPOPT's stopping tests: the optimality error 1e-6 with constraints met to 1e-7 (the pick's position
+tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6.
+The in-flight clearances are not smooth everywhere (the finger side, the late-flight switch), and at
+1e-8 IPOPT cycled for hundreds of iterations around an optimum it had met to 1e-7 by iteration 60."""
+
 COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3}
 """Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2].
 
@@ -206,8 +216,7 @@ class FlipProgramme:
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2)
         opti.solver("ipopt", {"print_time": False, "expand": True},
-                    {"print_level": 0, "sb": "yes", "max_iter": 1500, "tol": 1e-8, "acceptable_tol": 1e-6,
-                     "mu_strategy": "adaptive"})
+                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, "mu_strategy": "adaptive"})
         self.duration = duration
 
     # --- solving -----------------------------------------------------------------------------------

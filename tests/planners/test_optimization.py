@@ -1,0 +1,79 @@
+"""The ``opt`` planner's own promises: the follow-through held into the release, the release programme's
+brake after it (along the release line, then to rest), and, for every planner that brakes so, the hand
+out of the flying box from the moment the fingers have opened to the box's first contact."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flipopt.box import Box, BoxPose
+from flipopt.grasp import SQUEEZE_M, GripperGeometry
+from flipopt.physics import FlipSpec, simulate_flight
+from flipopt.planners.base import FlipPlan, PlanRequest, get_planner
+from flipopt.planners.optimization import RELEASE_HOLD_S
+from flipopt.release.brake import LINE_BRAKE_S
+
+POSES = (BoxPose(0.55, 0.0, 0.0), BoxPose(0.5, 0.3, 2.2), BoxPose(0.62, -0.2, -0.9))
+OPENED_S = 0.03
+"""From this long after the release the fingers are clear of the box's faces (they open at 0.42 m/s)."""
+
+
+@pytest.fixture(scope="module")
+def plans(robot) -> dict[str, list[FlipPlan]]:
+    return {name: [get_planner(name)(robot).plan(PlanRequest(Box(), pose, FlipSpec("quarter"))) for pose in POSES]
+            for name in ("opt", "ik")}
+
+
+def test_opt_holds_the_release_velocity_then_brakes_along_it(plans):
+    for plan in plans["opt"]:
+        traj = plan.trajectory
+        k, t_rel = traj.release_index, traj.release_time
+        qd0 = traj.qd[k]
+        speed = float(np.linalg.norm(qd0))
+        held = (traj.t >= t_rel - RELEASE_HOLD_S) & (traj.t <= t_rel)
+        np.testing.assert_allclose(traj.qd[held], np.broadcast_to(qd0, traj.qd[held].shape), atol=1e-6 * speed)
+        line = (traj.t >= t_rel) & (traj.t <= t_rel + LINE_BRAKE_S)
+        qd_line = traj.qd[line]
+        # parallel to the release velocity and slowing
+        along = qd_line @ (qd0 / speed)
+        np.testing.assert_allclose(qd_line, np.outer(along, qd0 / speed), atol=1e-7 * speed)
+        assert np.all(np.diff(along) <= 1e-9)
+        assert traj.phase[-1] == "brake"
+        np.testing.assert_allclose(traj.qd[-1], 0.0, atol=1e-9)
+
+
+def _outside_box(box: Box, state, point: np.ndarray) -> float:
+    """Distance of ``point`` from the box's surface, negative inside (approximate inside: the deepest
+    face distance) [m]."""
+    local = state.R_world_box.T @ (point - state.position)
+    excess = np.abs(local) - box.half_extents
+    outside = np.linalg.norm(np.maximum(excess, 0.0))
+    return float(outside if outside > 0 else excess.max())
+
+
+@pytest.mark.parametrize("planner", ["opt", "ik"])
+def test_the_hand_stays_out_of_the_flying_box(robot, plans, planner):
+    gripper = GripperGeometry.of(robot)
+    for plan in plans[planner]:
+        box = plan.request.box
+        flight = simulate_flight(box, plan.box_state)
+        traj = plan.trajectory
+        width = float(box.size[plan.grasp.grip_axis])
+        times = np.linspace(OPENED_S, flight.contact_time, 40)
+        samples = traj.at_times(traj.release_time + times)
+        worst = math.inf
+        for t, q in zip(times, np.asarray(samples.q)):
+            state = flight.state_at(float(t))
+            T_tcp = robot.frame_pose(q, robot.description.tcp_frame)
+            p, R = T_tcp[:3, 3], T_tcp[:3, :3]
+            p7 = robot.frame_pose(q, robot.description.link7_frame)[:3, 3]
+            half_gap = 0.5 * min(gripper.stroke, width - SQUEEZE_M + 2 * gripper.finger_speed * t)
+            points = [p7, p - gripper.palm_behind_tcp * R[:, 2]]  # the tcp lies between the pads, inside the box
+            for y in (half_gap, -half_gap):
+                for z in (-gripper.palm_behind_tcp, 0.0, gripper.fingertip_beyond_tcp):
+                    points.append(p + R @ np.array([0.0, y, z]))
+            worst = min(worst, *(_outside_box(box, state, point) for point in points))
+        assert worst > 0.0, f"{planner}: the hand is {-worst * 1000:.1f} mm inside the flying box"
