@@ -51,6 +51,10 @@ _PUBLIC = {
     "PlanningError": "flipopt.errors",
     "UnreachableError": "flipopt.errors",
     "GraspError": "flipopt.errors",
+    "PerceptionError": "flipopt.errors",
+    "TrackingError": "flipopt.errors",
+    "FailureKind": "flipopt.errors",
+    "SolverStatus": "flipopt.errors",
 }
 
 __all__ = sorted(_PUBLIC)

@@ -25,7 +25,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from flipopt.errors import InvalidValueError, TrajectoryFormatError
+from flipopt.errors import InvalidSampleError, InvalidValueError
 from flipopt.robot.limits import JointLimits
 
 DOF = 7
@@ -47,15 +47,6 @@ QUANTITY_UNITS = {"position": "rad", "velocity": "rad/s", "acceleration": "rad/s
 FORBIDDEN_PHASE_CHARACTERS = ',"'
 """Characters a phase label may not contain (besides non-printable ones such as newlines)."""
 
-
-class InvalidSampleError(InvalidValueError, TrajectoryFormatError):
-    """One sample of a trajectory is invalid (not finite, time not increasing, negative gripper gap,
-    bad phase label). Carries ``column`` (e.g. ``"qd3"``) and ``row`` (0-based sample index)."""
-
-    def __init__(self, message: str, *, column: str, row: int):
-        self.column = column
-        self.row = row
-        super().__init__(message)
 
 
 def _read_only(values: np.ndarray) -> np.ndarray:

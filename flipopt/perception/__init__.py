@@ -8,7 +8,7 @@ See ``docs/perception.md``.
 """
 
 from flipopt.perception.camera import PointCloud, metric_depth, pixel_pitch_at, project, unproject
-from flipopt.perception.errors import PerceptionError
+from flipopt.errors import PerceptionError
 from flipopt.perception.estimators import (
     DEFAULT_ESTIMATOR,
     ESTIMATORS,

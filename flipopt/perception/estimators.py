@@ -19,8 +19,7 @@ from typing import Callable
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, UnknownNameError
-from flipopt.perception.errors import PerceptionError
+from flipopt.errors import InvalidValueError, PerceptionError, UnknownNameError
 from flipopt.perception.segmentation import BoxSegment
 
 MIN_TOP_POINTS = 8

@@ -14,9 +14,8 @@ from typing import NamedTuple
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, PerceptionError
 from flipopt.perception.camera import pixel_pitch_at, unproject
-from flipopt.perception.errors import PerceptionError
 from flipopt.perception.estimators import DEFAULT_ESTIMATOR, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
 

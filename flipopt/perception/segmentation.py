@@ -16,9 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, PerceptionError
 from flipopt.perception.camera import PointCloud
-from flipopt.perception.errors import PerceptionError
 
 
 @dataclass(frozen=True)

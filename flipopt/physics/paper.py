@@ -53,7 +53,8 @@ def paper_delta_h(h_i: float, width: float, height: float) -> float:
 def paper_t_fall_from_height(delta_h: float, g: float = GRAVITY) -> float:
     """Flight time [s] from the fall: "Delta h = 1/2 g t_fall^2" (released at rest vertically)."""
     if not (math.isfinite(delta_h) and delta_h > 0):
-        raise InfeasibleFlipError(f"the centre must fall a positive height, got Delta h = {delta_h!r} m")
+        raise InfeasibleFlipError(f"the centre must fall a positive height, got Delta h = {delta_h!r} m",
+                                  quantity="fall height", value=float(delta_h), limit=0.0)
     return math.sqrt(2.0 * delta_h / _positive("g", g))
 
 
@@ -121,7 +122,8 @@ def fall_time(delta_h: float, vertical_velocity: float = 0.0, g: float = GRAVITY
     if disc < 0 or (delta_h <= 0 and vertical_velocity <= 0):
         raise InfeasibleFlipError(
             f"the centre cannot fall {delta_h:.6g} m with vertical velocity {vertical_velocity:.6g} m/s: "
-            "it starts below its landing height; release higher or throw upward"
+            "it starts below its landing height; release higher or throw upward",
+            quantity="fall height", value=float(delta_h), limit=0.0,
         )
     return (vertical_velocity + math.sqrt(disc)) / g
 

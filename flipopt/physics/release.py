@@ -388,12 +388,14 @@ def solve_release(
     if outcome is None and guess is not None:
         outcome = _scan_aimed_spin(base, u, max_spin, target, alpha_target)
     if outcome is None:
-        raise InfeasibleFlipError(_infeasible_reason(base, u, spec, max_spin, guess, alpha_target, release_height))
+        raise InfeasibleFlipError(_infeasible_reason(base, u, spec, max_spin, guess, alpha_target, release_height),
+                                  asked_rotation_rad=float(alpha_target))
     if outcome.spin > max_spin:
         raise InfeasibleFlipError(
             f"{spec.turn!r} flip from a centre {release_height:.4g} m high with vertical velocity "
             f"{vertical_velocity:.4g} m/s needs {outcome.spin:.4g} rad/s, more than max_spin {max_spin:.4g} rad/s; "
-            "release higher or throw upward for more flight time"
+            "release higher or throw upward for more flight time",
+            asked_rotation_rad=float(alpha_target), quantity="spin", value=float(outcome.spin), limit=float(max_spin),
         )
     low = _edge_spin(base, u, outcome, -1.0)
     high = _edge_spin(base, u, outcome, +1.0)
@@ -464,7 +466,8 @@ def best_release(
         raise InfeasibleFlipError(
             f"{spec.turn!r} flip from a centre {release_height:.4g} m high: no vertical velocity in "
             f"[{velocities.min():.4g}, {velocities.max():.4g}] m/s lands in the window within the spin limit "
-            f"({kwargs.get('max_spin', DEFAULT_MAX_SPIN):.4g} rad/s)"
+            f"({kwargs.get('max_spin', DEFAULT_MAX_SPIN):.4g} rad/s)",
+            quantity="spin", limit=float(kwargs.get('max_spin', DEFAULT_MAX_SPIN)),
         )
     return max(solutions, key=lambda sol: (round(sol.spin_tolerance, 4), -sol.impact_speed))
 

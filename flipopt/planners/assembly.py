@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import PlanningError
+from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.trajectory import Trajectory
 
@@ -69,7 +69,8 @@ def assemble(segments: list[Segment], grasp: Grasp, *, join_tol: float = 1e-6) -
             if gap_q > join_tol or gap_qd > join_tol:
                 raise PlanningError(
                     f"segment {seg.phase!r} starts {gap_q:.2e} rad / {gap_qd:.2e} rad/s away from where "
-                    f"{prev.phase!r} ends", binding="trajectory continuity")
+                    f"{prev.phase!r} ends", kind=FailureKind.CONTRACT_VIOLATION, binding="trajectory continuity",
+                    quantity="continuity", value=float(max(gap_q, gap_qd)), limit=join_tol)
             first = 1  # the shared sample belongs to the earlier segment
         if seg.phase == "brake" and release_time is None:
             release_time = offset
@@ -80,7 +81,8 @@ def assemble(segments: list[Segment], grasp: Grasp, *, join_tol: float = 1e-6) -
         phases += [seg.phase] * (len(seg.t) - first)
         offset += seg.duration
     if release_time is None:
-        raise PlanningError("no 'brake' segment: where does the release happen?", binding="trajectory phases")
+        raise PlanningError("no 'brake' segment: where does the release happen?", kind=FailureKind.CONTRACT_VIOLATION,
+                            binding="trajectory phases", quantity="phases")
     t = np.concatenate(ts)
     gripper = np.array([_gap(p, grasp) for p in phases])
     grasp_idx = [i for i, p in enumerate(phases) if p == "grasp"]

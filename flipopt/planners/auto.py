@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, UnreachableError
 from flipopt.grasp import Grasp
 from flipopt.planners.base import FlipPlan, Planner, PlanRequest, TrajectoryResult, get_planner, register_planner
 
@@ -38,7 +38,8 @@ class AutoPlanner(Planner):
         return self._planners[name]
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
-        raise PlanningError("auto plans through plan(), trying each planner's full contract in turn")
+        raise PlanningError("auto plans through plan(), trying each planner's full contract in turn",
+                            kind=FailureKind.CONTRACT_VIOLATION)
 
     def plan(self, request: PlanRequest) -> FlipPlan:
         failures: list[str] = []
@@ -55,4 +56,5 @@ class AutoPlanner(Planner):
             notes = (f"auto: {name} produced this plan", *failures, *plan.diagnostics.notes)
             return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
         raise PlanningError("every planner failed: " + " | ".join(failures),
-                            status=last.status if last else "", binding=last.binding if last else "")
+                            kind=FailureKind.ALL_PLANNERS_FAILED, status=last.status if last else "",
+                            binding=last.binding if last else "")

@@ -26,7 +26,7 @@ from typing import ClassVar
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, PlanningError, UnknownNameError
+from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
@@ -250,26 +250,27 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
 
     traj = result.trajectory
     if traj.release_time is None:
-        raise PlanningError(f"{planner}: the trajectory has no release instant", status=result.status)
+        raise PlanningError(f"{planner}: the trajectory has no release instant", kind=FailureKind.CONTRACT_VIOLATION, status=result.status)
     report = traj.limits_report(robot.limits)
     bad = [v for v in report.violations() if v.quantity != "jerk"]
     if bad:
         worst = max(bad, key=lambda v: v.ratio)
         raise PlanningError(
             f"{planner}: the trajectory exceeds the robot's limits: " + "; ".join(map(str, bad[:4])),
-            status=result.status, binding=f"{worst.joint} {worst.quantity}",
+            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding=f"{worst.joint} {worst.quantity}",
+            joint=worst.joint, quantity=worst.quantity, value=worst.ratio, limit=1.0,
         )
     consistency = traj.velocity_consistency()
     if not consistency.within(VELOCITY_CONSISTENCY_TOL_RAD_S):
         raise PlanningError(f"{planner}: velocities are not the derivative of positions: {consistency}",
-                            status=result.status, binding="trajectory consistency")
+                            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="trajectory consistency")
     _check_box_above_table(robot, request, grasp, traj, planner, result.status)
     pick_error_m, pick_error_rad = _pick_error(robot, traj, grasp)
     if pick_error_m > PICK_POSITION_TOL_M or pick_error_rad > PICK_ORIENTATION_TOL_RAD:
         raise PlanningError(
             f"{planner}: the pick pose is missed by {pick_error_m * 1000:.2f} mm and {math.degrees(pick_error_rad):.2f} deg "
             f"(tolerance {PICK_POSITION_TOL_M * 1000:.1f} mm, {math.degrees(PICK_ORIENTATION_TOL_RAD):.1f} deg)",
-            status=result.status, binding="pick pose",
+            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="pick pose",
         )
     state = release_box_state(robot, traj, grasp)
     flight = simulate_flight(request.box, state, table_height=request.table_height)
@@ -279,7 +280,7 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
             f"{planner}: the release lands the box with tilt {math.degrees(landing.tilt):.2f} deg "
             f"({'turning towards' if landing.turning_to_upright else 'turning away from'} upright), outside the "
             f"window (0, {math.degrees(landing.window_top):.2f}) deg",
-            status=result.status, binding="landing window",
+            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="landing window",
         )
     release = ReleaseState(position=state.position, velocity=state.velocity, angular_velocity=state.omega_world)
     predicted = PredictedLanding(
@@ -322,7 +323,8 @@ def _check_box_above_table(robot, request: PlanRequest, grasp: Grasp, traj: Traj
         if height < -TABLE_CONTACT_TOL_M:
             raise PlanningError(
                 f"{planner}: the held box goes {-height * 1000:.1f} mm into the table at t = {traj.t[i]:.3f} s "
-                "(throw phase)", status=status, binding="table clearance")
+                "(throw phase)", kind=FailureKind.CONTRACT_VIOLATION, status=status,
+                binding="table clearance")
 
 
 def _pick_error(robot, traj: Trajectory, grasp: Grasp) -> tuple[float, float]:
@@ -332,7 +334,7 @@ def _pick_error(robot, traj: Trajectory, grasp: Grasp) -> tuple[float, float]:
     indices = [i for i, p in enumerate(traj.phase) if p == "grasp"]
     if not indices:
         raise PlanningError("the trajectory has no 'grasp' phase: where does it pick the box?",
-                            binding="trajectory phases")
+                            kind=FailureKind.CONTRACT_VIOLATION, binding="trajectory phases")
     errors = [pose_error(robot.frame_pose(traj.q[i], robot.description.tcp_frame), grasp.T_world_tcp_pick)
               for i in indices]
     return max(e[0] for e in errors), max(e[1] for e in errors)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flipopt.errors import PlanningError
+from flipopt.errors import FailureKind, PlanningError
 
 # the same clearances as the release programme's run-up and brake (one definition, there)
 from flipopt.release.programme import TABLE_CLEARANCE_M, WRIST_CLEARANCE_M
@@ -95,7 +95,8 @@ def clear_waypoints(robot, q_from: np.ndarray, q_to: np.ndarray, T_link7_box: np
         if depth >= MAX_DEPTH:
             raise PlanningError(
                 f"the path between two key configurations drives the held box or the wrist {-worst * 1000:.1f} mm "
-                "below its table clearance and could not be lifted clear", binding="table clearance")
+                "below its table clearance and could not be lifted clear", kind=FailureKind.NO_CLEAR_PATH,
+                binding="table clearance", quantity="table clearance", value=worst, limit=0.0)
         mid = _lifted(robot, (1 - at) * a + at * b if 0.05 < at < 0.95 else 0.5 * (a + b), T_link7_box, box,
                       table_height, lower, upper)
         return solve(a, mid, depth + 1) + solve(mid, b, depth + 1)

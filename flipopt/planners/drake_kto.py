@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flipopt.errors import MissingExtraError, PlanningError, RobotDescriptionError
+from flipopt.errors import FailureKind, MissingExtraError, PlanningError, RobotDescriptionError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
@@ -394,7 +394,7 @@ class DrakeKTOPlanner(Planner):
                 f"drake-kto: SNOPT does not solve the {name!r} programme ({_describe(name)}): {snopt_status(info)} "
                 f"after {iterations} major iterations ({result.get_solution_result().name}); "
                 f"{_violations(result, kto.prog())}",
-                status=snopt_status(info), binding=f"{name} programme")
+                kind=FailureKind.SOLVER_FAILURE, status=snopt_status(info), binding=f"{name} programme")
         return Solved(name, kto.ReconstructTrajectory(result), info, iterations,
                       float(result.get_solver_details().solve_time))
 
@@ -504,7 +504,7 @@ def _end_state(solved: Solved, *, rest: bool) -> tuple[np.ndarray, np.ndarray]:
     if rest:
         if np.abs(qd).max() > JOIN_TOL:
             raise PlanningError(f"drake-kto: the {solved.name!r} programme ends moving at {np.abs(qd).max():.2e} rad/s",
-                                status=snopt_status(solved.info), binding=f"{solved.name} programme")
+                                kind=FailureKind.SOLVER_FAILURE, status=snopt_status(solved.info), binding=f"{solved.name} programme")
         qd = np.zeros_like(qd)
     return q, qd
 
@@ -537,7 +537,8 @@ def _sample(solved: Solved, phases, *, rest_end: bool = False, start=None) -> li
         miss = max(np.abs(first.q[0] - q0).max(), np.abs(first.qd[0] - qd0).max())
         if miss > JOIN_TOL:
             raise PlanningError(f"drake-kto: the {solved.name!r} programme starts {miss:.2e} away from the "
-                                "previous programme's end", status=snopt_status(solved.info),
+                                "previous programme's end", kind=FailureKind.SOLVER_FAILURE,
+                                status=snopt_status(solved.info),
                                 binding=f"{solved.name} programme")
         first.q[0], first.qd[0] = q0, qd0
     return segments

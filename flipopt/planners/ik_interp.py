@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import InvalidValueError, PlanningError
+from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
@@ -206,7 +206,7 @@ class IKInterpolationPlanner(Planner):
         speed = float(np.linalg.norm(qd_r))
         if not speed > 0:
             raise PlanningError("ik: the release target has zero joint velocity: nothing to throw",
-                                status=target.status, binding="release target")
+                                kind=FailureKind.SOLVER_FAILURE, status=target.status, binding="release target")
         run_up = 0.5 * target.run_up_time * qd_r
         q_b = q_r - run_up
         # on the throw line and the follow-through the path speed is capped at |qd_r|
@@ -290,7 +290,7 @@ def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, s
             raise PlanningError(
                 f"ik: TOPP-RA cannot time the {phase!r} path ({length:.4f} rad long, path speed "
                 f"{sd_start:.4g} -> {sd_end:.4g} rad/s) within the scaled limits: {status}",
-                status=status, binding=f"{phase} timing",
+                kind=FailureKind.SOLVER_FAILURE, status=status, binding=f"{phase} timing",
             )
         segment = _sample(trajectory, phase)
         excess = _limit_excess(segment, limits)
@@ -299,7 +299,7 @@ def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, s
         worst = excess
     raise PlanningError(
         f"ik: the TOPP-RA timing of {phase!r} leaves the scaled limits even with shrink {TOPPRA_SHRINK[-1]}: {worst}",
-        status=status, binding=f"{phase} limits",
+        kind=FailureKind.SOLVER_FAILURE, status=status, binding=f"{phase} limits",
     )
 
 
@@ -352,7 +352,7 @@ def _snap_end(segment: Segment, q_r: np.ndarray, qd_r: np.ndarray) -> Segment:
     if gap_q > RELEASE_TOL or gap_qd > RELEASE_TOL:
         raise PlanningError(
             f"ik: the timed run-up ends {gap_q:.2e} rad / {gap_qd:.2e} rad/s away from the release target",
-            status="release_missed", binding="release state",
+            kind=FailureKind.SOLVER_FAILURE, status="release_missed", binding="release state",
         )
     q, qd = segment.q.copy(), segment.qd.copy()
     q[-1], qd[-1] = q_r, qd_r

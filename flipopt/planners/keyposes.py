@@ -56,6 +56,7 @@ def key_configurations(robot, ik, grasp: Grasp, start: np.ndarray) -> KeyConfigu
         raise UnreachableError(
             f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(p.x, p.y):.3f} m from the base axis) cannot be picked "
             f"top-down: {exc}. Picks are reachable about {WORKSPACE_RADIUS_M[0]:.2f}-{WORKSPACE_RADIUS_M[1]:.2f} m "
-            "from the base axis", status=exc.status, binding=exc.binding) from exc
+            "from the base axis", status=exc.status, binding=exc.binding, value=float(np.hypot(p.x, p.y)),
+            limit=WORKSPACE_RADIUS_M[1]) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)

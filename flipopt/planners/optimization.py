@@ -250,7 +250,7 @@ class FlipProgramme:
             status = str(stats.get("return_status", "unknown"))
             raise PlanningError(
                 f"opt: IPOPT did not solve the flip programme: {status} after {stats.get('iter_count', '?')} "
-                "iterations", status=status, binding=_binding_hint(self, status)) from exc
+                "iterations", kind="solver failure", status=status, binding=_binding_hint(self, status)) from exc
         return sol, self.opti.stats()
 
     def segments(self, sol, grasp: Grasp) -> list[Segment]:
@@ -315,7 +315,8 @@ def knot_guess(trajectory, intervals=INTERVALS) -> dict[str, tuple[float, np.nda
         last[phase] = float(trajectory.t[i])
     missing = [p for p in ("approach", "descend", "grasp", "lift", "throw", "brake") if p not in last]
     if missing:
-        raise PlanningError(f"warm start: the trajectory has no {', '.join(missing)} phase", binding="warm start")
+        raise PlanningError(f"warm start: the trajectory has no {', '.join(missing)} phase",
+                            kind="contract violation", binding="warm start", quantity="phases")
     release = float(trajectory.release_time)
     bounds = {
         "approach": (float(trajectory.t[0]), last["approach"]),

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import ruckig
 
-from flipopt.errors import PlanningError
+from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.clearance import clear_waypoints
@@ -225,10 +225,11 @@ class RuckigPlanner(Planner):
             result = self._otg.calculate(inp, trajectory)
         except ruckig.RuckigError as exc:
             raise PlanningError(f"ruckig rejects the {phase!r} motion: {exc}",
-                                status=ruckig.Result.ErrorInvalidInput.name, binding=phase) from exc
+                                kind=FailureKind.SOLVER_FAILURE, status=ruckig.Result.ErrorInvalidInput.name,
+                                binding=phase) from exc
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             raise PlanningError(f"ruckig fails on the {phase!r} motion with {result.name}",
-                                status=result.name, binding=phase)
+                                kind=FailureKind.SOLVER_FAILURE, status=result.name, binding=phase)
 
         t = _sample_times(trajectory)
         states = [trajectory.at_time(float(ti)) for ti in t]
@@ -239,7 +240,7 @@ class RuckigPlanner(Planner):
         miss = max(np.abs(q[-1] - final).max(), np.abs(qd[-1] - qd1).max(), np.abs(qdd[-1]).max())
         if miss > TARGET_TOL:
             raise PlanningError(f"ruckig's {phase!r} motion ends {miss:.2e} away from its target",
-                                status=result.name, binding=phase)
+                                kind=FailureKind.SOLVER_FAILURE, status=result.name, binding=phase)
         q[-1], qd[-1], qdd[-1] = final, qd1, 0.0
         q[0], qd[0], qdd[0] = q0, qd0, 0.0
         self._check_positions(phase, t, q, result.name)
@@ -257,7 +258,8 @@ class RuckigPlanner(Planner):
             raise PlanningError(
                 f"the {phase!r} motion takes {lim.names[j]} to {q[k, j]:.4f} rad at {t[k]:.3f} s, beyond its "
                 f"position limit {bound:.4f} rad (Ruckig does not enforce position limits)",
-                status=status, binding=f"{lim.names[j]} position")
+                kind=FailureKind.LIMIT_EXCEEDED, status=status, binding=f"{lim.names[j]} position",
+                joint=lim.names[j], quantity="position", value=float(q[k, j]), limit=float(bound))
 
 
 def _sample_times(trajectory) -> np.ndarray:

@@ -123,7 +123,7 @@ def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margi
             candidates.append(previous)
     if not candidates:
         raise InfeasibleFlipError(f"no release within {velocity_margin:.2f} of the velocity limits lands any flip "
-                                  "of this box on either end")
+                                  "of this box on either end", velocity_margin=velocity_margin)
     best = max(candidates, key=lambda t: t.rotation)
     return RotationLimit(best.rotation, best.spin, best.flight_time, best.impact_speed,
                          _binding(robot, best, velocity_margin), velocity_margin, acceleration_margin, best)
@@ -185,11 +185,14 @@ def explain_infeasible(robot, box, spec, T_link7_box, spin_axis, table_height, v
                                  velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
     except InfeasibleFlipError:
         return InfeasibleFlipError(
-            f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box")
+            f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box",
+            asked_rotation_rad=nominal, velocity_margin=velocity_margin)
+    turn = largest_turn(limit, spec.upright_turn - nominal)
     return InfeasibleFlipError(
         f"{asked}; within {velocity_margin:.2f} of the joint velocity limits the {limit.summary()}; flips up to "
-        f"about --flip {math.floor(100 * largest_turn(limit, spec.upright_turn - nominal)) / 100:.2f} "
-        "(rad to upright) are within reach"
+        f"about --flip {math.floor(100 * turn) / 100:.2f} (rad to upright) are within reach",
+        asked_rotation_rad=nominal, largest_rotation_rad=limit.rotation, velocity_margin=velocity_margin,
+        binding_limits=limit.binding, largest_turn_rad=turn,
     )
 
 

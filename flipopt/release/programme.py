@@ -496,7 +496,9 @@ class ReleaseProgramme:
         if best is None:
             raise InfeasibleFlipError(
                 f"no release within the limits lands the {self.spec.turn} flip on either end (solver: "
-                f"{', '.join(sorted(set(statuses)))})"
+                f"{', '.join(sorted(set(statuses)))})",
+                velocity_margin=self.velocity_margin,
+                status=max(sorted(set(statuses)), key=statuses.count) if statuses else "",
             )
         return best
 
@@ -540,7 +542,8 @@ class ReleaseProgramme:
         result = self._solve_from(end, start.q, start.qd, start.run_up_time / RUN_UP_SLACK, start.flight_time,
                                   q_rest, 0.3 if brake is None else brake.duration_s)
         if isinstance(result, str):
-            raise InfeasibleFlipError(f"the release programme did not converge from the given start ({result})")
+            raise InfeasibleFlipError(f"the release programme did not converge from the given start ({result})",
+                                      velocity_margin=self.velocity_margin, status=result)
         return result
 
     def _solve_from(self, end: int, q0, qd0, t_run0: float, flight_time0: float, q_rest0,

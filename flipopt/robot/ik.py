@@ -104,4 +104,5 @@ class PoseIK:
             "iterations",
             status="ik_not_converged",
             binding="reach or joint position limits",
+            value=reach,
         )

@@ -15,17 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flipopt.errors import FlipoptError, InvalidValueError
+from flipopt.errors import InvalidValueError, TrackingError
 from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
 
 
 VELOCITY_TOLERANCE = 1e-3
 """A joint faster than (1 + this) times its published velocity limit fails the run."""
-
-
-class TrackingError(FlipoptError):
-    """The simulated arm could not follow the trajectory within the stated bound (the figure says how far)."""
 
 
 @dataclass(frozen=True)
@@ -166,7 +162,9 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
             j = int(np.argmax(over))
             raise TrackingError(
                 f"joint {j + 1} reached {over[j]:.3f} of its published velocity limit at t = {t_next:.3f} s: "
-                "PyBullet's motor overshot the command, and a real arm would not; the run is not scored")
+                "PyBullet's motor overshot the command, and a real arm would not; the run is not scored",
+                quantity="velocity", value=float(over[j]), bound=1.0 + VELOCITY_TOLERANCE, time_s=t_next,
+                joint=lim.names[j])
         planned = trajectory.at_time(min(t_next, t_end_motion)).q
         times.append(t_next)
         q_act.append(q)
@@ -176,7 +174,8 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
             if worst > config.tracking_bound_rad:
                 raise TrackingError(
                     f"the simulated arm lags the trajectory by {worst:.4f} rad at t = {t_next:.3f} s (bound "
-                    f"{config.tracking_bound_rad} rad): the real arm could not follow it either")
+                    f"{config.tracking_bound_rad} rad): the real arm could not follow it either",
+                    quantity="tracking error", value=worst, bound=config.tracking_bound_rad, time_s=t_next)
             continue
         touching = scene.box_touches("robot")
         if release_state is None and not touching:

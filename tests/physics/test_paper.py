@@ -95,8 +95,9 @@ def test_fall_time_closed_forms():
     assert 0.3 + v * t - 0.5 * GRAVITY * t * t == pytest.approx(0.0, abs=1e-12)
     assert t > 2 * v / GRAVITY  # goes up first, apex at v/g
     assert fall_time(-0.1, 2.0) > 0  # below the landing height but thrown up
-    with pytest.raises(InfeasibleFlipError, match="release higher or throw upward"):
+    with pytest.raises(InfeasibleFlipError) as refused:
         fall_time(-0.1, 0.0)
+    assert (refused.value.quantity, refused.value.value, refused.value.limit) == ("fall height", -0.1, 0.0)
 
 
 def test_invalid_inputs_are_refused():
@@ -104,5 +105,6 @@ def test_invalid_inputs_are_refused():
         paper_theta0(0.0, 0.2)
     with pytest.raises(InvalidValueError, match="omega_i"):
         paper_t_fall_from_spin(1.0, -2.0)
-    with pytest.raises(InfeasibleFlipError, match="positive height"):
+    with pytest.raises(InfeasibleFlipError) as refused:
         paper_t_fall_from_height(-0.1)
+    assert (refused.value.quantity, refused.value.value, refused.value.limit) == ("fall height", -0.1, 0.0)

@@ -95,10 +95,15 @@ def test_best_release_has_the_largest_spin_tolerance():
 
 def test_too_little_spin_allowed_is_infeasible_with_the_spin_needed():
     spec = FlipSpec("three-quarter")
-    with pytest.raises(InfeasibleFlipError, match=r"needs 15.\d+ rad/s, more than max_spin 5"):
+    with pytest.raises(InfeasibleFlipError) as refused:
         solve_release(BOX, spec, 0.5, nominal_release_orientation(BOX, spec), max_spin=5.0)
-    with pytest.raises(InfeasibleFlipError, match="no vertical velocity"):
+    needed = solve_release(BOX, spec, 0.5, nominal_release_orientation(BOX, spec)).spin
+    assert refused.value.quantity == "spin" and refused.value.limit == 5.0
+    assert refused.value.value == pytest.approx(needed, rel=1e-6)
+    assert refused.value.asked_rotation_rad == pytest.approx(spec.aimed_rotation(TOP))
+    with pytest.raises(InfeasibleFlipError) as refused:
         best_release(BOX, spec, 0.5, nominal_release_orientation(BOX, spec), [0.0, 0.5], max_spin=5.0)
+    assert refused.value.quantity == "spin" and refused.value.limit == 5.0
 
 
 def test_release_too_low_for_the_landing_is_infeasible():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose  # noqa: F401
-from flipopt.errors import PlanningError
+from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners.clearance import CHECK_STEP_RAD, clear_waypoints, lowest_box_height, table_clearance
@@ -67,5 +67,6 @@ def test_an_end_that_cannot_be_lifted_is_refused(robot, half_flip_transfer):
     request = PlanRequest(BOX, pose)
     pick = key_configurations(robot, PoseIK(robot), grasp, request.start).pick  # the box on the table
     assert table_clearance(robot, pick, grasp.T_link7_box, BOX) < 0
-    with pytest.raises(PlanningError, match="could not be lifted clear"):
+    with pytest.raises(PlanningError) as refused:
         clear_waypoints(robot, above, pick, grasp.T_link7_box, BOX)
+    assert refused.value.kind is FailureKind.NO_CLEAR_PATH and refused.value.value < refused.value.limit == 0.0

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from flipopt.errors import MissingExtraError, PlanningError
+from flipopt.errors import FailureKind, MissingExtraError, PlanningError, SolverStatus
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
 from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
 from flipopt.planners.keyposes import key_configurations
@@ -169,8 +169,8 @@ def test_a_programme_snopt_cannot_finish_raises_with_its_exit(planner, problems,
     from flipopt.planners import drake_kto as kto
 
     monkeypatch.setitem(kto.SNOPT_OPTIONS, "Major iterations limit", 3)
-    with pytest.raises(PlanningError, match=r"SNOPT does not solve the 'pick' programme .*SNOPT 32: major "
-                                            r"iteration limit reached after 3 major iterations") as info:
+    with pytest.raises(PlanningError) as info:
         planner.plan(request_for(problems, SOLVED_POSES[0]))
     assert info.value.status == "SNOPT 32: major iteration limit reached"
+    assert info.value.kind is FailureKind.SOLVER_FAILURE and info.value.solver_status is SolverStatus.ITERATION_LIMIT
     assert info.value.binding == "pick programme"

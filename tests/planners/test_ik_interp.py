@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
 from flipopt.planners.ik_interp import SAMPLE_DT_S, _line, time_path
@@ -161,4 +161,5 @@ def test_toppra_failure_is_a_planning_error_with_status(robot):
     with pytest.raises(PlanningError) as info:
         time_path(path, limits, "throw", sd_end=100.0)  # far beyond every velocity limit
     assert info.value.status and info.value.status != "Ok"
-    assert "throw" in str(info.value)
+    assert info.value.kind is FailureKind.SOLVER_FAILURE and info.value.solver_status is not SolverStatus.SOLVED
+    assert info.value.binding == "throw timing"

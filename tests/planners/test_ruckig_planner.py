@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
 from flipopt.release.targets import find_release_target
@@ -172,12 +172,15 @@ def test_motion_errors_are_typed(robot, planner):
     too_fast[0] = 2.0 * limits.velocity[0]
     with pytest.raises(PlanningError) as rejected:
         planner.motion("throw", limits, q0, zero, q0, too_fast)
-    assert rejected.value.status == "ErrorInvalidInput"
+    assert rejected.value.status == "ErrorInvalidInput" and rejected.value.solver_status is SolverStatus.INVALID_INPUT
+    assert rejected.value.kind is FailureKind.SOLVER_FAILURE
     beyond = q0.copy()
     beyond[3] = robot.limits.upper[3] + 0.2
     with pytest.raises(PlanningError) as outside:
         planner.motion("approach", limits, q0, zero, beyond, zero)
-    assert robot.limits.names[3] in outside.value.binding and "position" in outside.value.binding
+    error = outside.value
+    assert error.kind is FailureKind.LIMIT_EXCEEDED and (error.joint, error.quantity) == (robot.limits.names[3], "position")
+    assert error.value > error.limit == pytest.approx(robot.limits.upper[3])
 
 
 def test_motion_reaches_its_target_exactly(robot, planner):

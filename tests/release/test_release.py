@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InfeasibleFlipError
+from flipopt.errors import FailureKind, InfeasibleFlipError, SolverStatus
 from flipopt.grasp import plan_grasp
 from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight, solve_release
 from flipopt.release import (
@@ -57,8 +57,10 @@ def test_each_landing_end_lands_the_quarter_flip_on_its_own_end(robot, grasp):
 
 def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, grasp):
     programme = ReleaseProgramme(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
-    with pytest.raises(InfeasibleFlipError, match="either end"):
+    with pytest.raises(InfeasibleFlipError) as refused:
         programme.solve(n_starts=4, ends=(1,))
+    assert refused.value.kind is FailureKind.INFEASIBLE_FLIP and refused.value.velocity_margin == 0.9
+    assert refused.value.solver_status is not SolverStatus.SOLVED
     target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
     assert target.end == -1
     landing = landing_of(robot, grasp, target)
@@ -175,5 +177,9 @@ def test_the_envelope_boundary_against_fixed_rotation_solves(robot, grasp):
     inside = release_for_flip(robot, BOX, FlipSpec(edge - 0.03), grasp.T_link7_box, grasp.grip_axis)
     assert landing_of(robot, grasp, inside).inside
     assert inside.rotation == pytest.approx(limit.rotation - 0.03, abs=0.02)
-    with pytest.raises(InfeasibleFlipError, match=r"largest rotation 3\.\d{3} rad.*within reach"):
+    with pytest.raises(InfeasibleFlipError) as refused:
         release_for_flip(robot, BOX, FlipSpec(edge + 0.05), grasp.T_link7_box, grasp.grip_axis)
+    error = refused.value
+    assert error.largest_rotation_rad == pytest.approx(limit.rotation) and error.velocity_margin == 0.9
+    assert error.asked_rotation_rad > error.largest_rotation_rad and error.binding_limits == limit.binding
+    assert error.largest_turn_rad == pytest.approx(edge)

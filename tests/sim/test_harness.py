@@ -8,7 +8,8 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight, solve_release
-from flipopt.sim.executor import ExecutionConfig, TrackingError, execute
+from flipopt.errors import TrackingError
+from flipopt.sim.executor import ExecutionConfig, execute
 from flipopt.sim.judge import judge, tilt_deg
 from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 from flipopt.trajectory import Trajectory
@@ -104,9 +105,12 @@ def test_motors_are_held_to_the_published_velocity_limits(robot):
                 ExecutionConfig(settle_s=0.2, tracking_bound_rad=10.0), on_step=watch)
         assert np.all(peak <= robot.limits.velocity * (1 + 1e-3))
         assert np.any(peak > 0.5 * robot.limits.velocity)
-        with pytest.raises(TrackingError, match="of its published velocity limit"):
+        with pytest.raises(TrackingError) as refused:
             execute(s, _step_trajectory(1.0, 0.5), BoxPose(0.6, 0.3, 0.0),
                     ExecutionConfig(settle_s=0.2, tracking_bound_rad=10.0))
+        error = refused.value
+        assert error.quantity == "velocity" and error.value > error.bound == pytest.approx(1 + 1e-3)
+        assert error.joint in robot.limits.names
 
 
 def test_a_trajectory_the_arm_cannot_follow_fails_with_the_figure(robot):
@@ -115,8 +119,11 @@ def test_a_trajectory_the_arm_cannot_follow_fails_with_the_figure(robot):
     q[1, 0] = 1.0  # 10 rad/s asked of joint 1
     traj = Trajectory(t=t, q=q, qd=np.zeros((2, 7)), qdd=np.zeros((2, 7)), gripper=np.full(2, 0.08),
                       phase=("approach", "brake"), release_time=0.1)
-    with Scene(BOX, robot) as s, pytest.raises(TrackingError, match=r"lags the trajectory by 0\.\d+ rad"):
+    with Scene(BOX, robot) as s, pytest.raises(TrackingError) as refused:
         execute(s, traj, BoxPose(0.6, 0.3, 0.0))
+    error = refused.value
+    assert error.quantity == "tracking error" and error.value > error.bound == ExecutionConfig().tracking_bound_rad
+    assert 0 < error.time_s <= 0.1
 
 
 def test_a_planned_flip_lands_upright_deterministically(robot):
