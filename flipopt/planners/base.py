@@ -1,12 +1,13 @@
 """One interface for every planner: a :class:`PlanRequest` in, a :class:`FlipPlan` out.
 
-A planner subclasses :class:`Planner`, sets ``name`` and implements ``plan_trajectory`` (the motion
-only); :meth:`Planner.plan` then checks the result against the same contract for every planner
-(:func:`verify_plan`): joint limits at every sample, velocities the derivative of positions, the pick
-pose reached, and the box's release state (from the trajectory through forward kinematics and the
-grasp) landing inside the window in the full flight simulation, and the held box above the table
-through the throw. Register a planner with
-:func:`register_planner`; look one up with :func:`get_planner`.
+Every planner is a :class:`FlipPlanner` (``plan(request)``). A planner of one trajectory subclasses
+:class:`Planner`, sets ``name`` and implements ``plan_trajectory`` (the motion only); :meth:`Planner.plan`
+then checks the result against the same contract for every planner (:func:`verify_plan`), written once
+in :func:`check_contract` with its tolerances in :data:`CONTRACT`: limits and margins at every sample,
+velocities the derivative of positions, phases, rest and gripper, the pick pose reached, the held box
+above the table through the throw, and the box's release state (from the trajectory through forward
+kinematics and the grasp) landing inside the window, at the aim, in the full flight simulation.
+Register a planner with :func:`register_planner`; look one up with :func:`get_planner`.
 
 Phases of a flip, in order (the ``phase`` label of each trajectory sample): ``approach`` (start to
 above the box), ``descend`` (to the pick), ``grasp`` (fingers closing, arm still), ``lift`` (back above
@@ -21,7 +22,7 @@ import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -30,6 +31,10 @@ from flipopt.errors import FailureKind, InvalidValueError, PlanningError, Unknow
 from flipopt.grasp import Grasp
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from flipopt.physics import BoxState, Flight, Landing
+    from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -41,11 +46,50 @@ VELOCITY_MARGIN = 0.9
 ACCELERATION_MARGIN = 0.9
 """Default fraction of the acceleration limits the planners plan for."""
 
-PICK_POSITION_TOL_M = 1e-3
-PICK_ORIENTATION_TOL_RAD = math.radians(1.0)
-VELOCITY_CONSISTENCY_TOL_RAD_S = 1e-3
-TABLE_CONTACT_TOL_M = 1e-3
-"""The held box may come this close to touching the table during the throw [m] (round-off), no closer."""
+
+
+@dataclass(frozen=True)
+class ContractTolerances:
+    """The planner contract's tolerances, in one place (:func:`check_contract` applies them to every planner).
+
+    Attributes:
+        limit_round_off: published position, velocity and acceleration limits may be exceeded by this
+            fraction (round-off) [-].
+        velocity_margin_slack: velocities may exceed the request's velocity margin by this fraction of it [-].
+        max_sample_dt_s: largest time between two samples [s].
+        velocity_consistency_rad_s: largest gap between the velocities and the derivative of the positions [rad/s].
+        start_rad: the first sample's distance from the request's start configuration [rad].
+        rest_rad_s: joint speed allowed at the first and last sample [rad/s].
+        gripper_m: the gripper command's distance from the grasp's open and closed gaps around the release [m].
+        table_contact_m: how far the held box may touch into the table during the throw [m] (round-off).
+        pick_position_m, pick_orientation_rad: the tcp's pose error to the pick over the grasp phase [m, rad].
+        pick_rest_rad_s: joint speed allowed while the fingers close [rad/s].
+        spin_alignment: ``|omega x n| / |omega|`` allowed at release, ``n`` the grip axis [-].
+        grip_axis_vertical: ``|n_z|`` allowed at release (the grip axis horizontal) [-].
+        horizontal_speed_slack_m_s: the box's horizontal speed at release may exceed the release condition's
+            :data:`flipopt.release.condition.MAX_HORIZONTAL_SPEED_M_S` by this much [m/s].
+        aim_rad: the predicted landing tilt's distance from the flip's aimed tilt [rad].
+    """
+
+    limit_round_off: float = 1e-9
+    velocity_margin_slack: float = 2e-3
+    max_sample_dt_s: float = 0.01 + 1e-7
+    velocity_consistency_rad_s: float = 1e-3
+    start_rad: float = 1e-8
+    rest_rad_s: float = 1e-6
+    gripper_m: float = 1e-6
+    table_contact_m: float = 1e-3
+    pick_position_m: float = 1e-3
+    pick_orientation_rad: float = math.radians(1.0)
+    pick_rest_rad_s: float = 1e-9
+    spin_alignment: float = 1e-4
+    grip_axis_vertical: float = 1e-4
+    horizontal_speed_slack_m_s: float = 1e-4
+    aim_rad: float = math.radians(1.0)
+
+
+CONTRACT = ContractTolerances()
+"""The tolerances every planner's plan is checked with."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,8 +245,10 @@ class FlipPlan:
         )
 
 
-class Planner(ABC):
-    """A flip planner. Subclasses set ``name`` and implement :meth:`plan_trajectory`.
+class FlipPlanner(ABC):
+    """What every planner offers: ``plan(request)`` returns a checked :class:`FlipPlan` or raises
+    :class:`flipopt.errors.PlanningError` (or a child). Subclass :class:`Planner` to plan a trajectory,
+    or this directly to combine planners (``auto``: :class:`flipopt.planners.auto.FallbackPlanner`).
 
     Args:
         robot: the robot model (default: flipopt's iiwa 14 + WSG-50).
@@ -210,7 +256,7 @@ class Planner(ABC):
 
     name: ClassVar[str] = ""
 
-    def __init__(self, robot=None):
+    def __init__(self, robot: RobotModel | None = None):
         from flipopt.robot.model import RobotModel
 
         self.robot = robot or RobotModel()
@@ -219,6 +265,15 @@ class Planner(ABC):
     def check_available(cls) -> None:
         """Raise :class:`flipopt.errors.MissingExtraError` where the planner needs an optional extra
         that is not installed (cheap: call it before a long run)."""
+
+    @abstractmethod
+    def plan(self, request: PlanRequest) -> FlipPlan:
+        """A plan for ``request`` that passes the planner contract (:func:`verify_plan`)."""
+
+
+class Planner(FlipPlanner):
+    """A planner of one trajectory. Subclasses set ``name`` and implement :meth:`plan_trajectory`;
+    :meth:`plan` checks its result against the contract."""
 
     @abstractmethod
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
@@ -237,61 +292,193 @@ class Planner(ABC):
         return plan
 
 
-def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryResult, planner: str,
-                plan_time_s: float) -> FlipPlan:
-    """Check a planner's trajectory against the contract and build the :class:`FlipPlan`.
+# --- the contract --------------------------------------------------------------------------------
 
-    Raises:
-        PlanningError: a limit exceeded (binding: the joint and quantity), velocities inconsistent with
-            positions, the pick pose missed, or the predicted landing outside the window.
+
+@dataclass(frozen=True)
+class ContractCheck:
+    """One clause of the planner contract, measured on one trajectory.
+
+    Attributes:
+        name: the clause, e.g. ``velocity`` (the published limits), ``pick position``, ``landing window``.
+        passed: the trajectory meets it.
+        value, limit: the measured figure and its bound, in ``unit`` (None for a yes/no clause).
+        unit: e.g. ``rad/s``, ``m``; ``-`` for ratios.
+        joint: the worst joint, where the clause is per joint.
+        detail: what was found, in words (the error message's body).
     """
-    from flipopt.io.flipfile import PredictedLanding, ReleaseState
-    from flipopt.physics import evaluate_landing, simulate_flight
 
-    traj = result.trajectory
-    if traj.release_time is None:
-        raise PlanningError(f"{planner}: the trajectory has no release instant", kind=FailureKind.CONTRACT_VIOLATION, status=result.status)
+    name: str
+    passed: bool
+    value: float | None = None
+    limit: float | None = None
+    unit: str = ""
+    joint: str | None = None
+    detail: str = ""
+
+    def __str__(self) -> str:
+        figure = "" if self.value is None else f" {self.value:.6g} (limit {self.limit:.6g}) {self.unit}"
+        return f"{self.name}: {'ok' if self.passed else 'FAILED'}{figure}{'; ' + self.detail if self.detail else ''}"
+
+
+def _within(name: str, value: float, limit: float, unit: str, detail: str = "", joint: str | None = None
+            ) -> ContractCheck:
+    return ContractCheck(name, bool(value <= limit), float(value), float(limit), unit, joint, detail)
+
+
+@dataclass(frozen=True, eq=False)
+class ContractReport:
+    """Every clause of the planner contract on one trajectory (:func:`check_contract`), in the order
+    checked, and the release it computed (None where the trajectory has no release instant).
+
+    Attributes:
+        checks: the clauses.
+        box_state: the box at release from forward kinematics and the grasp (:class:`flipopt.physics.BoxState`).
+        flight: the full flight simulation from that state; landing: its first contact (:class:`flipopt.physics.Landing`).
+    """
+
+    checks: tuple[ContractCheck, ...]
+    box_state: BoxState | None = None
+    flight: Flight | None = None
+    landing: Landing | None = None
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> tuple[ContractCheck, ...]:
+        return tuple(c for c in self.checks if not c.passed)
+
+    def __getitem__(self, name: str) -> ContractCheck:
+        for check in self.checks:
+            if check.name == name:
+                return check
+        raise UnknownNameError("contract clause", name, [c.name for c in self.checks])
+
+    def summary(self) -> str:
+        return "\n".join(map(str, self.checks))
+
+
+CONTRACT_CLAUSES = (
+    "release instant", "sample spacing", "position", "velocity", "acceleration", "velocity margin",
+    "velocity consistency", "phases", "start", "rest at the ends", "gripper", "table clearance",
+    "pick position", "pick orientation", "pick rest", "spin axis", "grip axis horizontal", "horizontal speed",
+    "landing window", "landing direction", "landing aim",
+)
+"""The clauses of :func:`check_contract`, in order (a trajectory without a release instant or a grasp
+phase is checked for what does not need them)."""
+
+
+def check_contract(robot: RobotModel, request: PlanRequest, grasp: Grasp, trajectory: Trajectory,
+                   tolerances: ContractTolerances = CONTRACT) -> ContractReport:
+    """Measure ``trajectory`` against every clause of the planner contract (:data:`CONTRACT_CLAUSES`):
+    the samples (spacing at most ``max_sample_dt_s``), the published limits and the request's velocity
+    margin at every sample, velocities the derivative of positions, the phases in order (:data:`PHASES`),
+    the start configuration and rest at both ends, the gripper closed up to the release and open at it,
+    the held box above the table through the throw, the pick pose reached with the arm still, the box's
+    release state (forward kinematics and the grasp) spinning about the horizontal grip axis with its
+    horizontal speed cancelled, and the full flight simulation's first contact inside the window,
+    turning towards upright, at the flip's aimed tilt."""
+    from flipopt.physics import evaluate_landing, simulate_flight
+    from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
+
+    tol, traj = tolerances, trajectory
+    checks: list[ContractCheck] = []
+    has_release = traj.release_time is not None and traj.release_index >= 1
+    checks.append(ContractCheck("release instant", has_release,
+                                detail="" if has_release else "the trajectory has no release instant"))
+    checks.append(_within("sample spacing", float(np.diff(traj.t).max()), tol.max_sample_dt_s, "s"))
     report = traj.limits_report(robot.limits)
-    bad = [v for v in report.violations() if v.quantity != "jerk"]
-    if bad:
-        worst = max(bad, key=lambda v: v.ratio)
-        raise PlanningError(
-            f"{planner}: the trajectory exceeds the robot's limits: " + "; ".join(map(str, bad[:4])),
-            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding=f"{worst.joint} {worst.quantity}",
-            joint=worst.joint, quantity=worst.quantity, value=worst.ratio, limit=1.0,
-        )
+    for quantity in ("position", "velocity", "acceleration"):
+        peak = max((p for p in report.peaks if p.quantity == quantity), key=lambda p: p.ratio)
+        checks.append(_within(quantity, peak.ratio, 1.0 + tol.limit_round_off, "-", str(peak), peak.joint))
+    velocity = max((p for p in report.peaks if p.quantity == "velocity"), key=lambda p: p.ratio)
+    checks.append(_within("velocity margin", velocity.ratio, request.velocity_margin * (1 + tol.velocity_margin_slack),
+                          "-", f"{velocity.joint} at {velocity.ratio:.4f} of its limit, planned for "
+                          f"{request.velocity_margin:.3f}", velocity.joint))
     consistency = traj.velocity_consistency()
-    if not consistency.within(VELOCITY_CONSISTENCY_TOL_RAD_S):
-        raise PlanningError(f"{planner}: velocities are not the derivative of positions: {consistency}",
-                            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="trajectory consistency")
-    _check_box_above_table(robot, request, grasp, traj, planner, result.status)
-    pick_error_m, pick_error_rad = _pick_error(robot, traj, grasp)
-    if pick_error_m > PICK_POSITION_TOL_M or pick_error_rad > PICK_ORIENTATION_TOL_RAD:
-        raise PlanningError(
-            f"{planner}: the pick pose is missed by {pick_error_m * 1000:.2f} mm and {math.degrees(pick_error_rad):.2f} deg "
-            f"(tolerance {PICK_POSITION_TOL_M * 1000:.1f} mm, {math.degrees(PICK_ORIENTATION_TOL_RAD):.1f} deg)",
-            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="pick pose",
-        )
+    checks.append(_within("velocity consistency", consistency.max_error_rad_s, tol.velocity_consistency_rad_s,
+                          "rad/s", str(consistency)))
+    order = tuple(p for i, p in enumerate(traj.phase) if i == 0 or traj.phase[i - 1] != p)
+    checks.append(ContractCheck("phases", order == PHASES, detail=f"phases {' -> '.join(order)}, "
+                                f"expected {' -> '.join(PHASES)}"))
+    checks.append(_within("start", float(np.abs(traj.q[0] - request.start).max()), tol.start_rad, "rad"))
+    checks.append(_within("rest at the ends", float(max(np.abs(traj.qd[0]).max(), np.abs(traj.qd[-1]).max())),
+                          tol.rest_rad_s, "rad/s"))
+    if has_release:
+        i = traj.release_index
+        gap = max(abs(traj.gripper[i] - grasp.gap_open), abs(traj.gripper[i - 1] - grasp.gap_closed))
+        checks.append(_within("gripper", float(gap), tol.gripper_m, "m",
+                              "the gripper must be closed before the release and open at it"))
+    checks.append(_table_clearance(robot, request, grasp, traj, tol))
+    grasping = [k for k, p in enumerate(traj.phase) if p == "grasp"]
+    if grasping:
+        position_m, orientation_rad = _pick_error(robot, traj, grasp, grasping)
+        checks.append(_within("pick position", position_m, tol.pick_position_m, "m"))
+        checks.append(_within("pick orientation", orientation_rad, tol.pick_orientation_rad, "rad"))
+        checks.append(_within("pick rest", float(np.abs(traj.qd[grasping]).max()), tol.pick_rest_rad_s, "rad/s"))
+    else:
+        checks.append(ContractCheck("pick position", False, detail="the trajectory has no 'grasp' phase"))
+    if not has_release:
+        return ContractReport(tuple(checks))
     state = release_box_state(robot, traj, grasp)
+    w = state.omega_world
+    n = state.R_world_box[:, grasp.grip_axis]
+    spin = float(np.linalg.norm(w))
+    checks.append(_within("spin axis", float(np.linalg.norm(np.cross(w, n))) / max(spin, 1e-300),
+                          tol.spin_alignment, "-", f"spin {spin:.4g} rad/s off the grip axis"))
+    checks.append(_within("grip axis horizontal", abs(float(n[2])), tol.grip_axis_vertical, "-"))
+    checks.append(_within("horizontal speed", float(np.abs(state.velocity[:2]).max()),
+                          MAX_HORIZONTAL_SPEED_M_S + tol.horizontal_speed_slack_m_s, "m/s"))
     flight = simulate_flight(request.box, state, table_height=request.table_height)
     landing = evaluate_landing(request.box, flight.contact_state)
-    if not landing.inside:
+    tilt_deg, top_deg = math.degrees(landing.tilt), math.degrees(landing.window_top)
+    checks.append(ContractCheck("landing window", bool(landing.inside), landing.tilt, landing.window_top, "rad",
+                                detail=f"lands with tilt {tilt_deg:.2f} deg, window (0, {top_deg:.2f}) deg"))
+    checks.append(ContractCheck("landing direction", bool(landing.turning_to_upright),
+                                detail="the box must be turning towards upright at first contact"))
+    aim = request.flip.aimed_tilt(landing.window_top)
+    checks.append(_within("landing aim", abs(landing.tilt - aim), tol.aim_rad, "rad",
+                          f"lands at {tilt_deg:.2f} deg, aimed at {math.degrees(aim):.2f} deg"))
+    return ContractReport(tuple(checks), state, flight, landing)
+
+
+def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: TrajectoryResult, planner: str,
+                plan_time_s: float) -> FlipPlan:
+    """Check a planner's trajectory against the contract (:func:`check_contract`) and build the
+    :class:`FlipPlan`.
+
+    Raises:
+        PlanningError: kind ``CONTRACT_VIOLATION``, for the first clause the trajectory breaks (``quantity``:
+            the clause's name; ``joint``, ``value`` and ``limit`` where it has them).
+    """
+    from flipopt.io.flipfile import PredictedLanding, ReleaseState
+
+    traj = result.trajectory
+    contract = check_contract(robot, request, grasp, traj)
+    if not contract.passed:
+        bad = contract.failures[0]
+        what = bad.detail or str(bad)
         raise PlanningError(
-            f"{planner}: the release lands the box with tilt {math.degrees(landing.tilt):.2f} deg "
-            f"({'turning towards' if landing.turning_to_upright else 'turning away from'} upright), outside the "
-            f"window (0, {math.degrees(landing.window_top):.2f}) deg",
-            kind=FailureKind.CONTRACT_VIOLATION, status=result.status, binding="landing window",
+            f"{planner}: the plan breaks the planner contract on {bad.name}: {what}",
+            kind=FailureKind.CONTRACT_VIOLATION, status=result.status,
+            binding=f"{bad.joint} {bad.name}" if bad.joint else bad.name, joint=bad.joint, quantity=bad.name,
+            value=bad.value, limit=bad.limit,
         )
+    state, flight, landing = contract.box_state, contract.flight, contract.landing
+    assert state is not None and flight is not None and landing is not None  # a passed contract computed them
     release = ReleaseState(position=state.position, velocity=state.velocity, angular_velocity=state.omega_world)
     predicted = PredictedLanding(
         time=traj.release_time + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
         window_deg=(0.0, math.degrees(landing.window_top)), xy=flight.contact_state.position[:2],
     )
+    report = traj.limits_report(robot.limits)
     diagnostics = PlanDiagnostics(
         planner=planner, status=result.status, iterations=result.iterations, plan_time_s=plan_time_s,
         residuals={
-            "pick_position_m": pick_error_m, "pick_orientation_rad": pick_error_rad,
-            "velocity_consistency_rad_s": consistency.max_error_rad_s,
+            "pick_position_m": contract["pick position"].value, "pick_orientation_rad": contract["pick orientation"].value,
+            "velocity_consistency_rad_s": contract["velocity consistency"].value,
             "landing_margin_rad": landing.margin, "max_velocity_ratio": float(report.ratios("velocity").max()),
             "max_acceleration_ratio": float(report.ratios("acceleration").max()),
         },
@@ -300,7 +487,7 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
     return FlipPlan(request, traj, grasp, release, predicted, landing, diagnostics, state)
 
 
-def release_box_state(robot, trajectory: Trajectory, grasp: Grasp):
+def release_box_state(robot: RobotModel, trajectory: Trajectory, grasp: Grasp) -> BoxState:
     """The box's state at the trajectory's release instant, carried by the grasp
     (:class:`flipopt.physics.BoxState`, world frame)."""
     from flipopt.physics import BoxState
@@ -313,28 +500,25 @@ def release_box_state(robot, trajectory: Trajectory, grasp: Grasp):
     return BoxState(T_world_box[:3, 3], T_world_box[:3, :3], v_link7 + np.cross(w, r), w)
 
 
-def _check_box_above_table(robot, request: PlanRequest, grasp: Grasp, traj: Trajectory, planner: str,
-                           status: str) -> None:
-    """The held box clear of the table from the end of the lift to the release (the ``throw`` phase)."""
+def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj: Trajectory,
+                     tol: ContractTolerances) -> ContractCheck:
+    """The held box's lowest point over the ``throw`` phase, which must not go into the table."""
     from flipopt.planners.clearance import lowest_box_height
 
+    lowest, at = math.inf, 0.0
     for i in (i for i, p in enumerate(traj.phase) if p == "throw"):
         height = lowest_box_height(robot, traj.q[i], grasp.T_link7_box, request.box, request.table_height)
-        if height < -TABLE_CONTACT_TOL_M:
-            raise PlanningError(
-                f"{planner}: the held box goes {-height * 1000:.1f} mm into the table at t = {traj.t[i]:.3f} s "
-                "(throw phase)", kind=FailureKind.CONTRACT_VIOLATION, status=status,
-                binding="table clearance")
+        if height < lowest:
+            lowest, at = height, float(traj.t[i])
+    return ContractCheck("table clearance", bool(lowest >= -tol.table_contact_m), lowest, -tol.table_contact_m, "m",
+                         detail=f"the held box goes {max(0.0, -lowest) * 1000:.1f} mm into the table at t = {at:.3f} s "
+                         "(throw phase)")
 
 
-def _pick_error(robot, traj: Trajectory, grasp: Grasp) -> tuple[float, float]:
-    """Smallest tcp pose error [m, rad] to the pick pose over the ``grasp`` phase's samples."""
+def _pick_error(robot: RobotModel, traj: Trajectory, grasp: Grasp, indices: list[int]) -> tuple[float, float]:
+    """Largest tcp pose error [m, rad] to the pick pose over the ``grasp`` phase's samples ``indices``."""
     from flipopt.robot.ik import pose_error
 
-    indices = [i for i, p in enumerate(traj.phase) if p == "grasp"]
-    if not indices:
-        raise PlanningError("the trajectory has no 'grasp' phase: where does it pick the box?",
-                            kind=FailureKind.CONTRACT_VIOLATION, binding="trajectory phases")
     errors = [pose_error(robot.frame_pose(traj.q[i], robot.description.tcp_frame), grasp.T_world_tcp_pick)
               for i in indices]
     return max(e[0] for e in errors), max(e[1] for e in errors)
@@ -342,10 +526,10 @@ def _pick_error(robot, traj: Trajectory, grasp: Grasp) -> tuple[float, float]:
 
 # --- the registry --------------------------------------------------------------------------------
 
-_REGISTRY: dict[str, type[Planner]] = {}
+_REGISTRY: dict[str, type[FlipPlanner]] = {}
 
 
-def register_planner(cls: type[Planner]) -> type[Planner]:
+def register_planner(cls: type[FlipPlanner]) -> type[FlipPlanner]:
     """Class decorator: make a planner available by its ``name``."""
     if not cls.name:
         raise InvalidValueError(f"planner class {cls.__name__} needs a non-empty 'name'")
@@ -366,7 +550,7 @@ def available_planners() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def get_planner(name: str) -> type[Planner]:
+def get_planner(name: str) -> type[FlipPlanner]:
     """The planner class registered as ``name``; an unknown name lists the available ones."""
     _load_builtin_planners()
     if name not in _REGISTRY:

@@ -1,23 +1,27 @@
 """Every planner against the same contract, on 20 seeded random reachable box poses.
 
-Checked here directly (not through verify_plan): limits at every sample, velocities the derivative of
-positions, the pick pose reached, the launch state reached (the box's release state from forward
-kinematics, spin about the grip axis, horizontal speed cancelled) and the landing predicted by an
-independent flight simulation inside the window; time increasing, no NaN, phases in order, rest at
-the end.
+The contract is written once, in :func:`flipopt.planners.base.check_contract` (tolerances in
+:data:`flipopt.planners.base.CONTRACT`); here every plan is measured with it clause by clause, the
+clauses are shown to catch what they claim (a plan broken on purpose fails the named clause), and
+``auto`` is checked to record which planner made each plan.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import GraspError, InfeasibleFlipError, PlanningError, UnreachableError
-from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight
-from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
-from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
-from flipopt.robot.ik import pose_error
+from flipopt.errors import FailureKind, GraspError, InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.physics import FlipSpec
+from flipopt.planners.auto import FALLBACK_ORDER
+from flipopt.planners.base import (
+    CONTRACT, CONTRACT_CLAUSES, TrajectoryResult, PlanRequest, available_planners, check_contract, get_planner,
+    verify_plan,
+)
+from flipopt.planners.keyposes import WORKSPACE_RADIUS_M
+from flipopt.trajectory import Trajectory
 
 PLANNERS = ["opt", "ik", "ruckig", "auto"]
 N_POSES = 20
@@ -37,78 +41,89 @@ def plans(request, robot):
     return request.param, [planner.plan(PlanRequest(Box(), pose)) for pose in random_poses()]
 
 
+def contract_of(robot, plan, trajectory=None):
+    return check_contract(robot, plan.request, plan.grasp, plan.trajectory if trajectory is None else trajectory)
+
+
 def test_registry_lists_every_planner():
     assert set(PLANNERS) <= set(available_planners())
 
 
-def test_every_sample_within_the_published_limits(plans, robot):
+def test_every_plan_meets_every_clause_of_the_contract(plans, robot):
     name, flips = plans
     for plan in flips:
-        report = plan.trajectory.limits_report(robot.limits)
-        for quantity in ("position", "velocity", "acceleration"):
-            assert report.ratios(quantity).max() <= 1.0 + 1e-9, (name, quantity, str(report))
-        # and within the planning margin for velocity (room for a controller)
-        assert report.ratios("velocity").max() <= plan.request.velocity_margin * (1 + 2e-3), name
+        contract = contract_of(robot, plan)
+        assert tuple(c.name for c in contract.checks) == CONTRACT_CLAUSES, name
+        assert contract.passed, (name, contract.summary())
+        # what the plan reports is what the contract measured
+        assert np.allclose(plan.release.velocity, contract.box_state.velocity, atol=1e-12)
+        assert plan.predicted_landing.tilt_deg == pytest.approx(math.degrees(contract.landing.tilt), abs=1e-9)
+        assert plan.diagnostics.residuals["pick_position_m"] == contract["pick position"].value
 
 
-def test_time_increases_no_nan_velocities_are_derivatives(plans):
-    name, flips = plans
-    for plan in flips:
-        traj = plan.trajectory
-        assert np.all(np.diff(traj.t) > 0) and np.all(np.isfinite(traj.as_table()))
-        assert np.diff(traj.t).max() <= 0.0100001, name
-        assert traj.velocity_consistency().max_error_rad_s < 1e-3, name
+def _broken(traj: Trajectory, **changes) -> Trajectory:
+    fields = dict(t=traj.t, q=traj.q, qd=traj.qd, qdd=traj.qdd, gripper=traj.gripper, phase=traj.phase,
+                  release_time=traj.release_time)
+    fields.update(changes)
+    return Trajectory(**fields)
 
 
-def test_phases_in_order_rest_at_both_ends_gripper_opens_at_release(plans):
-    name, flips = plans
-    for plan in flips:
-        traj = plan.trajectory
-        order = [p for i, p in enumerate(traj.phase) if i == 0 or traj.phase[i - 1] != p]
-        assert tuple(order) == PHASES, name
-        assert np.allclose(traj.qd[0], 0) and np.allclose(traj.qd[-1], 0, atol=1e-6)
-        assert np.allclose(traj.q[0], plan.request.start)
-        i = traj.release_index
-        assert traj.gripper[i] == pytest.approx(plan.grasp.gap_open)
-        assert traj.gripper[i - 1] == pytest.approx(plan.grasp.gap_closed)
-
-
-def test_the_pick_pose_is_reached(plans, robot):
-    name, flips = plans
-    for plan in flips:
-        traj = plan.trajectory
-        for i in [k for k, p in enumerate(traj.phase) if p == "grasp"]:
-            dp, dr = pose_error(robot.frame_pose(traj.q[i], "tcp"), plan.grasp.T_world_tcp_pick)
-            assert dp <= 1e-3 and dr <= math.radians(1.0), (name, dp, dr)
-            assert np.allclose(traj.qd[i], 0, atol=1e-9)
-
-
-def test_the_launch_state_is_reached_and_lands_in_the_window(plans, robot):
-    name, flips = plans
-    for plan in flips:
-        s = plan.trajectory.release_sample
-        T_box = robot.frame_pose(s.q, "iiwa_link_7") @ plan.grasp.T_link7_box
-        v7, w = robot.frame_velocity(s.q, s.qd, "iiwa_link_7")
-        v = v7 + np.cross(w, T_box[:3, 3] - robot.frame_pose(s.q, "iiwa_link_7")[:3, 3])
-        assert np.allclose(T_box[:3, 3], plan.release.position, atol=1e-9)
-        assert np.allclose(v, plan.release.velocity, atol=1e-9)
-        assert np.allclose(w, plan.release.angular_velocity, atol=1e-9)
-        # spin about the grip axis, which is horizontal; the horizontal speed cancelled
-        n = T_box[:3, plan.grasp.grip_axis]
-        assert np.linalg.norm(np.cross(w, n)) < 1e-4 * np.linalg.norm(w) and abs(n[2]) < 1e-4
-        assert np.abs(v[:2]).max() <= MAX_HORIZONTAL_SPEED_M_S + 1e-4
-        flight = simulate_flight(plan.request.box, BoxState(T_box[:3, 3], T_box[:3, :3], v, w))
-        landing = evaluate_landing(plan.request.box, flight.contact_state)
-        assert landing.inside and landing.turning_to_upright, name
-        assert math.degrees(landing.tilt) == pytest.approx(plan.predicted_landing.tilt_deg, abs=1e-6)
-        aim = plan.request.flip.aimed_tilt(landing.window_top)
-        assert landing.tilt == pytest.approx(aim, abs=math.radians(1.0)), name
+def test_a_plan_broken_on_purpose_fails_the_named_clause(robot):
+    plan = get_planner("ik")(robot).plan(PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3)))
+    traj = plan.trajectory
+    release = traj.release_index
+    slow = traj.qd.copy()
+    slow[release] *= 0.97  # the release state 3 % short: lands off the aim; velocities no longer consistent
+    shifted = traj.q + np.where(np.array(traj.phase)[:, None] == "grasp", 0.01, 0.0)
+    cases = {
+        "velocity": _broken(traj, t=traj.t * 0.5, qd=traj.qd * 2.0, qdd=traj.qdd * 4.0,
+                            release_time=traj.release_time * 0.5),
+        "velocity consistency": _broken(traj, qd=slow),
+        "landing aim": _broken(traj, qd=slow),
+        "pick position": _broken(traj, q=shifted),
+        "gripper": _broken(traj, gripper=np.full(len(traj.t), plan.grasp.gap_open)),
+        "phases": _broken(traj, phase=tuple("lift" if p == "descend" else p for p in traj.phase)),
+        "start": _broken(traj, q=traj.q + 0.01),
+    }
+    for clause, trajectory in cases.items():
+        contract = contract_of(robot, plan, trajectory)
+        assert not contract[clause].passed, (clause, contract.summary())
+    with pytest.raises(PlanningError) as refused:
+        verify_plan(robot, plan.request, plan.grasp, TrajectoryResult(cases["velocity"], "Ok"), "ik", 0.0)
+    error = refused.value
+    assert error.kind is FailureKind.CONTRACT_VIOLATION and error.quantity == "velocity"
+    assert error.joint in robot.limits.names and error.value > error.limit == 1 + CONTRACT.limit_round_off
 
 
 def test_auto_records_which_planner_produced_the_plan(plans):
     name, flips = plans
-    if name == "auto":
-        assert all(p.diagnostics.notes[0].startswith("auto: ik produced") for p in flips)
+    for plan in flips:
+        notes = plan.diagnostics.notes
+        if name == "auto":
+            # ik plans every one of these poses: auto takes its plan, with no earlier failures
+            assert notes[0] == "auto: ik produced this plan" and plan.diagnostics.planner == "ik"
+            assert not any(" failed: " in n for n in notes[1:])
+        else:
+            # a planner's own plan is its own and says nothing of auto
+            assert plan.diagnostics.planner == name and not any(n.startswith("auto:") for n in notes)
+
+
+def test_auto_falls_back_to_the_next_planner_and_says_why(robot, monkeypatch):
+    ik = get_planner("ik")
+
+    def fail(self, request, grasp):
+        raise PlanningError("ik: broken on purpose", kind=FailureKind.SOLVER_FAILURE, status="Maximum_Iterations_Exceeded")
+
+    monkeypatch.setattr(ik, "plan_trajectory", fail)
+    plan = get_planner("auto")(robot).plan(PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3)))
+    assert plan.diagnostics.planner == FALLBACK_ORDER[1]
+    assert plan.diagnostics.notes[:2] == (f"auto: {FALLBACK_ORDER[1]} produced this plan",
+                                          "ik failed: ik: broken on purpose")
+    with pytest.raises(PlanningError) as refused:
+        get_planner("auto")(robot, order=("ik",)).plan(PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3)))
+    error = refused.value
+    assert error.kind is FailureKind.ALL_PLANNERS_FAILED and [c.status for c in error.causes] == ["Maximum_Iterations_Exceeded"]
+    assert error.status == "Maximum_Iterations_Exceeded"
 
 
 # --- error paths ---------------------------------------------------------------------------------
@@ -116,8 +131,11 @@ def test_auto_records_which_planner_produced_the_plan(plans):
 
 @pytest.mark.parametrize("name", PLANNERS)
 def test_unreachable_pose_says_where_and_why(robot, name):
-    with pytest.raises(UnreachableError, match=r"1\.300 m from the base axis.*reachable about 0\.42-0\.80 m"):
+    with pytest.raises(UnreachableError) as refused:
         get_planner(name)(robot).plan(PlanRequest(Box(), BoxPose(1.3, 0.0, 0.0)))
+    error = refused.value
+    assert error.kind is FailureKind.UNREACHABLE and error.quantity == "reach"
+    assert error.value == pytest.approx(1.3) and error.limit == WORKSPACE_RADIUS_M[1]
 
 
 def test_box_too_wide_for_the_gripper(robot):
@@ -129,15 +147,16 @@ def test_box_too_wide_for_the_gripper(robot):
 def test_infeasible_flip_names_the_binding_limits_and_the_largest_rotation(robot, turn):
     with pytest.raises(InfeasibleFlipError) as info:
         get_planner("auto")(robot).plan(PlanRequest(Box(), BoxPose(0.55, 0.0, 0.0), flip=FlipSpec(turn)))
-    message = str(info.value)
-    assert "largest rotation" in message and "binding: " in message and "velocity" in message
-    assert "within reach" in message and "--flip" in message
+    error = info.value
+    assert error.kind is FailureKind.INFEASIBLE_FLIP and error.velocity_margin == 0.9
+    assert error.asked_rotation_rad > error.largest_rotation_rad > 0
+    assert any(limit.endswith(" velocity") for limit in error.binding_limits)
+    assert 0 < error.largest_turn_rad < FlipSpec(turn).upright_turn
 
 
 @pytest.mark.parametrize("name", ["ik", "ruckig", "opt"])
 def test_every_planner_plans_the_half_flip_within_the_limits_and_the_window(robot, name):
-    """The half flip through the same contract: within the limits at every sample, the release (from
-    forward kinematics) landing the other end of the box inside the window in an independent flight."""
+    """The half flip through the same contract, and landing on the end that was on top at release."""
     planner = get_planner(name)(robot)
     planned = 0
     for pose in random_poses(3, seed=11):
@@ -146,16 +165,13 @@ def test_every_planner_plans_the_half_flip_within_the_limits_and_the_window(robo
         except PlanningError as exc:
             # Ruckig does not enforce position limits: where its jerk-limited run-up needs more room than
             # the release programme left, it says which joint and limit (ik and opt must plan every pose)
-            assert name == "ruckig" and "beyond its position limit" in str(exc), (name, str(exc))
+            assert name == "ruckig" and exc.kind is FailureKind.LIMIT_EXCEEDED, (name, str(exc))
+            assert exc.quantity == "position" and exc.joint in robot.limits.names
             continue
         planned += 1
-        report = plan.trajectory.limits_report(robot.limits)
-        for quantity in ("position", "velocity", "acceleration"):
-            assert report.ratios(quantity).max() <= 1.0 + 1e-9, (name, quantity)
-        state = plan.box_state
-        assert np.all(np.abs(state.velocity[:2]) <= MAX_HORIZONTAL_SPEED_M_S + 1e-4), name
-        landing = evaluate_landing(plan.request.box, simulate_flight(plan.request.box, state).contact_state)
-        assert landing.inside, name
+        contract = contract_of(robot, plan)
+        assert contract.passed, (name, contract.summary())
+        state, landing = contract.box_state, contract.landing
         # half a turn: the box leaves the hand with its long axis near vertical and lands on the end
         # that was on top at release
         u = plan.request.box.longest_axis
