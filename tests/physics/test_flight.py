@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -156,13 +155,18 @@ def test_quaternion_round_trip():
         assert np.allclose(matrix_from_quaternion(quaternion_from_matrix(R)), R, atol=1e-12)
 
 
-def test_one_flight_is_fast():
+def test_the_default_tolerances_are_converged():
+    """A tumbling flight at the default tolerances lands where a 100x tighter integration does (speed is
+    the benchmark's business, accuracy this test's)."""
     state = BoxState([0, 0, 0.6], HORIZONTAL, [0, 0, 1.5], [0.2, 8.0, 0.1])
-    simulate_flight(BOX, state)
-    start = time.perf_counter()
-    for _ in range(10):
-        simulate_flight(BOX, state)
-    assert (time.perf_counter() - start) / 10 < 0.02
+    default = simulate_flight(BOX, state)
+    tight = simulate_flight(BOX, state, rtol=1e-12, atol=1e-14)
+    assert default.contact_time == pytest.approx(tight.contact_time, abs=1e-9)
+    assert default.contact_corner == tight.contact_corner
+    assert np.allclose(default.contact_state.R_world_box, tight.contact_state.R_world_box, atol=1e-8)
+    assert np.allclose(default.contact_state.omega_world, tight.contact_state.omega_world, atol=1e-7)
+    R = default.contact_state.R_world_box
+    assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
 
 
 sizes = st.floats(0.02, 0.3)
