@@ -13,6 +13,7 @@ from flipopt.box import Box
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.physics import (
     DEFAULT_AIM,
+    TURNS_TO_UPRIGHT,
     BoxState,
     FlipSpec,
     best_release,
@@ -26,6 +27,13 @@ from flipopt.physics import (
     simulate_flight,
     solve_release,
     window_top_for_spin,
+)
+from flipopt.physics.paper import (
+    paper_delta_h,
+    paper_delta_theta,
+    paper_required_omega,
+    paper_t_fall_from_height,
+    paper_theta0,
 )
 
 BOX = Box()
@@ -220,9 +228,24 @@ def test_aiming_at_the_window_top_leaves_no_low_tolerance_but_the_whole_window_a
     assert solution.spin_tolerance_high == pytest.approx(TOP / solution.rotation, rel=0.1)
 
 
-@pytest.mark.parametrize("turn, expected", [("quarter", 4.5), ("half", 10.0), ("three-quarter", 15.6)])
-def test_solver_reproduces_the_notes_numbers_when_aiming_at_the_window_top(turn, expected):
+@pytest.mark.parametrize("turn", ["quarter", "half", "three-quarter"])
+def test_released_at_rest_and_aimed_at_the_window_top_the_solver_is_the_papers_closed_form(turn):
+    """The paper's section III: landing at theta0 = atan(W/H), the centre falls dh = h_c - sqrt(W^2+H^2)/2
+    in t_fall = sqrt(2 dh / g) while the box turns Delta theta = turn - theta0 at omega = Delta theta / t_fall
+    (for the three-quarter turn the paper's 3 pi/2 - theta0)."""
     box = Box(size=(0.20, 0.06, 0.06))
+    width, height, centre = 0.06, 0.20, 0.5
     spec = FlipSpec(turn, aim=1.0)
-    solution = solve_release(box, spec, 0.5, nominal_release_orientation(box, spec))
-    assert round(solution.spin, 1) == expected
+    solution = solve_release(box, spec, centre, nominal_release_orientation(box, spec))
+    theta0 = paper_theta0(width, height)
+    t_fall = paper_t_fall_from_height(paper_delta_h(centre - height / 2, width, height))
+    assert solution.window_top == pytest.approx(theta0, rel=1e-12)
+    landing = _simulated_landing(box, solution)[1]
+    assert 0 < landing.tilt <= math.atan(width / height) + 1e-9  # in the window, at its top (the edge)
+    assert landing.tilt == pytest.approx(theta0, abs=1e-7)
+    assert solution.flight_time == pytest.approx(t_fall, rel=1e-7)
+    assert solution.rotation == pytest.approx(TURNS_TO_UPRIGHT[turn] - theta0, rel=1e-7)
+    assert solution.spin == pytest.approx((TURNS_TO_UPRIGHT[turn] - theta0) / t_fall, rel=1e-6)
+    if turn == "three-quarter":
+        assert solution.rotation == pytest.approx(paper_delta_theta(width, height), rel=1e-7)
+        assert solution.spin == pytest.approx(paper_required_omega(centre - height / 2, width, height), rel=1e-6)
