@@ -34,6 +34,9 @@ from flipopt.physics.flight import BoxState
 TURNS_TO_UPRIGHT = {"quarter": 0.5 * math.pi, "half": math.pi, "three-quarter": 1.5 * math.pi}
 """Named flips: the rotation from release to exactly upright [rad] (the impact comes theta0 earlier)."""
 
+DEFAULT_TURN = "quarter"
+"""The flip asked for when none is named (``FlipSpec()``, the planners, the CLI, the problem sets)."""
+
 MAX_TURN_RAD = 4.0 * math.pi
 """Largest explicit turn to upright accepted [rad] (two full turns)."""
 
@@ -225,7 +228,7 @@ class FlipSpec:
             None: :func:`default_aim` of the turn (0.9 for the quarter flip, 0.975 for the half).
     """
 
-    turn: str | float = "three-quarter"
+    turn: str | float = DEFAULT_TURN
     aim: float | None = None
 
     def __post_init__(self) -> None:

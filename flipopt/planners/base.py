@@ -99,7 +99,7 @@ class PlanRequest:
     Attributes:
         box: the box.
         box_pose: where it rests on the table (world x, y [m], yaw [rad]).
-        flip: the flip asked for (:class:`flipopt.physics.FlipSpec`); None: the default quarter turn.
+        flip: the flip asked for (:class:`flipopt.physics.FlipSpec`); None: ``FlipSpec()``, the quarter turn.
         start: the arm's start configuration (7,) [rad], at rest.
         table_height: the table plane's height [m].
         velocity_margin, acceleration_margin: fractions in (0, 1] of the robot's limits planned for.
@@ -118,7 +118,7 @@ class PlanRequest:
     def __post_init__(self) -> None:
         from flipopt.physics import FlipSpec
 
-        flip = FlipSpec("quarter") if self.flip is None else self.flip
+        flip = FlipSpec() if self.flip is None else self.flip
         if not isinstance(flip, FlipSpec):
             raise InvalidValueError(f"PlanRequest.flip must be a FlipSpec or None, got {self.flip!r}")
         object.__setattr__(self, "flip", flip)

@@ -130,3 +130,19 @@ def test_each_flip_aims_at_the_middle_of_its_measured_standing_range_unless_told
     middle = FlipSpec(0.75 * math.pi).aim
     assert middle == pytest.approx(0.5 * (DEFAULT_AIM + HALF_FLIP_AIM))
     assert FlipSpec("half", 0.8).aim == 0.8
+
+
+def test_one_default_flip_everywhere():
+    """FlipSpec(), a request without a flip, a scenario and a benchmark task all default to the quarter flip."""
+    from dataclasses import fields
+
+    from flipopt.bench.tasks import BenchTask
+    from flipopt.box import Box, BoxPose
+    from flipopt.physics import DEFAULT_TURN
+    from flipopt.planners.base import PlanRequest
+    from flipopt.scenario import Scenario
+
+    assert FlipSpec().turn == DEFAULT_TURN == "quarter"
+    assert PlanRequest(Box(), BoxPose(0.6, 0.0, 0.0)).flip == FlipSpec()
+    for cls in (Scenario, BenchTask):
+        assert next(f.default for f in fields(cls) if f.name == "turn") == DEFAULT_TURN, cls.__name__
