@@ -5,7 +5,12 @@ import pickle
 import pytest
 
 from flipopt.errors import (
-    FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnknownNameError, UnreachableError,
+    FailureKind,
+    InfeasibleFlipError,
+    PlanningError,
+    SolverStatus,
+    UnknownNameError,
+    UnreachableError,
     normalise_status,
 )
 

@@ -7,17 +7,28 @@ clauses are shown to catch what they claim (a plan broken on purpose fails the n
 """
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import FailureKind, GraspError, InfeasibleFlipError, PlanningError, UnreachableError
+from flipopt.errors import (
+    FailureKind,
+    GraspError,
+    InfeasibleFlipError,
+    PlanningError,
+    UnreachableError,
+)
 from flipopt.physics import FlipSpec
 from flipopt.planners.auto import FALLBACK_ORDER
 from flipopt.planners.base import (
-    CONTRACT, CONTRACT_CLAUSES, TrajectoryResult, PlanRequest, available_planners, check_contract, get_planner,
+    CONTRACT,
+    CONTRACT_CLAUSES,
+    PlanRequest,
+    TrajectoryResult,
+    available_planners,
+    check_contract,
+    get_planner,
     verify_plan,
 )
 from flipopt.planners.keyposes import WORKSPACE_RADIUS_M
@@ -62,8 +73,8 @@ def test_every_plan_meets_every_clause_of_the_contract(plans, robot):
 
 
 def _broken(traj: Trajectory, **changes) -> Trajectory:
-    fields = dict(t=traj.t, q=traj.q, qd=traj.qd, qdd=traj.qdd, gripper=traj.gripper, phase=traj.phase,
-                  release_time=traj.release_time)
+    fields = {"t": traj.t, "q": traj.q, "qd": traj.qd, "qdd": traj.qdd, "gripper": traj.gripper,
+              "phase": traj.phase, "release_time": traj.release_time}
     fields.update(changes)
     return Trajectory(**fields)
 
