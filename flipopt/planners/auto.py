@@ -66,7 +66,7 @@ class FallbackPlanner(FlipPlanner):
             return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
         last = failures[-1]
         raise PlanningError(
-            "every planner failed: " + " | ".join(f"{n}: {e}" for n, e in zip(self.order, failures)),
+            "every planner failed: " + " | ".join(f"{n} failed: {e}" for n, e in zip(self.order, failures)),
             kind=FailureKind.ALL_PLANNERS_FAILED, status=last.status, binding=last.binding, joint=last.joint,
             quantity=last.quantity, value=last.value, limit=last.limit, causes=tuple(failures))
 
