@@ -9,6 +9,16 @@ import sys
 from flipopt.errors import FlipoptError
 
 
+FIRST_PLAN_NOTE = ("first plan in this process, so this includes one-off costs: imports, the release-target solve, "
+                   "building the programme; later plans in the same process reuse them, docs/planners.md")
+"""Said after the plan line's "planned in N ms": every command plans once in a fresh process."""
+
+
+def _plan_line(plan) -> str:
+    """The plan's summary, with what its planning time includes."""
+    return f"{plan.summary()} ({FIRST_PLAN_NOTE})"
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from flipopt.demo import run_demo
     from flipopt.scenario import load_scenario
@@ -20,7 +30,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
           f"{scenario.box.mass:g} kg at x={pose.x:g} m y={pose.y:g} m yaw={pose.yaw:g} rad, {scenario.turn} flip")
     if run.estimate is not None:
         print(f"perceived: {run.estimate.summary()}")
-    print(f"plan: {plan.summary()}")
+    print(f"plan: {_plan_line(plan)}")
     res = plan.diagnostics.residuals
     print(f"limits: {res['max_velocity_ratio']:.3f} of the velocity limits, "
           f"{res['max_acceleration_ratio']:.3f} of the acceleration limits at most")
@@ -50,13 +60,13 @@ def _cmd_flip(args: argparse.Namespace) -> int:
 
         run = run_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn, noise_sigma=args.noise,
                        seed=args.seed, out_dir=args.out)
-        print(f"{run.plan.summary()}\n{run.summary()}; wrote {run.files[0]} and {run.files[1]}")
+        print(f"{_plan_line(run.plan)}\n{run.summary()}; wrote {run.files[0]} and {run.files[1]}")
         return 0 if run.success else 1
     from flipopt.planning import plan_flip
 
     plan = plan_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn)
     csv_path, json_path = plan.to_csv(args.out)
-    print(f"{plan.summary()}; wrote {csv_path} and {json_path}")
+    print(f"{_plan_line(plan)}; wrote {csv_path} and {json_path}")
     return 0
 
 

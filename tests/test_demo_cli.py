@@ -35,10 +35,14 @@ def test_demo_plans_checks_and_exports_the_default_scenario(tmp_path, robot):
         assert gif.n_frames > 20
 
 
-def test_demo_command_prints_and_writes(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--planner", "ik"]) == 0
+def test_demo_command_prints_what_the_readme_shows_and_writes(tmp_path, capsys):
+    from tests.test_docs import readme_output, without_times
+
+    # the README's command as written, with its output directory here
+    assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "plan: ik:" in out and "flip.json" in out
+    assert "plan: ik:" in out and "flip.json" in out  # auto's first choice
+    assert without_times(out.replace(str(tmp_path), "out")) == without_times(readme_output("flipopt demo --out out"))
     doc = json.loads((tmp_path / "flip.json").read_text())
     lo, hi = doc["predicted_landing"]["window_deg"]
     assert lo < doc["predicted_landing"]["tilt_deg"] < hi

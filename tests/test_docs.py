@@ -42,3 +42,262 @@ def test_every_module_is_on_the_architecture_page():
 def test_every_path_on_the_architecture_page_exists():
     stale = sorted(p for p in _documented_paths() if not (ROOT / p.rstrip("/")).exists())
     assert stale == [], f"docs/architecture.md names paths that do not exist: {', '.join(stale)}"
+
+
+README = ROOT / "README.md"
+RESULTS = ROOT / "docs" / "results"
+
+
+def _readme() -> str:
+    """The README without bold marks and line breaks (the figures are compared, not their layout)."""
+    return " ".join(README.read_text().replace("**", "").split())
+
+
+def _rows(run: str):
+    from flipopt.bench.summary import read_results
+
+    return read_results(RESULTS / run / "results.csv")
+
+
+def _by_planner(rows) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for r in rows:
+        out.setdefault(r.planner, []).append(r)
+    return out
+
+
+def _upright(rows) -> str:
+    return f"{sum(r.sim_success == 'true' for r in rows)}/{len(rows)}"
+
+
+def _solved(rows) -> int:
+    return sum(r.solved for r in rows)
+
+
+def _wilson(rows) -> str:
+    from flipopt.bench.summary import wilson_interval
+
+    lo, hi = wilson_interval(sum(r.sim_success == "true" for r in rows), len(rows))
+    return f"{100 * lo:.1f}-{100 * hi:.1f} %"
+
+
+def _ms(seconds: float) -> str:
+    return f"{1000 * seconds:.0f} ms"
+
+
+def _benchmark_figures() -> list[tuple[str, str]]:
+    """(phrase the README must hold, where its figures come from), computed from ``docs/results/``."""
+    import json
+    import math
+
+    import numpy as np
+
+    from flipopt.physics import TURNS_TO_UPRIGHT
+    from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
+    from flipopt.scenario import load_problem_set
+
+    figures = []
+    default = _rows("random200-sim-default")
+    figures.append((f"{_upright(default)} (95 % interval {_wilson(default)})", "random200-sim-default"))
+    half = _rows("random200-sim-half")
+    figures.append((f"{_upright(half)} (95 % interval {_wilson(half)})", "random200-sim-half"))
+    every = _by_planner(_rows("random200-sim"))
+    figures.append((" / ".join(str(sum(r.sim_success == "true" for r in every[p])) for p in ("ik", "ruckig", "opt"))
+                    + f" of {len(every['ik'])}", "random200-sim"))
+    table1 = _by_planner(_rows("paper-table1-sim"))
+    figures.append((", ".join(f"`{p}` {_upright(table1[p])}" for p in ("ik", "ruckig", "opt")), "paper-table1-sim"))
+    paper = load_problem_set("paper_table1").paper_success
+    figures.append((f"| {sum(paper.values())}/{len(paper)} |", "problems/paper_table1.toml"))
+    figures.append((f"{_upright(_rows('axis-aligned-sim'))} / {_upright(_rows('hard-sim'))}",
+                    "axis-aligned-sim, hard-sim"))
+    planning = _by_planner(_rows("random200-planning"))
+    n = len(planning["ik"])
+    everyone = "every planner" if all(_solved(planning[p]) == n for p in planning) else "?"
+    times = {p: np.array([r.plan_time_s for r in rows if r.solved]) for p, rows in planning.items()}
+    figures.append((f"quarter: {n}/{n} with {everyone}, median `ruckig` {_ms(np.median(times['ruckig']))}, "
+                    f"`ik` {_ms(np.median(times['ik']))}, `opt` {np.median(times['opt']):.2f} s "
+                    f"(p95 {np.percentile(times['opt'], 95):.0f} s)", "random200-planning"))
+    planning_half = _by_planner(_rows("random200-planning-half"))
+    figures.append(("half: " + ", ".join(f"`{p}` {_solved(planning_half[p])}" for p in ("ik", "opt", "ruckig")),
+                    "random200-planning-half"))
+    figures.append((f"`ik` plans the half flip on {_solved(planning_half['ik'])}, `opt` on "
+                    f"{_solved(planning_half['opt'])} and `ruckig` on {_solved(planning_half['ruckig'])}",
+                    "random200-planning-half"))
+    if (RESULTS / "random100-drake").exists():
+        drake = _by_planner(_rows("random100-drake"))["drake-kto"]
+        figures.append((f"{_solved(drake)}/{len(drake)} planned, {_upright(drake)} upright", "random100-drake"))
+    wall = json.loads((RESULTS / "random200-sim-default" / "run.json").read_text())["wall_s"]
+    figures.append((f"| {wall:.0f} s |", "random200-sim-default/run.json"))
+
+    envelope = json.loads((RESULTS / "envelope" / "envelope.json").read_text())
+    full = next(m for m in envelope["margins"] if m["margin"] == 1.0)
+    planned = next(m for m in envelope["margins"] if m["margin"] == envelope["planning_margin"])
+    joints = sorted(int(b.split()[0].rsplit("_", 1)[1]) for b in full["binding"] if b.endswith("velocity"))
+    flips = envelope["flips"]
+    three = flips["three-quarter"]
+    largest_turn = planned["largest_rotation_rad"] + RELEASE_ANGLE_BAND_RAD + (
+        TURNS_TO_UPRIGHT["three-quarter"] - three["rotation_rad"])
+    figures += [
+        (f"at most {full['largest_rotation_rad']:.2f} rad ({math.degrees(full['largest_rotation_rad']):.0f} deg)",
+         "envelope"),
+        (f"({planned['largest_rotation_rad']:.2f} rad at the {envelope['planning_margin']:g} planning margin), "
+         f"with joints {joints[0]}-{joints[-1]} on their velocity limits", "envelope"),
+        (f"thrown up at about {full['release_vertical_speed_m_s']:.1f} m/s", "envelope"),
+        (f"quarter turn ({flips['quarter']['rotation_rad']:.2f} rad in the air", "envelope"),
+        (f"half turn ({flips['half']['rotation_rad']:.2f} rad", "envelope"),
+        (f"up to about {math.floor(100 * largest_turn) / 100:.2f} rad to upright", "envelope"),
+        (f"three-quarter turn ({three['rotation_rad']:.2f} rad in the air) is about "
+         f"{100 * (three['least_rotation_rad'] / planned['largest_rotation_rad'] - 1):.0f} % beyond reach", "envelope"),
+        (f"at its {flips['half']['impact_speed_m_s']:.0f} m/s impact", "envelope"),
+    ]
+    return figures
+
+
+def test_readme_benchmark_figures_are_those_of_the_results_files():
+    """Every figure of a long run quoted in the README is computed here from the run's own files; when a
+    run is made again (``flipopt report --run``), this fails until the README says what the run found."""
+    text = _readme()
+    missing = [f"{phrase!r} (from {source})" for phrase, source in _benchmark_figures() if phrase not in text]
+    assert missing == [], "README.md does not say what docs/results/ holds: " + "; ".join(missing)
+
+
+def test_readme_robustness_figures_are_those_of_the_study():
+    from flipopt.bench.robustness import read_study
+
+    rows = [r for r in read_study(RESULTS / "robustness" / "robustness.csv") if r.row.planner == "ik"]
+
+    def upright(factor, level=None):
+        mine = [r for r in rows if r.factor == factor and (level is None or r.level == level)]
+        levels = sorted({r.level for r in mine})
+        ups = {lv: sum(r.row.sim_success == "true" for r in mine if r.level == lv) for lv in levels}
+        return levels, ups, sum(1 for r in mine if r.level == levels[0])
+
+    text = _readme()
+    phrases = []
+    for factor, phrase, scale in (("perception noise", "{:g}-{:g} mm depth noise", 1e3),
+                                  ("friction", "friction {:.1f}-{:.1f}", 1), ("box mass", "mass {:g}-{:g} kg", 1)):
+        levels, ups, n = upright(factor)
+        assert set(ups.values()) == {n}, f"ik is not upright on every pose at every {factor} level: {ups}"
+        phrases.append(phrase.format(scale * levels[0], scale * levels[-1]))
+    phrases[0] = f"`ik` {n}/{n} at " + phrases[0]
+    _, grasp, n = upright("grasp offset")
+    _, late, _ = upright("late release")
+    phrases.append(f"`ik` {grasp[0.005]}/{n} and {grasp[0.01]}/{n} with a grasp 5 and 10 mm off centre, "
+                   f"{late[0.005]}/{n} with a release 5 ms late")  # levels in m and s
+    missing = [p for p in phrases if p not in text]
+    assert missing == [], f"README.md's robustness row does not say what robustness.csv holds: {missing}"
+
+
+def test_readme_figures_of_the_code_and_other_pages():
+    """Figures the README takes from the code's defaults, from a test or from another page."""
+    from flipopt.box import Box
+    from flipopt.planners.base import PlanRequest
+    from flipopt.scenario import load_scenario
+    from flipopt.sim.scene import SimConfig
+
+    text = _readme()
+    scenario = load_scenario()
+    size = " x ".join(f"{s:.2f}" for s in scenario.box.size)
+    request_margin = PlanRequest.__dataclass_fields__["velocity_margin"].default
+    perception = (ROOT / "docs" / "perception.md").read_text()
+    row = next(line for line in perception.splitlines() if line.startswith("| min-area-rect | all |"))
+    position_p95 = float(row.split("|")[4].split("/")[1])
+    yaw_p95 = float(row.split("|")[5].split("/")[1])
+    phrases = [
+        f"a {size} m, {scenario.box.mass:g} kg box lying at x = {scenario.box_pose.x:.2f} m",
+        f"| friction | {Box().friction:g} box, {SimConfig().table_friction:g} table |",
+        f"planned at {request_margin:g} |",
+        f"| {position_p95:.1f} mm, {yaw_p95:.2f} deg",
+    ]
+    missing = [p for p in phrases if p not in text]
+    assert missing == [], f"README.md does not match the code or docs/perception.md: {missing}"
+    assert "atol=1e-12" in (ROOT / "tests" / "robot" / "test_symbolic.py").read_text()
+    assert "0.05 rad/s" in (ROOT / "tests" / "sim" / "test_harness.py").read_text()
+
+
+TIMES = ((re.compile(r"planned in \d+ ms"), "planned in N ms"),
+         (re.compile(r"\d+\.\d+ s \(perception [\d.]+, planning [\d.]+, simulation [\d.]+\)"),
+          "T s (perception T, planning T, simulation T)"))
+"""The parts of a command's output that are wall-clock times (they vary from run to run)."""
+
+
+def without_times(text: str) -> str:
+    for pattern, placeholder in TIMES:
+        text = pattern.sub(placeholder, text)
+    return text
+
+
+def readme_output(command: str) -> str:
+    """The README's sample output of ``command``: the code block after ``<!-- output of: command -->``."""
+    match = re.search(r"<!-- output of: " + re.escape(command) + r" -->\n```\n(.*?)```", README.read_text(), re.S)
+    assert match, f"README.md has no sample output of {command!r}"
+    return match.group(1)
+
+
+def _subcommand_options() -> dict[str, set[str]]:
+    import argparse
+
+    from flipopt.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return {name: set(p._option_string_actions) for name, p in sub.choices.items()}
+
+
+def _readme_commands() -> list[str]:
+    """Every ``flipopt SUBCOMMAND ...`` the README quotes: in code spans and in shell blocks (comments and
+    the ``pip install ... &&`` in front dropped)."""
+    text = README.read_text()
+    commands = re.findall(r"`(flipopt [^`]+)`", text)
+    for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
+        for line in block.splitlines():
+            line = line.split("#", 1)[0].strip()
+            if "flipopt " in line:
+                commands.append("flipopt " + line.split("flipopt ", 1)[1])
+    return commands
+
+
+def test_readme_commands_name_real_subcommands_and_options():
+    """Each quoted command's subcommand exists and each of its ``--options`` is one of that subcommand's;
+    a command with arguments and without placeholders (``[...]``, ``X``, ``DIR``) parses as written."""
+    from flipopt.cli import build_parser
+
+    options = _subcommand_options()
+    commands = _readme_commands()
+    assert any(c.startswith("flipopt demo --out out") for c in commands) and len(commands) > 8
+    wrong = []
+    for command in commands:
+        words = command.split()
+        if len(words) < 2:
+            continue
+        name = words[1]
+        if name not in options:
+            wrong.append(f"{command!r}: no subcommand {name!r}")
+            continue
+        for word in words[2:]:
+            flag = word.strip("[]").split("=", 1)[0]
+            if flag.startswith("--") and flag not in options[name]:
+                wrong.append(f"{command!r}: {name} has no option {flag}")
+        if len(words) > 2 and not re.search(r"[\[\]|]|\b[A-Z][A-Z_]+\b", command):
+            try:
+                build_parser().parse_args(words[1:])
+            except SystemExit:
+                wrong.append(f"{command!r}: does not parse")
+    assert wrong == []
+
+
+def test_readme_options_in_prose_exist():
+    """The ``--options`` the README names outside a command (e.g. ``--workers N``) are some subcommand's."""
+    every = set().union(*_subcommand_options().values())
+    spans = re.findall(r"`([^`]*--[^`]*)`", README.read_text())
+    flags = {f for span in spans for f in re.findall(r"--[a-z][a-z-]*", span)}
+    assert flags - every == set(), f"README.md names options no subcommand has: {sorted(flags - every)}"
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    """The README's library example, run as written (in a scratch directory: it writes ``out/``)."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert len(blocks) == 1
+    monkeypatch.chdir(tmp_path)
+    exec(compile(blocks[0], "README.md", "exec"), {})
+    assert (tmp_path / "out" / "flip.csv").exists() and (tmp_path / "out" / "flip.json").exists()
