@@ -38,17 +38,13 @@ MAX_TURN_RAD = 4.0 * math.pi
 """Largest explicit turn to upright accepted [rad] (two full turns)."""
 
 DEFAULT_AIM = 0.9
-"""Fraction of the window's top aimed at by a quarter flip (and any shorter one). Measured in flipopt's
-PyBullet harness with ideal releases of the default box (docs/simulation.md): first contacts at
-0.75-1.05 of atan(W/H) stand for impacts of 1.7-2.7 m/s; 0.9 is the middle of that range (NOTES.md's
-0.75 sat on its lower edge)."""
+"""Fraction of the window's top aimed at by a quarter flip (and any shorter one) [-]: the middle of the
+first-contact tilts that stand in flipopt's cell (docs/simulation.md; how it was chosen:
+docs/experiments.md)."""
 
 HALF_FLIP_AIM = 0.975
-"""Fraction of the window's top aimed at by a half flip (and any longer one). Its release lands the box
-at 3.4 m/s, where the range that stands narrows and rises: ideal releases of the planned half flip,
-the spin scaled by 0.93-1.07 (box alone in the cell), stood from 19.6 to 22.7 deg of first-contact tilt
-and fell at 18.1 and 24.2 deg (window top 21.8 deg); 0.975 (21.3 deg) is the middle. At aim 0.9 the
-cell's half flips landed within 1 deg below 19.6 deg and 15 of 20 tipped over (docs/simulation.md)."""
+"""Fraction of the window's top aimed at by a half flip (and any longer one) [-]: its faster impact
+stands only higher in the window, and 0.975 is the middle of the tilts that stood (docs/experiments.md)."""
 
 _TINY = 1e-12
 

@@ -29,9 +29,8 @@ at ``robot.limits`` scaled by ``request.velocity_margin`` / ``request.accelerati
 by :data:`TOPPRA_SHRINK` (the release velocity itself is never shrunk: it is the target). The output
 is TOPP-RA's constant-path-acceleration parametrisation (``ParametrizeConstAccel``): positions and
 velocities are exactly ``p(s(t))`` and ``p'(s) sd(t)``, and its samples stay within the limits given
-to TOPP-RA. TOPP-RA's default spline output was measured to overshoot the acceleration limits by
-2-12 % near the bang-bang switches (a cubic spline through a profile whose acceleration jumps), and
-the velocity cap at the release by ~1e-4: not usable for a check at every sample. The price is that
+to TOPP-RA (its default spline output, a cubic spline through a profile whose acceleration jumps,
+overshoots the limits near the switches: docs/experiments.md). The price is that
 accelerations step at the switches (TOPP-RA is not jerk limited): samples are taken every
 <= :data:`SAMPLE_DT_S`, at every TOPP-RA grid time, and :data:`KNOT_OFFSET_S` either side of it, so
 that the velocity-consistency residual stays far below 1e-3 rad/s (at a grid time the acceleration is

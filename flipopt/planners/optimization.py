@@ -44,9 +44,8 @@ INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1,
 while the fingers open; they are labelled ``throw`` and ``brake`` in the trajectory."""
 
 RELEASE_HOLD_S = 0.015
-"""How long the joints keep the release velocity on each side of the release [s]. Measured in the
-harness: releases in the middle of a full-acceleration interval dragged the box off its spin as the
-fingers opened; the fingers clear the box 5-8 ms after the release (docs/simulation.md)."""
+"""How long the joints keep the release velocity on each side of the release [s]: longer than the
+fingers take to clear the box (docs/simulation.md; docs/experiments.md)."""
 
 TRAJECTORY_PHASE = {"hold_in": "throw", "hold_out": "brake"}
 
@@ -65,11 +64,8 @@ COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin
 """Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2].
 
 The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2) and outweigh the
-duration; the horizontal speed of the box centre gets its own weight. Measured in the harness (random200
-r000-r089, perception in the loop): with (3, 0.15, 0) the duration drove the horizontal speed to its
-0.01 m/s bound per axis and the spin down to 3.6 rad/s with a higher throw, and 62/90 flips stood; with
-these weights the release is nearly ik's (3.86 rad/s, 0.45 m/s up, no horizontal speed) and 81/90 stood.
-Near the landing edge the horizontal speed carries about a tenth of the box's angular momentum."""
+duration; the horizontal speed of the box centre gets its own weight (how they were chosen:
+docs/experiments.md)."""
 
 
 @dataclass(frozen=True, eq=False)

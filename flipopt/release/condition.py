@@ -35,9 +35,8 @@ from flipopt.errors import InvalidValueError
 from flipopt.physics import GRAVITY, window_top_for_spin
 
 MAX_HORIZONTAL_SPEED_M_S = 0.01
-"""Largest horizontal speed of the box centre at release, per world axis [m/s]. NOTES.md: uncancelled
-speed (1.2-1.5 m/s) toppled every landing; in flipopt's harness releases at 0.05 m/s per axis still
-tipped 3 of 10 quarter flips that 0.005 m/s releases landed (docs/simulation.md)."""
+"""Largest horizontal speed of the box centre at release, per world axis [m/s]: uncancelled horizontal
+speed topples the landings (docs/experiments.md)."""
 
 RELEASE_ANGLE_BAND_RAD = math.radians(20.0)
 """How far the release orientation may turn from the flip's nominal one, about the spin axis [rad]."""

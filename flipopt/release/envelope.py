@@ -4,8 +4,7 @@ is refused.
 :func:`largest_rotation` solves the release-state programme of :mod:`flipopt.release.programme` with the
 release angle about the spin axis free and the in-air rotation maximised, on both landing ends, from
 seeded starts and by continuation from the next larger margin (the optimum at 1.00 of the limits,
-followed down in small steps, beats random starts at 0.9: NOTES.md found 3.65 rad that way against 3.43
-from multi-start alone). The joints on their (scaled) velocity limits at the optimum are the binding
+followed down in small steps, beats random starts at 0.9: docs/experiments.md). The joints on their (scaled) velocity limits at the optimum are the binding
 limits. :func:`explain_infeasible` says why a flip is refused.
 """
 
@@ -82,7 +81,7 @@ def _binding(robot, target: ReleaseTarget, velocity_margin: float) -> tuple[str,
 def _max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
     from flipopt.physics import DEFAULT_AIM, FlipSpec
 
-    # the envelope lands at the quarter flip's aim (0.9 of the window top), as NOTES.md measured it
+    # the envelope lands at the quarter flip's aim (0.9 of the window top)
     return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis, table_height=table_height,
                             velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
                             maximise_rotation=True)

@@ -50,23 +50,18 @@ SAME_COST = 1e-3
 
 HORIZONTAL_SPEED_WEIGHT = 1e3
 """Weight of the box centre's horizontal speed^2 at release in the cost [s^2/m^2], beside impact speed^2
-(weight 1): within its 0.01 m/s bound per axis the speed was otherwise free, and half flips released at
-0.014-0.02 m/s with the centre moving towards the side the box leans to tipped back (12 of 12 above
-0.010 m/s along that side, against 5 of 17 below; perception in the loop)."""
+(weight 1): it drives the speed well inside its bound per axis (docs/experiments.md)."""
 
 POSTURE_WEIGHT = 1e-3
 """Weight of the release posture's distance from the home configuration (joints 2-7) in the cost
-[1/rad^2]. The box's release state leaves the arm's posture nearly free, and the seeded starts found
-postures of equal cost as different as joint 2 at +1.71 and -1.46 rad; the one reaching back over the
-arm stood 2 of 7 perception-noise seeds that the one near home stood 7 of 7 (quarter flips)."""
+[1/rad^2]: of postures that give the box the same release, the one near home (docs/experiments.md)."""
 
 RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""
 
 TABLE_CLEARANCE_M = 0.02
 """Least height of the box's lowest point above the table along the run-up and follow-through [m].
-Imposed on the run-up and the brake. A straight low run-up without it drove the box 5-87 mm into the
-table on long flips (NOTES.md)."""
+Imposed on the run-up and the brake (docs/experiments.md)."""
 
 VELOCITY_ROUND_OFF = 1e-6
 """The release velocity stays this fraction inside the scaled velocity limits, so that a retiming that
@@ -76,23 +71,21 @@ WRIST_CLEARANCE_M = 0.10
 """Least height of the link-7 origin above the table along the run-up and the brake [m]."""
 
 COAST_S = 0.0
-"""How long the joints keep the release velocity before braking [s]. None: the brake slows along the
-release velocity from the release on, as `ik`'s time-optimal follow-through did before (200/200 quarter
-flips). A 15 ms coast (what `opt` holds) stood 2 of 7 perception-noise seeds that no coast stood 3-7 of 7."""
+"""How long the joints keep the release velocity before braking [s]; 0: the brake slows along the
+release velocity from the release on (docs/experiments.md)."""
 
 LINE_BRAKE_S = 0.04
 """After the coast the joints first decelerate along the release velocity (a straight joint-space line,
 so the hand slows within the box's plane of motion: the pads slide along its faces instead of closing on
-them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere.
-A Hermite straight after the coast swung the pads into the box: quarter flips landed 1-2 deg short."""
+them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere
+(docs/experiments.md)."""
 
 BRAKE_SAMPLES = 9
 """Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
 
 BRAKE_VELOCITY_SAMPLES = 41
 """Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
-time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range (with 9 points
-quarter flips reached 0.914 of the limits against a 0.9 margin)."""
+time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range."""
 
 BRAKE_TIME_S = (0.1, 2.0)
 """Bounds of the brake's duration after the coast [s]."""

@@ -33,16 +33,14 @@ class ExecutionConfig:
     """How a trajectory is played.
 
     Attributes:
-        settle_s: simulated time after the release before judging [s] (NOTES.md: the box can rock on
-            its end for up to 2.4 s).
+        settle_s: simulated time after the release before judging [s] (a landed box can rock on its
+            end for seconds: docs/experiments.md).
         tracking_bound_rad: largest joint tracking error allowed until the release [rad]; above it the
             run fails rather than scoring a flip the real arm could not do.
         position_gain, velocity_gain: PyBullet's position-control gains.
         record_dt_s: how often the box's state is recorded after the release [s].
-        release_grip_force_n: grip force the fingers relax to just before the release [N]: the full
-            80 N through the throw (a 10 N grip let the box slip 14 % of its spin in the run-up), then
-            30 N at the release (opening from 80 N pushed released boxes off their spin by up to 66 %);
-            measured in docs/simulation.md.
+        release_grip_force_n: grip force the fingers relax to just before the release [N] (the full
+            80 N holds through the throw; docs/simulation.md has the measurements).
         release_ramp_s: how long before the release the grip relaxes from the full force [s].
         rest_stop_s: once the motion is over and the box has been at rest (the judge's thresholds)
             this long without a break, the run stops early: nothing at rest starts moving by itself.

@@ -25,7 +25,7 @@ from flipopt.physics import (
     paper_throw_duration,
 )
 
-W, H = 0.06, 0.20  # NOTES.md: a 0.06 x 0.06 x 0.20 m box, centre 0.5 m above the table, from rest
+W, H = 0.06, 0.20  # docs/physics.md's case: a 0.06 x 0.06 x 0.20 m box, centre 0.5 m above the table, from rest
 CENTRE = 0.5
 
 
