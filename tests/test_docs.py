@@ -301,3 +301,27 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(blocks[0], "README.md", "exec"), {})
     assert (tmp_path / "out" / "flip.csv").exists() and (tmp_path / "out" / "flip.json").exists()
+
+
+def test_results_page_is_what_flipopt_report_writes():
+    """``docs/results.md`` is generated: regenerate it with ``flipopt report``, never edit its figures."""
+    from flipopt.bench.report import write_page
+
+    class Captured(type(Path())):
+        text = ""
+
+        def write_text(self, data, *args, **kwargs):
+            Captured.text = data
+            return len(data)
+
+    page = ROOT / "docs" / "results.md"
+    write_page(RESULTS, Captured(page))
+    assert Captured.text == page.read_text(), "docs/results.md differs from what `flipopt report` writes"
+
+
+def test_no_citation_of_files_outside_the_project():
+    """Code and docs cite the project's own pages (``docs/experiments.md``), not a notes file outside it."""
+    outside = "NOTES" + ".md"
+    files = [README, *(ROOT / "docs").rglob("*.md"), *(ROOT / "flipopt").rglob("*.py"), *(ROOT / "tests").rglob("*.py")]
+    citing = [f.relative_to(ROOT).as_posix() for f in files if outside in f.read_text()]
+    assert citing == []

@@ -31,7 +31,7 @@ class SuiteRun:
             (the largest rotation per margin, the named flips) instead of a benchmark; flip: the flip
             for every pose (None: the set's own). Runs that only plan use one
             worker: their figures are planning times, and two processes on two cores inflate them
-            (opt's median went from 0.35 s to 0.45 s).
+            (docs/experiments.md).
     """
 
     name: str
@@ -138,7 +138,8 @@ def write_page(results: Path, page: Path) -> Path:
              "Written by `flipopt report` from the runs under "
              f"`{_relative(results, page.parent)}/` (each made by the command shown with it; "
              "`flipopt report --run --workers 2` makes them all again). Hand-written reading of these "
-             "figures: [benchmark.md](benchmark.md).", ""]
+             "figures: [benchmark.md](benchmark.md); how they changed, and the experiments behind flipopt's "
+             "choices: [experiments.md](experiments.md).", ""]
     found = [run for run in list(SUITE) + [OPTIONAL_COMPARATOR] if (results / run.name / RUN_FILE).exists()]
     if not found:
         raise ResultsFileError(f"no runs under {results}: make them with flipopt report --run")
