@@ -98,15 +98,13 @@ PALM_RETREAT_M_S = 0.1
 """How fast the required palm clearance grows after the release [m/s]."""
 
 PALM_CHECK_S = tuple(round(0.02 * k, 2) for k in range(1, 13))
-"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s). With checks only
-up to 0.2 s, a brake that dwelt near the box let its end strike the flange 0.22 s after a half-flip
-release; before any check it struck at 0.15 s."""
+"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s; why so long:
+docs/experiments.md)."""
 
 FINGER_CHECK_S = tuple(round(0.03 + 0.02 * k, 2) for k in range(12))
 """Times after the release (0.03-0.25 s) at which the fingers must stay outside the slab the spinning box
 sweeps along its grip axis [s]. The box spins about that axis, so it stays within +-W/2 along it; fingers
-that move or tilt into the slab strike it (a Hermite brake let a finger strike half-flip boxes 0.12 s
-after the release, and they landed 4-14 deg short)."""
+that move or tilt into the slab strike it (docs/experiments.md)."""
 
 FINGER_MARGIN_M = 0.004
 """Least distance of the finger points from the box's slab along the grip axis [m]."""
