@@ -325,3 +325,49 @@ def test_no_citation_of_files_outside_the_project():
     files = [README, *(ROOT / "docs").rglob("*.md"), *(ROOT / "flipopt").rglob("*.py"), *(ROOT / "tests").rglob("*.py")]
     citing = [f.relative_to(ROOT).as_posix() for f in files if outside in f.read_text()]
     assert citing == []
+
+
+def _page(name: str) -> str:
+    return " ".join((ROOT / "docs" / name).read_text().replace("**", "").split())
+
+
+def test_benchmark_reading_quotes_the_results_files():
+    """``docs/benchmark.md`` reads the results in prose; the figures it quotes are those of the runs."""
+    default, half = _rows("random200-sim-default"), _rows("random200-sim-half")
+    every = _by_planner(_rows("random200-sim"))
+    half100 = _by_planner(_rows("random100-sim-half"))
+    ups = {p: sum(r.sim_success == "true" for r in rows) for p, rows in every.items()}
+    opt_half = half100["opt"]
+    phrases = [
+        f"{_upright(default).replace('/', ' of ')} random poses (Wilson 95 % interval {_wilson(default)}",
+        f"half flip in {_upright(half).replace('/', ' of ')} "
+        f"({100 * sum(r.sim_success == 'true' for r in half) / len(half):.1f} %, {_wilson(half)})",
+        f"`ik` {ups['ik']}, `ruckig` {ups['ruckig']}, `opt` {ups['opt']}",
+        f"axis-aligned boxes {_upright(_rows('axis-aligned-sim'))}, the reach edge {_upright(_rows('hard-sim'))}",
+        f"`ik` {_upright(half100['ik'])}, `ruckig` "
+        + ("none planned" if _solved(half100["ruckig"]) == 0 else f"{_upright(half100['ruckig'])}")
+        + f", `opt` {sum(r.sim_success == 'true' for r in opt_half)} of {_solved(opt_half)}",
+    ]
+    text = _page("benchmark.md")
+    missing = [p for p in phrases if p not in text]
+    assert missing == [], f"docs/benchmark.md does not say what docs/results/ holds: {missing}"
+
+
+def test_planners_envelope_tables_are_those_of_flipopt_feasibility():
+    """``docs/planners.md``'s envelope and named-flip rows are ``docs/results/envelope/envelope.json``'s."""
+    import json
+    import math
+
+    envelope = json.loads((RESULTS / "envelope" / "envelope.json").read_text())
+    phrases = [f"| {m['margin']:.2f} | {m['largest_rotation_rad']:.3f} rad ({math.degrees(m['largest_rotation_rad']):.0f} "
+               f"deg) | {m['spin_rad_s']:.2f} rad/s | {m['flight_s']:.3f} s | {m['impact_speed_m_s']:.2f} m/s |"
+               for m in envelope["margins"]]
+    for name, f in envelope["flips"].items():
+        phrases.append(f"| {f['rotation_rad']:.3f} rad | {f['least_rotation_rad']:.3f} rad | "
+                       + ("feasible" if f["feasible"] else "infeasible"))
+    quarter = envelope["flips"]["quarter"]
+    phrases.append(f"feasible: {quarter['spin_rad_s']:.2f} rad/s, {quarter['flight_s']:.3f} s of flight, "
+                   f"{quarter['impact_speed_m_s']:.2f} m/s impact")
+    text = _page("planners.md")
+    missing = [p for p in phrases if p not in text]
+    assert missing == [], f"docs/planners.md does not say what envelope.json holds: {missing}"
