@@ -35,7 +35,8 @@ def test_every_module_is_on_the_architecture_page():
     """Each ``flipopt/**/*.py`` has a row (a sub-package's ``__init__.py`` is its modules' rows)."""
     documented = _documented_paths()
     modules = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "flipopt").rglob("*.py"))
-    missing = [m for m in modules if m not in documented and not (m.endswith("/__init__.py") and m != "flipopt/__init__.py")]
+    packages = [m for m in modules if m.endswith("/__init__.py") and m != "flipopt/__init__.py"]
+    missing = [m for m in modules if m not in documented and m not in packages]
     assert missing == [], f"modules without a row in docs/architecture.md: {', '.join(missing)}"
 
 
@@ -359,10 +360,10 @@ def test_planners_envelope_tables_are_those_of_flipopt_feasibility():
     import math
 
     envelope = json.loads((RESULTS / "envelope" / "envelope.json").read_text())
-    phrases = [f"| {m['margin']:.2f} | {m['largest_rotation_rad']:.3f} rad ({math.degrees(m['largest_rotation_rad']):.0f} "
-               f"deg) | {m['spin_rad_s']:.2f} rad/s | {m['flight_s']:.3f} s | {m['impact_speed_m_s']:.2f} m/s |"
-               for m in envelope["margins"]]
-    for name, f in envelope["flips"].items():
+    phrases = [f"| {m['margin']:.2f} | {m['largest_rotation_rad']:.3f} rad "
+               f"({math.degrees(m['largest_rotation_rad']):.0f} deg) | {m['spin_rad_s']:.2f} rad/s | "
+               f"{m['flight_s']:.3f} s | {m['impact_speed_m_s']:.2f} m/s |" for m in envelope["margins"]]
+    for f in envelope["flips"].values():
         phrases.append(f"| {f['rotation_rad']:.3f} rad | {f['least_rotation_rad']:.3f} rad | "
                        + ("feasible" if f["feasible"] else "infeasible"))
     quarter = envelope["flips"]["quarter"]
