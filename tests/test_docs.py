@@ -109,6 +109,8 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     figures.append((", ".join(f"`{p}` {_upright(table1[p])}" for p in ("ik", "ruckig", "opt")), "paper-table1-sim"))
     paper = load_problem_set("paper_table1").paper_success
     figures.append((f"| {sum(paper.values())}/{len(paper)} |", "problems/paper_table1.toml"))
+    figures.append((f"| {100 * sum(paper.values()) / len(paper):.0f} % over {len(paper)} poses |",
+                    "problems/paper_table1.toml"))
     figures.append((f"{_upright(_rows('axis-aligned-sim'))} / {_upright(_rows('hard-sim'))}",
                     "axis-aligned-sim, hard-sim"))
     planning = _by_planner(_rows("random200-planning"))
