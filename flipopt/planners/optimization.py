@@ -55,8 +55,7 @@ paper's follow-through: the joints keep the release velocity (zero acceleration)
 before the release; it is labelled ``throw`` in the trajectory."""
 
 RELEASE_HOLD_S = 0.015
-"""How long the joints keep the release velocity before the release [s]. Releases in the middle of a
-full-acceleration interval dragged the box off its spin as the fingers opened (docs/simulation.md)."""
+"""How long the joints keep the release velocity before the release [s] (docs/experiments.md)."""
 
 TRAJECTORY_PHASE = {"hold_in": "throw"}
 
@@ -78,19 +77,15 @@ MAX_ITERATIONS = 1500
 IPOPT_TOLERANCES = {"tol": 1e-6, "constr_viol_tol": 1e-7, "acceptable_tol": 1e-4, "acceptable_iter": 5,
                     "acceptable_constr_viol_tol": 1e-6}
 """IPOPT's stopping tests: the optimality error 1e-6 with constraints met to 1e-7 (the pick's position
-tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6.
-The in-flight clearances are not smooth everywhere (the finger side, the late-flight switch), and at
-1e-8 IPOPT cycled for hundreds of iterations around an optimum it had met to 1e-7 by iteration 60."""
+tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6
+(why not tighter: docs/experiments.md)."""
 
 COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3}
 """Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2].
 
 The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2) and outweigh the
-duration; the horizontal speed of the box centre gets its own weight. Measured in the harness (random200
-r000-r089, perception in the loop): with (3, 0.15, 0) the duration drove the horizontal speed to its
-0.01 m/s bound per axis and the spin down to 3.6 rad/s with a higher throw, and 62/90 flips stood; with
-these weights the release is nearly ik's (3.86 rad/s, 0.45 m/s up, no horizontal speed) and 81/90 stood.
-Near the landing edge the horizontal speed carries about a tenth of the box's angular momentum."""
+duration; the horizontal speed of the box centre gets its own weight (how they were chosen:
+docs/experiments.md)."""
 
 
 @dataclass(frozen=True, eq=False)

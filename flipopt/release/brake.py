@@ -17,30 +17,27 @@ import numpy as np
 
 TABLE_CLEARANCE_M = 0.02
 """Least height of the box's lowest point above the table along the run-up and follow-through [m].
-Imposed on the run-up and the brake. A straight low run-up without it drove the box 5-87 mm into the
-table on long flips (docs/simulation.md)."""
+Imposed on the run-up and the brake (docs/experiments.md)."""
 
 WRIST_CLEARANCE_M = 0.10
 """Least height of the link-7 origin above the table along the run-up and the brake [m]."""
 
 COAST_S = 0.0
-"""How long the joints keep the release velocity before braking [s]. None: the brake slows along the
-release velocity from the release on, as `ik`'s time-optimal follow-through did before (200/200 quarter
-flips). A 15 ms coast stood 2 of 7 perception-noise seeds that no coast stood 3-7 of 7."""
+"""How long the joints keep the release velocity before braking [s]; 0: the brake slows along the
+release velocity from the release on (docs/experiments.md)."""
 
 LINE_BRAKE_S = 0.04
 """After the coast the joints first decelerate along the release velocity (a straight joint-space line,
 so the hand slows within the box's plane of motion: the pads slide along its faces instead of closing on
-them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere.
-A Hermite straight after the coast swung the pads into the box: quarter flips landed 1-2 deg short."""
+them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere
+(docs/experiments.md)."""
 
 BRAKE_SAMPLES = 9
 """Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
 
 BRAKE_VELOCITY_SAMPLES = 41
 """Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
-time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range (with 9 points
-quarter flips reached 0.914 of the limits against a 0.9 margin)."""
+time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range."""
 
 BRAKE_TIME_S = (0.1, 2.0)
 """Bounds of the brake's duration after the coast [s]."""
@@ -53,15 +50,13 @@ PALM_RETREAT_M_S = 0.1
 """How fast the required palm clearance grows after the release [m/s]."""
 
 PALM_CHECK_S = tuple(round(0.02 * k, 2) for k in range(1, 13))
-"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s). With checks only
-up to 0.2 s, a brake that dwelt near the box let its end strike the flange 0.22 s after a half-flip
-release; before any check it struck at 0.15 s."""
+"""Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s; why so long:
+docs/experiments.md)."""
 
 FINGER_CHECK_S = tuple(round(0.03 + 0.02 * k, 2) for k in range(12))
 """Times after the release (0.03-0.25 s) at which the fingers must stay outside the slab the spinning box
 sweeps along its grip axis [s]. The box spins about that axis, so it stays within +-W/2 along it; fingers
-that move or tilt into the slab strike it (a Hermite brake let a finger strike half-flip boxes 0.12 s
-after the release, and they landed 4-14 deg short)."""
+that move or tilt into the slab strike it (docs/experiments.md)."""
 
 FINGER_MARGIN_M = 0.004
 """Least distance of the finger points from the box's slab along the grip axis [m]."""

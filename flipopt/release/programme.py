@@ -51,15 +51,11 @@ SAME_COST = 1e-3
 
 HORIZONTAL_SPEED_WEIGHT = 1e3
 """Weight of the box centre's horizontal speed^2 at release in the cost [s^2/m^2], beside impact speed^2
-(weight 1): within its 0.01 m/s bound per axis the speed was otherwise free, and half flips released at
-0.014-0.02 m/s with the centre moving towards the side the box leans to tipped back (12 of 12 above
-0.010 m/s along that side, against 5 of 17 below; perception in the loop)."""
+(weight 1): it drives the speed well inside its bound per axis (docs/experiments.md)."""
 
 POSTURE_WEIGHT = 1e-3
 """Weight of the release posture's distance from the home configuration (joints 2-7) in the cost
-[1/rad^2]. The box's release state leaves the arm's posture nearly free, and the seeded starts found
-postures of equal cost as different as joint 2 at +1.71 and -1.46 rad; the one reaching back over the
-arm stood 2 of 7 perception-noise seeds that the one near home stood 7 of 7 (quarter flips)."""
+[1/rad^2]: of postures that give the box the same release, the one near home (docs/experiments.md)."""
 
 RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""
