@@ -97,7 +97,7 @@ class BoxPose:
         T[:3, 3] = [self.x, self.y, table_height + 0.5 * box.size[2]]
         return T
 
-    def shifted_along(self, box: Box, distance: float) -> "BoxPose":
+    def shifted_along(self, box: Box, distance: float) -> BoxPose:
         """The pose moved ``distance`` [m] along the box's longer horizontal edge (its x or y axis,
         world frame), yaw unchanged: where a planner would grip it off centre by that much."""
         angle = self.yaw + (0.0 if box.size[0] >= box.size[1] else math.pi / 2)

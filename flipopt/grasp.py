@@ -48,7 +48,7 @@ class GripperGeometry:
     finger_speed: float
 
     @classmethod
-    def of(cls, robot) -> "GripperGeometry":
+    def of(cls, robot) -> GripperGeometry:
         """Read from the robot description's ``limits.toml`` ([gripper]) and its finger stroke."""
         table = tomllib.loads(robot.description.limits_path.read_text()).get("gripper", {})
         try:

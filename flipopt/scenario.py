@@ -63,7 +63,7 @@ class ProblemSet:
     poses: tuple[tuple[str, BoxPose], ...]
     paper_success: dict[str, bool] = field(default_factory=dict)
 
-    def with_turn(self, turn: str | float) -> "ProblemSet":
+    def with_turn(self, turn: str | float) -> ProblemSet:
         """The same poses with another flip (a name or a turn to upright [rad], checked by FlipSpec) at
         that flip's default aim (the set's aim was chosen for its own flip)."""
         from dataclasses import replace

@@ -21,7 +21,7 @@ or before the time asked (zero-order hold).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -407,7 +407,7 @@ class Trajectory:
     # ----- constructors -----------------------------------------------------------------------------
 
     @classmethod
-    def from_table(cls, table, phase, release_time: float | None) -> "Trajectory":
+    def from_table(cls, table, phase, release_time: float | None) -> Trajectory:
         """From an (N, 23) array whose columns are :data:`NUMERIC_COLUMNS` (t, q1..q7, qd1..qd7,
         qdd1..qdd7, gripper), the inverse of :meth:`as_table`."""
         arr = np.asarray(table, dtype=float)
@@ -424,7 +424,7 @@ class Trajectory:
     @classmethod
     def from_positions(
         cls, t, q, *, gripper, phase, release_time: float | None, bc_type="clamped"
-    ) -> "Trajectory":
+    ) -> Trajectory:
         """From positions only: qd and qdd are the first and second derivatives of the cubic spline
         through (t, q) (``scipy.interpolate.CubicSpline``, ``bc_type`` as there; the default
         ``"clamped"`` means zero velocity at both ends). The result is exactly velocity-consistent:
@@ -450,8 +450,8 @@ class Trajectory:
 
     @classmethod
     def concatenate(
-        cls, segments: Sequence["Trajectory"], *, release_time: float | None = None, atol: float = 1e-9
-    ) -> "Trajectory":
+        cls, segments: Sequence[Trajectory], *, release_time: float | None = None, atol: float = 1e-9
+    ) -> Trajectory:
         """Join segments given in time order (absolute times).
 
         Where a segment starts at the time the previous one ends, q and qd must agree there within

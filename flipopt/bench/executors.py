@@ -18,7 +18,7 @@ from __future__ import annotations
 import multiprocessing
 from abc import ABC, abstractmethod
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from flipopt.bench.tasks import BenchRow, BenchTask, release_cell, run_task
 from flipopt.errors import InvalidValueError, MissingExtraError, UnknownNameError

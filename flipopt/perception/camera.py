@@ -69,7 +69,7 @@ class PointCloud:
     def __len__(self) -> int:
         return len(self.points)
 
-    def select(self, mask: np.ndarray) -> "PointCloud":
+    def select(self, mask: np.ndarray) -> PointCloud:
         """The points where the boolean ``mask`` (N,) is true (or at the given indices)."""
         return PointCloud(self.points[mask], self.pixels[mask], self.image_shape, self.camera_position,
                           None if self.colors is None else self.colors[mask])

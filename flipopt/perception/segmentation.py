@@ -53,7 +53,7 @@ class SegmentationConfig:
             raise InvalidValueError(f"SegmentationConfig.min_pixels must be at least 1, got {self.min_pixels!r}")
 
     @classmethod
-    def for_noise(cls, noise_sigma: float, **overrides) -> "SegmentationConfig":
+    def for_noise(cls, noise_sigma: float, **overrides) -> SegmentationConfig:
         """Thresholds widened for Gaussian depth noise of ``noise_sigma`` [m]: the table tolerance to
         at least 5 sigma, the top band to at least 3 sigma."""
         base = cls(**overrides)

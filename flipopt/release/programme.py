@@ -183,9 +183,9 @@ class ReleaseTarget:
     end: int = 1
     cost: float = math.nan
     half_turns: int = 1
-    brake: "Brake | None" = None
+    brake: Brake | None = None
 
-    def turned(self, delta: float) -> "ReleaseTarget":
+    def turned(self, delta: float) -> ReleaseTarget:
         """The same release turned by ``delta`` [rad] about the base axis (joint 1 moves by delta)."""
         c, s = math.cos(delta), math.sin(delta)
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -231,7 +231,7 @@ class Brake:
         """Release to rest [s]."""
         return self.coast_s + self.line_s + self.duration_s
 
-    def turned(self, delta: float) -> "Brake":
+    def turned(self, delta: float) -> Brake:
         q_r, q_f = self.q_release.copy(), self.q_rest.copy()
         q_r[0] += delta
         q_f[0] += delta
@@ -500,7 +500,7 @@ class ReleaseProgramme:
             )
         return best
 
-    def _core_programme(self) -> "ReleaseProgramme":
+    def _core_programme(self) -> ReleaseProgramme:
         if self._core is None:
             self._core = ReleaseProgramme(*self._args, **self._kwargs, in_flight_clearance=False)
         return self._core

@@ -58,7 +58,7 @@ class JointLimits:
         """Number of joints."""
         return len(self.names)
 
-    def scaled(self, velocity: float = 1.0, acceleration: float = 1.0, jerk: float = 1.0) -> "JointLimits":
+    def scaled(self, velocity: float = 1.0, acceleration: float = 1.0, jerk: float = 1.0) -> JointLimits:
         """Limits with velocity, acceleration and jerk multiplied by factors in (0, 1] (a planning margin)."""
         for name, factor in (("velocity", velocity), ("acceleration", acceleration), ("jerk", jerk)):
             if not 0 < factor <= 1:
@@ -69,7 +69,7 @@ class JointLimits:
         )
 
     @classmethod
-    def from_files(cls, urdf_path: Path, limits_path: Path, joint_names: tuple[str, ...]) -> "JointLimits":
+    def from_files(cls, urdf_path: Path, limits_path: Path, joint_names: tuple[str, ...]) -> JointLimits:
         """Read position, velocity and effort limits of ``joint_names`` from the URDF and
         acceleration and jerk limits from the TOML data file."""
         try:

@@ -52,7 +52,7 @@ class RobotDescription:
     tcp_frame: str = "tcp"
 
     @classmethod
-    def load(cls, robot: str = "iiwa14_wsg50") -> "RobotDescription":
+    def load(cls, robot: str = "iiwa14_wsg50") -> RobotDescription:
         """The description in ``robots/<robot>/`` (``<robot>.urdf`` and ``limits.toml``)."""
         folder = robot_dir(robot)
         urdf, limits = folder / f"{robot}.urdf", folder / "limits.toml"

@@ -18,7 +18,7 @@ class FrameRecorder:
         self.frames: list[np.ndarray] = []
         self._next = start_s
 
-    def around_release(self, release_time: float, before_s: float = 1.5, after_s: float = 2.0) -> "FrameRecorder":
+    def around_release(self, release_time: float, before_s: float = 1.5, after_s: float = 2.0) -> FrameRecorder:
         """Record from ``before_s`` before the release to ``after_s`` after it [s]."""
         self.start_s, self.stop_s = max(0.0, release_time - before_s), release_time + after_s
         self._next = self.start_s

@@ -248,7 +248,7 @@ class Scene:
             self.pb.disconnect(physicsClientId=self.client)
             self.client = None
 
-    def __enter__(self) -> "Scene":
+    def __enter__(self) -> Scene:
         return self
 
     def __exit__(self, *exc) -> None:

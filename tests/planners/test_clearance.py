@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flipopt.box import Box, BoxPose  # noqa: F401
+from flipopt.box import Box, BoxPose
 from flipopt.errors import PlanningError
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
