@@ -323,7 +323,7 @@ def _peaks_of(names, quantity: str, ratio: np.ndarray, value: np.ndarray, limit:
             joint=name, quantity=quantity, ratio=float(ratio[k, j]), time_s=float(times[k]), index=int(k),
             value=float(value[k, j]), limit=float(limit[k, j]), unit=QUANTITY_UNITS[quantity],
         )
-        for j, (name, k) in enumerate(zip(names, rows))
+        for j, (name, k) in enumerate(zip(names, rows, strict=True))
     ]
 
 

@@ -13,6 +13,7 @@ solved.
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,7 @@ def plot_outcomes_xy(rows: list[BenchRow], problems: ProblemSet, path: Path) -> 
     names = _planners(rows)
     good, bad = _labels(rows)
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.2), squeeze=False)
-    for ax, name in zip(axes[0], names):
+    for ax, name in zip(axes[0], names, strict=True):
         mine = [r for r in rows if r.planner == name]
         for ok, colour, marker, label in ((True, "tab:green", "o", good), (False, "tab:red", "x", bad)):
             pts = np.array([[poses[r.problem_id].x, poses[r.problem_id].y] for r in mine if outcome(r) == ok])
@@ -89,7 +90,7 @@ def plot_outcomes_yaw(rows: list[BenchRow], problems: ProblemSet, path: Path) ->
                    label=good if k == 0 else None)
         ax.scatter(yaw[~ok], np.full((~ok).sum(), k + 0.15), c="tab:red", marker="x", s=22,
                    label=bad if k == 0 else None)
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in pairwise(edges):
             inside = (yaw >= lo) & (yaw < hi)
             if inside.any():
                 ax.text(0.5 * (lo + hi), k - 0.32, f"{100 * ok[inside].mean():.0f}%", ha="center", fontsize=6)
@@ -116,7 +117,7 @@ def plot_plan_times(rows: list[BenchRow], path: Path) -> Path:
     if data:
         ax.boxplot(data, whis=(5, 95), showfliers=True)
         ax.set_xticks(range(1, len(names) + 1), [f"{n}\n(median {1000 * np.median(d):.0f} ms)"
-                                                 for n, d in zip(names, data)], fontsize=8)
+                                                 for n, d in zip(names, data, strict=True)], fontsize=8)
     ax.set_yscale("log")
     ax.set_ylabel("planning time [s]")
     ax.set_title("planning time per pose (box: quartiles, whiskers: 5-95 %)", fontsize=9)

@@ -177,7 +177,7 @@ def plot_sensitivity(rows: list[StudyRow], path: Path) -> Path:
     table = success_table(rows)
     planners = list(dict.fromkeys(r.row.planner for r in rows))
     fig, axes = plt.subplots(1, len(FACTORS), figsize=(3.3 * len(FACTORS), 3.4), sharey=True)
-    for ax, factor in zip(axes, FACTORS):
+    for ax, factor in zip(axes, FACTORS, strict=True):
         x = np.array(factor.levels) * factor.scale
         for k, name in enumerate(planners):
             counts = [table.get((factor.name, level, name), (0, 0)) for level in factor.levels]

@@ -90,7 +90,7 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
         mine = [r for r in rows if r.planner == name]
         ok = [r for r in mine if r.solved]
         t = np.array([r.plan_time_s for r in ok]) if ok else np.array([math.nan])
-        def stat(attr, f):
+        def stat(attr, f, ok=ok):
             values = [getattr(r, attr) for r in ok]
             return f(values) if values else math.nan
         lines.append(

@@ -277,7 +277,7 @@ def write_atomically(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
 
 def _format_row(values: np.ndarray, label: str, row: int) -> str:
     """One CSV line; TrajectoryFormatError naming the column and row for NaN, inf or a bad label."""
-    for column, value in zip(NUMERIC_COLUMNS, values):
+    for column, value in zip(NUMERIC_COLUMNS, values, strict=True):
         if not math.isfinite(value):
             raise TrajectoryFormatError(
                 f"cannot write {column} at row {row} = {float(value)!r}: every value must be finite"
@@ -294,7 +294,7 @@ def _csv_lines(trajectory: Trajectory) -> Iterator[str]:
             f"phase labels for {len(table)} samples; the format needs {len(NUMERIC_COLUMNS)} and one a sample"
         )
     yield ",".join(CSV_HEADER) + "\n"
-    for row, (values, label) in enumerate(zip(table, trajectory.phase)):
+    for row, (values, label) in enumerate(zip(table, trajectory.phase, strict=True)):
         yield _format_row(values, label, row)
 
 
@@ -323,7 +323,7 @@ def _parse_rows(path: Path, lines: list[str]) -> tuple[np.ndarray, tuple[str, ..
             raise TrajectoryFormatError(
                 f"{path}: line {line_no} has {len(fields_)} fields, the header has {len(CSV_HEADER)}"
             )
-        rows.append([_parse_float(v, path, line_no, c) for c, v in zip(NUMERIC_COLUMNS, fields_)])
+        rows.append([_parse_float(v, path, line_no, c) for c, v in zip(NUMERIC_COLUMNS, fields_[:-1], strict=True)])
         phases.append(fields_[-1])
     return np.array(rows, dtype=float).reshape(-1, len(NUMERIC_COLUMNS)), tuple(phases)
 

@@ -38,6 +38,10 @@ logger = logging.getLogger(__name__)
 DEFAULT_MAX_SPIN = 30.0
 """Largest spin the solver considers [rad/s] unless told otherwise."""
 
+DEFAULT_VERTICAL_VELOCITIES = np.linspace(0.0, 3.0, 13)
+"""The vertical release velocities :func:`best_release` tries unless told otherwise [m/s] (read-only)."""
+DEFAULT_VERTICAL_VELOCITIES.flags.writeable = False
+
 ROTATION_STEP_RAD = 0.02
 """Largest rotation between two samples of the lowest corner's height [rad]."""
 
@@ -449,7 +453,7 @@ def best_release(
     spec: FlipSpec,
     release_height: float,
     R_world_box: np.ndarray,
-    vertical_velocities=np.linspace(0.0, 3.0, 13),
+    vertical_velocities=DEFAULT_VERTICAL_VELOCITIES,
     **kwargs,
 ) -> ReleaseSolution:
     """The solution of :func:`release_solutions` with the largest :attr:`ReleaseSolution.spin_tolerance`

@@ -215,7 +215,7 @@ class Planner(ABC):
 
         self.robot = robot or RobotModel()
 
-    @classmethod
+    @classmethod  # noqa: B027 (a hook with a default, not abstract: most planners need no extra)
     def check_available(cls) -> None:
         """Raise :class:`flipopt.errors.MissingExtraError` where the planner needs an optional extra
         that is not installed (cheap: call it before a long run)."""

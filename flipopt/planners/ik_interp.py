@@ -43,6 +43,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -223,7 +224,7 @@ class IKInterpolationPlanner(Planner):
         # above the box -> run-up start: straight lines through waypoints that keep the box off the table
         transfer = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
                                    table_height=request.table_height)
-        for a, b in zip(transfer[:-1], transfer[1:]):
+        for a, b in pairwise(transfer):
             segments += timed("throw", _line(a, b))
         run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)

@@ -158,7 +158,7 @@ class FlipProgramme:
                 prev = phases[order[i - 1]]
                 opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
                 opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
-        a, d, l, b = (phases[n] for n in ("approach", "descend", "lift", "brake"))
+        a, d, up, b = (phases[n] for n in ("approach", "descend", "lift", "brake"))
         t_throw = phases["throw"]
         t, hold_out = phases["hold_in"], phases["hold_out"]
         opti.subject_to(a.Q[:, 0] == self.p_start)
@@ -168,11 +168,11 @@ class FlipProgramme:
         pose_constraints(a.Q[:, a.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
         for k in range(1, d.K):
             pose_constraints(d.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
-            pose_constraints(l.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
+            pose_constraints(up.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
         opti.subject_to(d.V[:, d.K] == 0)
         pose_constraints(d.Q[:, d.K], self.p_pick, POSE_TOL_M["pick"], ORIENTATION_TOL_RAD["pick"])
-        opti.subject_to(l.V[:, l.K] == 0)
-        pose_constraints(l.Q[:, l.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+        opti.subject_to(up.V[:, up.K] == 0)
+        pose_constraints(up.Q[:, up.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
         # the release and the launch condition
         launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
                                         T_link7_box=self.p_T_link7_box, end=self.p_end)
@@ -280,7 +280,7 @@ def _sample_phase(name: str, T: float, Q: np.ndarray, V: np.ndarray, A: np.ndarr
     """Exact samples of one phase: every knot, and points between them <= SAMPLE_DT_S apart."""
     K = A.shape[0]
     h = T / K
-    per = max(1, int(math.ceil(h / SAMPLE_DT_S)))
+    per = max(1, math.ceil(h / SAMPLE_DT_S))
     ts, qs, vs, acc = [], [], [], []
     for k in range(K):
         for j in range(per):

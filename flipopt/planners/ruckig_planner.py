@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import ruckig
@@ -173,7 +174,7 @@ class RuckigPlanner(Planner):
         (M, 7) [rad], joined into one segment labelled ``phase``."""
         zero = np.zeros(self.robot.dof)
         legs = [self.motion(phase, limits, a, zero, b, zero, synchronization=ruckig.Synchronization.Phase)
-                for a, b in zip(configurations[:-1], configurations[1:])]
+                for a, b in pairwise(configurations)]
         t, q, qd, qdd = [legs[0].t], [legs[0].q], [legs[0].qd], [legs[0].qdd]
         offset = legs[0].duration
         for leg in legs[1:]:

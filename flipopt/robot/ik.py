@@ -53,7 +53,7 @@ class PoseIK:
         robot.frame_id(self.frame)  # raises UnknownNameError listing the frames
         self._wrapper = placo.RobotWrapper(str(robot.description.urdf_path), placo.Flags.ignore_collisions)
         lim = robot.limits
-        for name, lo, hi in zip(lim.names, lim.lower, lim.upper):
+        for name, lo, hi in zip(lim.names, lim.lower, lim.upper, strict=True):
             self._wrapper.set_joint_limits(name, lo + limit_margin, hi - limit_margin)
         self._solver = placo.KinematicsSolver(self._wrapper)
         self._solver.mask_fbase(True)
@@ -85,7 +85,7 @@ class PoseIK:
         names = self.robot.description.arm_joints
         lo, hi = self.robot.limits.lower + self.limit_margin, self.robot.limits.upper - self.limit_margin
         seed = np.clip(seed, lo, hi)
-        for name, value in zip(names, seed):
+        for name, value in zip(names, seed, strict=True):
             self._wrapper.set_joint(name, float(value))
         self._wrapper.update_kinematics()
         self._task.T_world_frame = self._T_base_world @ T

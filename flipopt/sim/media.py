@@ -38,7 +38,7 @@ def write_gif(frames: list[np.ndarray], path: str | Path, fps: float = 20.0) -> 
         raise ValueError("no frames to write")
     images = [Image.fromarray(f) for f in frames]
     path = Path(path)
-    images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
     return path
 
 

@@ -176,7 +176,7 @@ class Scene:
     def reset_arm(self, q, finger_gap: float = 0.0) -> None:
         """Teleport the arm to ``q`` (7,) [rad] at rest and the fingers to ``finger_gap`` [m]."""
         q = self.robot.check_configuration(q)
-        for i, value in zip(self.arm_joints, q):
+        for i, value in zip(self.arm_joints, q, strict=True):
             self.pb.resetJointState(self.robot_id, i, float(value), 0.0, physicsClientId=self.client)
         for i in self.finger_joints:
             self.pb.resetJointState(self.robot_id, i, 0.5 * finger_gap, 0.0, physicsClientId=self.client)
