@@ -221,7 +221,7 @@ def test_an_existing_path_wins_over_a_built_in_name(tmp_path, monkeypatch):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ScenarioFileError, match="cannot read scenario .*nope.toml'?: no such file"):
+    with pytest.raises(ScenarioFileError, match=r"cannot read scenario .*nope\.toml'?: no such file"):
         load_scenario(tmp_path / "nope.toml")
 
 

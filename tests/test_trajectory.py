@@ -196,7 +196,7 @@ def test_release_index_and_sample():
     assert np.array_equal(traj.release_sample.q, traj.at_time(release).q)
     no_release = Trajectory(traj.t, traj.q, traj.qd, traj.qdd, traj.gripper, traj.phase, None)
     with pytest.raises(InvalidValueError, match="no release_time"):
-        no_release.release_index
+        _ = no_release.release_index
 
 
 # ----- velocity consistency -------------------------------------------------------------------------

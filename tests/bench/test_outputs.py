@@ -26,8 +26,8 @@ def test_results_csv_round_trip_is_exact(tmp_path):
     path = write_results(ROWS, tmp_path / "results.csv")
     back = read_results(path)
     assert len(back) == len(ROWS)
-    for read, written in zip(back, ROWS):
-        for a, b in zip(read.__dict__.values(), written.__dict__.values()):
+    for read, written in zip(back, ROWS, strict=True):
+        for a, b in zip(read.__dict__.values(), written.__dict__.values(), strict=True):
             assert a == b or (math.isnan(a) and math.isnan(b))
 
 

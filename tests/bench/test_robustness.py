@@ -53,7 +53,7 @@ def test_perturbations_are_validated():
         Perturbation(release_delay_s=-0.001)
     with pytest.raises(InvalidValueError, match="noise_sigma_m"):
         Perturbation(noise_sigma_m=0.1)
-    with pytest.raises(InvalidValueError, match="Box.friction"):
+    with pytest.raises(InvalidValueError, match=r"Box\.friction"):
         Perturbation(friction=5.0).sim_box(Box())
 
 

@@ -1,5 +1,7 @@
 """Transfer paths that keep the held box off the table (flipopt.planners.clearance)."""
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -48,7 +50,7 @@ def test_a_dipping_line_is_lifted_clear(robot, half_flip_transfer):
     assert line_minimum(robot, above, q_b, grasp) < 0  # the straight line dips
     waypoints = clear_waypoints(robot, above, q_b, grasp.T_link7_box, BOX)
     assert np.array_equal(waypoints[0], above) and np.array_equal(waypoints[-1], q_b) and len(waypoints) > 2
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
+    for a, b in pairwise(waypoints):
         assert line_minimum(robot, a, b, grasp) >= -2e-3
     lim = robot.limits
     assert all(np.all((w >= lim.lower) & (w <= lim.upper)) for w in waypoints)

@@ -28,7 +28,7 @@ def random_poses(n=N_POSES, seed=7):
     radius = rng.uniform(0.45, 0.78, n)
     azimuth = rng.uniform(-2.0, 2.0, n)
     yaw = rng.uniform(-math.pi, math.pi, n)
-    return [BoxPose(r * math.cos(a), r * math.sin(a), w) for r, a, w in zip(radius, azimuth, yaw)]
+    return [BoxPose(r * math.cos(a), r * math.sin(a), w) for r, a, w in zip(radius, azimuth, yaw, strict=True)]
 
 
 @pytest.fixture(scope="module", params=PLANNERS)

@@ -41,7 +41,7 @@ def test_link7_and_tcp_agree_between_pinocchio_and_pybullet(robot, bullet, rng):
     worst = 0.0
     for _ in range(200):
         q = robot.random_configuration(rng)
-        for name, value in zip(robot.description.arm_joints, q):
+        for name, value in zip(robot.description.arm_joints, q, strict=True):
             p.resetJointState(body, joints[name], value, physicsClientId=bullet)
         poses = robot.frame_poses(q, ["iiwa_link_7", "flange", "tcp"])
         for frame, T in poses.items():

@@ -62,7 +62,8 @@ def test_point_velocity_of_an_offset_point(robot, rng):
     offset = np.array([0.01, -0.02, 0.2])
     # A point 0.2 m along link 7's z at link 7 with zero x/y offset lies near the tcp.
     h = 1e-6
-    p = lambda qq: (robot.frame_pose(qq, "iiwa_link_7") @ np.append(offset, 1.0))[:3]
+    def p(qq):
+        return (robot.frame_pose(qq, "iiwa_link_7") @ np.append(offset, 1.0))[:3]
     v_fd = (p(q + h * qd) - p(q - h * qd)) / (2 * h)
     assert np.allclose(robot.point_velocity(q, qd, "iiwa_link_7", offset), v_fd, atol=1e-7)
 

@@ -72,7 +72,7 @@ def test_function_and_mx_agree(kin, robot, rng):
     p_mx, _ = kin.frame_pose(q_mx, "tcp")
     g = ca.Function("g", [q_mx], [p_mx])
     q, qd = robot.random_configuration(rng), rng.uniform(-1, 1, 7)
-    p, R, v, w = (np.array(x).ravel() for x in f(q, qd))
+    p, _R, v, w = (np.array(x).ravel() for x in f(q, qd))
     assert np.allclose(np.array(g(q)).ravel(), p, atol=1e-14)
     v_pin, w_pin = robot.frame_velocity(q, qd, "tcp")
     assert np.allclose(v, v_pin, atol=1e-12) and np.allclose(w, w_pin, atol=1e-12)
