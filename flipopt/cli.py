@@ -282,7 +282,8 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     robot = RobotModel(RobotDescription.load(args.robot))
     lim = robot.limits
     print(f"{robot.name}: {robot.dof} arm joints, URDF {robot.description.urdf_path}")
-    print(f"{'joint':14s} {'position [deg]':>16s} {'velocity [deg/s]':>17s} {'accel [rad/s^2]':>16s} {'jerk [rad/s^3]':>15s}")
+    print(f"{'joint':14s} {'position [deg]':>16s} {'velocity [deg/s]':>17s} {'accel [rad/s^2]':>16s} "
+          f"{'jerk [rad/s^3]':>15s}")
     for i, name in enumerate(lim.names):
         print(f"{name:14s} {math.degrees(lim.lower[i]):7.1f}..{math.degrees(lim.upper[i]):<7.1f} "
               f"{math.degrees(lim.velocity[i]):17.1f} {lim.acceleration[i]:16.2f} {lim.jerk[i]:15.1f}")
@@ -306,13 +307,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default=None, help="scenario TOML (default: problems/default.toml)")
     demo.add_argument("--pose", default=None, help="id of the [[pose]] to use (default: the first)")
     demo.add_argument("--out", default="out", help="output directory (default: out)")
-    demo.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)")
+    demo.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto "
+                      "(the paper's Drake/SNOPT set-up; needs the drake extra)")
     demo.add_argument("--no-pictures", action="store_true", help="skip flip.gif and joint_velocities.png")
     demo.set_defaults(run=_cmd_demo)
 
     flip = sub.add_parser("flip", help="plan a flip of the box at (x, y, yaw) and write flip.csv + flip.json")
     _add_box_pose_arguments(flip)
-    flip.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)")
+    flip.add_argument("--planner", default="auto", help="auto (default), opt, ik, ruckig, or drake-kto "
+                      "(the paper's Drake/SNOPT set-up; needs the drake extra)")
     flip.add_argument("--flip", default="quarter",
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
     flip.add_argument("--out", default="out", help="output directory (default: out)")
@@ -333,8 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise")
     per.set_defaults(run=_cmd_perceive)
 
-    bench = sub.add_parser("bench", help="plan (and with --sim fly) every pose of a problem set with every planner; results.csv, "
-                                "summary.md and plots")
+    bench = sub.add_parser("bench", help="plan (and with --sim fly) every pose of a problem set with every planner; "
+                                "results.csv, summary.md and plots")
     bench.add_argument("--problems", required=True,
                        help="problem set: a TOML file or a built-in set's name (e.g. random200, paper_table1)")
     bench.add_argument("--planners", default="opt,ik,ruckig",
@@ -361,7 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="write docs/results.md from the standard runs (with --run: make them first)")
     rep.add_argument("--results", default="docs/results", help="where the runs are (default: docs/results)")
     rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
-    rep.add_argument("--run", action="store_true", dest="make_runs", help="make every run of the suite first (long: see docs/benchmark.md)")
+    rep.add_argument("--run", action="store_true", dest="make_runs",
+                     help="make every run of the suite first (long: see docs/benchmark.md)")
     rep.add_argument("--workers", type=int, default=2, help="with --run: worker processes (default 2)")
     rep.add_argument("--only", default=None,
                      help="with --run: make only these runs of the suite (comma-separated names, e.g. envelope,"

@@ -64,7 +64,8 @@ class FlipRun:
         v, t = self.verdict, self.timings
         return (f"{'UPRIGHT' if v.upright else 'FAILED'}: {v.reason}; first contact {v.first_contact_tilt_deg:.1f} deg "
                 f"(planned {self.plan.predicted_landing.tilt_deg:.1f}); {t['total_s']:.2f} s "
-                f"(perception {t['perception_s']:.2f}, planning {t['planning_s']:.2f}, simulation {t['simulation_s']:.2f})")
+                f"(perception {t['perception_s']:.2f}, planning {t['planning_s']:.2f}, "
+                f"simulation {t['simulation_s']:.2f})")
 
 
 def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,

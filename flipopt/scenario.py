@@ -149,7 +149,8 @@ _KEYS: dict[str, dict[str, _Key]] = {
     "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
     "flip": {
         "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
-        "aim": _Key((float,), None, "aim = 0.9  # fraction of the landing window's top, in (0, 1]; default: the flip's"),
+        "aim": _Key((float,), None,
+                    "aim = 0.9  # fraction of the landing window's top, in (0, 1]; default: the flip's"),
     },
     "pose": {
         "id": _Key((str,), None, 'id = "p000"'),

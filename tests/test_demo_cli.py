@@ -45,7 +45,8 @@ def test_demo_command_prints_and_writes(tmp_path, capsys):
 
 
 def test_flip_command_writes_the_exchange_files(tmp_path, capsys):
-    assert main(["flip", "--x", "0.6", "--y", "-0.1", "--yaw", "0.4", "--planner", "ruckig", "--out", str(tmp_path)]) == 0
+    assert main(["flip", "--x", "0.6", "--y", "-0.1", "--yaw", "0.4", "--planner", "ruckig",
+                 "--out", str(tmp_path)]) == 0
     assert "ruckig: duration" in capsys.readouterr().out
     traj, record = read_flip(tmp_path)
     assert record.box_pose.yaw == 0.4 and math.isclose(traj.release_time, record_release(tmp_path))

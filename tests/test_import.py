@@ -7,7 +7,8 @@ import sys
 def test_import_loads_no_heavy_library():
     code = (
         "import sys, time; t = time.perf_counter(); import flipopt; dt = time.perf_counter() - t; "
-        "heavy = [m for m in ('pinocchio', 'casadi', 'pybullet', 'placo', 'toppra', 'ruckig', 'scipy') if m in sys.modules]; "
+        "heavy = [m for m in ('pinocchio', 'casadi', 'pybullet', 'placo', 'toppra', 'ruckig', 'scipy') "
+        "if m in sys.modules]; "
         "print(dt, ','.join(heavy))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()

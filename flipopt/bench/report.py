@@ -145,7 +145,8 @@ def write_page(results: Path, page: Path) -> Path:
     lines += ["| run | problem set | planners | command |", "|---|---|---|---|"]
     for run in found:
         info = read_run_info(results / run.name)
-        lines.append(f"| [{run.title}](#{_anchor(run.title)}) | {run.problems or '-'} | {', '.join(run.planners) or '-'} | "
+        lines.append(f"| [{run.title}](#{_anchor(run.title)}) | {run.problems or '-'} | "
+                     f"{', '.join(run.planners) or '-'} | "
                      f"`{info['command']}` ({info['wall_s']:.0f} s) |")
     lines.append("")
     for run in found:

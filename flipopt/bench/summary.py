@@ -75,7 +75,8 @@ def machine_summary() -> str:
     """The machine and the versions of the libraries that do the work."""
     import os
 
-    versions = ", ".join(f"{p} {metadata.version(p)}" for p in ("pin", "casadi", "placo", "ruckig", "toppra", "numpy", "scipy"))
+    versions = ", ".join(f"{p} {metadata.version(p)}"
+                         for p in ("pin", "casadi", "placo", "ruckig", "toppra", "numpy", "scipy"))
     return (f"{platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; {versions}")
 
 

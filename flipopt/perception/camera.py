@@ -48,7 +48,8 @@ class PointCloud:
         points = np.array(self.points, dtype=float).reshape(-1, 3)
         pixels = np.array(self.pixels, dtype=np.int64).reshape(-1, 2)
         if len(points) != len(pixels):
-            raise InvalidValueError(f"PointCloud: {len(points)} points but {len(pixels)} pixels; give one pixel a point")
+            raise InvalidValueError(
+                f"PointCloud: {len(points)} points but {len(pixels)} pixels; give one pixel a point")
         if not np.all(np.isfinite(points)):
             raise InvalidValueError("PointCloud.points must be finite [m]")
         colors = None

@@ -76,13 +76,15 @@ def summarise(trials: list[Trial]) -> dict[tuple[str, str], dict[str, float]]:
     out = {}
     for name in sorted({t.estimator for t in trials}):
         for group in ("random", "axis-aligned", "all"):
-            sel = [t for t in trials if t.estimator == name and (group == "all" or t.aligned == (group == "axis-aligned"))]
+            sel = [t for t in trials
+                   if t.estimator == name and (group == "all" or t.aligned == (group == "axis-aligned"))]
             if not sel:
                 continue
             pos = np.array([t.position_m for t in sel]) * 1e3
             yaw = np.array([t.yaw_deg for t in sel])
             out[(name, group)] = {
-                "n": len(sel), "position_p50_mm": float(np.median(pos)), "position_p95_mm": float(np.percentile(pos, 95)),
+                "n": len(sel), "position_p50_mm": float(np.median(pos)),
+                "position_p95_mm": float(np.percentile(pos, 95)),
                 "position_max_mm": float(pos.max()), "yaw_p50_deg": float(np.median(yaw)),
                 "yaw_p95_deg": float(np.percentile(yaw, 95)), "yaw_max_deg": float(yaw.max()),
                 "length_mm": float(np.mean([t.length for t in sel]) * 1e3),

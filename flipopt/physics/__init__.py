@@ -57,7 +57,8 @@ from flipopt.physics.release import (
 __all__ = [
     "GRAVITY", "BoxState", "Flight", "ballistic_position", "ballistic_velocity", "lowest_corner",
     "matrix_from_quaternion", "quaternion_from_matrix", "rotation_about_axis", "simulate_flight",
-    "DEFAULT_AIM", "HALF_FLIP_AIM", "TURNS_TO_UPRIGHT", "FlipSpec", "Landing", "default_aim", "default_spin_axis", "evaluate_landing",
+    "DEFAULT_AIM", "HALF_FLIP_AIM", "TURNS_TO_UPRIGHT", "FlipSpec", "Landing", "default_aim", "default_spin_axis",
+    "evaluate_landing",
     "resolve_spin_axis", "support_width", "window_top_for_spin",
     "centre_above_lowest_point", "fall_time", "general_delta_h", "general_required_spin", "paper_delta_h",
     "paper_delta_theta", "paper_follow_through_angle", "paper_required_omega", "paper_t_fall_from_height",

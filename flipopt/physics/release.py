@@ -412,7 +412,8 @@ def solve_release(
 
 
 def _infeasible_reason(base, u, spec, max_spin, guess, alpha_target, release_height) -> str:
-    where = f"{spec.turn!r} flip from a centre {release_height:.4g} m high, vertical velocity {base.velocity[2]:.4g} m/s"
+    where = (f"{spec.turn!r} flip from a centre {release_height:.4g} m high, "
+             f"vertical velocity {base.velocity[2]:.4g} m/s")
     if guess is None:
         vz = max(float(base.velocity[2]), 0.0)
         apex = release_height + vz * vz / (2.0 * base.g)
@@ -442,7 +443,8 @@ def release_solutions(
     solutions = []
     for vz in np.asarray(vertical_velocities, dtype=float).ravel():
         try:
-            solutions.append(solve_release(box, spec, release_height, R_world_box, vertical_velocity=float(vz), **kwargs))
+            solutions.append(solve_release(box, spec, release_height, R_world_box, vertical_velocity=float(vz),
+                                           **kwargs))
         except InfeasibleFlipError as error:
             logger.debug("vertical velocity %.4g m/s infeasible: %s", vz, error)
     return tuple(solutions)

@@ -41,8 +41,9 @@ def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segmen
 
 def brake_segment(brake, dt: float = 0.01) -> Segment:
     """The release programme's brake (:class:`flipopt.release.programme.Brake`: a coast at the release
-    velocity, a straight-line deceleration, then a cubic Hermite to rest) sampled exactly, every ``dt`` [s] or finer and at the end of
-    the coast and of the line brake (where the acceleration steps), as the ``brake`` phase (its first sample is the release)."""
+    velocity, a straight-line deceleration, then a cubic Hermite to rest) sampled exactly, every ``dt`` [s] or
+    finer and at the end of the coast and of the line brake (where the acceleration steps), as the ``brake``
+    phase (its first sample is the release)."""
     n = max(2, int(np.ceil(brake.total_s / dt)) + 1)
     t = np.unique(np.concatenate([np.linspace(0.0, brake.total_s, n), [brake.coast_s, brake.coast_s + brake.line_s]]))
     q, qd, qdd = brake.state(t)

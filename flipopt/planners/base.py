@@ -267,7 +267,8 @@ def verify_plan(robot, request: PlanRequest, grasp: Grasp, result: TrajectoryRes
     pick_error_m, pick_error_rad = _pick_error(robot, traj, grasp)
     if pick_error_m > PICK_POSITION_TOL_M or pick_error_rad > PICK_ORIENTATION_TOL_RAD:
         raise PlanningError(
-            f"{planner}: the pick pose is missed by {pick_error_m * 1000:.2f} mm and {math.degrees(pick_error_rad):.2f} deg "
+            f"{planner}: the pick pose is missed by {pick_error_m * 1000:.2f} mm and "
+            f"{math.degrees(pick_error_rad):.2f} deg "
             f"(tolerance {PICK_POSITION_TOL_M * 1000:.1f} mm, {math.degrees(PICK_ORIENTATION_TOL_RAD):.1f} deg)",
             status=result.status, binding="pick pose",
         )

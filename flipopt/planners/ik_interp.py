@@ -229,7 +229,8 @@ class IKInterpolationPlanner(Planner):
         run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)
         segments += [_snap_end(throw[0], q_r, qd_r)]
-        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest clear of the box)
+        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
+        # clear of the box)
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)

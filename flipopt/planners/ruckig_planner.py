@@ -150,7 +150,8 @@ class RuckigPlanner(Planner):
                                         synchronization=ruckig.Synchronization.Phase))
             segments.append(self.motion("throw", limits, q_b, zero, target.q, target.qd,
                                         synchronization=ruckig.Synchronization.Phase))
-        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest clear of the box);
+        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
+        # clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
         trajectory = assemble(segments, grasp)

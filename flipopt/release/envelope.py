@@ -83,7 +83,8 @@ def _max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin, 
     from flipopt.physics import DEFAULT_AIM, FlipSpec
 
     # the envelope lands at the quarter flip's aim (0.9 of the window top), as NOTES.md measured it
-    return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis, table_height=table_height,
+    return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis,
+                            table_height=table_height,
                             velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
                             maximise_rotation=True)
 

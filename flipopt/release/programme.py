@@ -6,9 +6,11 @@ condition of :mod:`flipopt.release.condition`, velocity limits scaled by the pla
 around q for a straight joint-space run-up and follow-through at the acceleration limits (the paper's
 "follow-through" before the release), along which the box stays above the table, and a brake after it
 (:class:`Brake`: a short coast at the release velocity, a straight-line deceleration while the fingers
-open, then a cubic Hermite to rest at a configuration the programme chooses) that keeps the hand clear of the box in flight. Costs:
+open, then a cubic Hermite to rest at a configuration the programme chooses) that keeps the hand clear of the
+box in flight. Costs:
 impact speed (the landing tolerates more tilt error at low impact speed), the horizontal speed (it
-topples landings), then spin (a slower spin tolerates more timing error); or, for the envelope (:mod:`flipopt.release.envelope`), the largest
+topples landings), then spin (a slower spin tolerates more timing error); or, for the envelope
+(:mod:`flipopt.release.envelope`), the largest
 rotation in the air.
 
 Both landing ends (:data:`flipopt.release.condition.LANDING_ENDS`) are one built programme with the end
@@ -393,7 +395,8 @@ class ReleaseProgramme:
             Rt = (ca.DM.eye(3) + ca.sin(s * t) * K + (1 - ca.cos(s * t)) * (K @ K)) @ launch.R_world_box
             centre = launch.centre + launch.centre_velocity * t + 0.5 * g * t**2
             extent = ca.sum1(half * ca.sqrt((Rt.T @ z) ** 2 + 1e-8))  # the box's half-extent along z
-            opti.subject_to(ca.dot(centre - (p - palm_behind * z), z) - extent >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
+            opti.subject_to(ca.dot(centre - (p - palm_behind * z), z) - extent
+                            >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
 
     def _finger_clearance(self, opti, kin, launch) -> None:
         """Each finger's points (palm to tip, both edges) stay on their own side of the slab

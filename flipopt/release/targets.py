@@ -58,8 +58,8 @@ def release_for_flip(robot, box, spec, T_link7_box, spin_axis: int, *, table_hei
         InfeasibleFlipError: no release within the limits lands it; the message gives the largest
             rotation within the limits and the binding limits.
     """
-    return _cached_target(_robot_key(robot), box, spec.turn, spec.aim, transform_key(T_link7_box), spin_axis, table_height,
-                          velocity_margin, acceleration_margin)
+    return _cached_target(_robot_key(robot), box, spec.turn, spec.aim, transform_key(T_link7_box), spin_axis,
+                          table_height, velocity_margin, acceleration_margin)
 
 
 def find_release_target(robot, grasp, request, q_pick: np.ndarray) -> ReleaseTarget:

@@ -187,7 +187,8 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
             track_states.append(state)
             on_table.append(scene.box_touches("table"))
             on_robot.append(touching)
-            resting = (np.linalg.norm(state.velocity) < REST_SPEED_M_S and np.linalg.norm(state.omega_world) < REST_SPIN_RAD_S
+            resting = (np.linalg.norm(state.velocity) < REST_SPEED_M_S
+                       and np.linalg.norm(state.omega_world) < REST_SPIN_RAD_S
                        and not touching and t_next > t_end_motion)
             rest_since = (rest_since if rest_since is not None else t_next) if resting else None
             if rest_since is not None and t_next - rest_since >= config.rest_stop_s:

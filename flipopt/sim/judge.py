@@ -59,7 +59,8 @@ def judge(box, execution, window_top_deg: float | None = None) -> Verdict:
     contact = np.flatnonzero(track.on_table & ~track.touching_robot)
     if len(contact) == 0:
         return Verdict(False, bool(at_rest), final_tilt, math.nan, math.nan, (math.nan, math.nan), False, False,
-                       "the box never reached the table" if not track.touching_robot[-1] else "the box stayed in the gripper")
+                       "the box never reached the table" if not track.touching_robot[-1]
+                       else "the box stayed in the gripper")
     first = int(contact[0])
     first_state = track.states[first]
     first_tilt = tilt_deg(box, first_state.R_world_box)

@@ -63,7 +63,8 @@ def test_page_from_runs(tmp_path):
     page = write_page(results, tmp_path / "results.md")
     text = page.read_text()
     assert "`flipopt bench --problems paper_table1 --planners ruckig,ik --workers 1 --out" in text
-    assert "### Table I, pose by pose" in text and "| paper02 | 0.62717 | -0.194997 | 0.3027 | fail | planned | planned |" in text
+    assert "### Table I, pose by pose" in text
+    assert "| paper02 | 0.62717 | -0.194997 | 0.3027 | fail | planned | planned |" in text
     assert "The paper: 6/10 (60 %)." in text
     assert "![outcomes over x-y](results/paper-table1-sim/outcomes_xy.png)" in text
     assert (results / "paper-table1-sim" / "outcomes_xy.png").exists()

@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
-from flipopt.perception import BoxEstimate, get_estimator, min_area_rectangle, perceive_box, segment_image, wrap_half_turn, yaw_error
+from flipopt.perception import (
+    BoxEstimate, get_estimator, min_area_rectangle, perceive_box, segment_image, wrap_half_turn, yaw_error,
+)
 from flipopt.perception.estimators import register_estimator, sampling_bias
 from flipopt.perception.pipeline import estimate_error, true_long_axis_yaw
 

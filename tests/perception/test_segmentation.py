@@ -8,7 +8,9 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, UnknownNameError
-from flipopt.perception import PerceptionError, SegmentationConfig, grip_width_limit, perceive, perceive_box, segment_image
+from flipopt.perception import (
+    PerceptionError, SegmentationConfig, grip_width_limit, perceive, perceive_box, segment_image,
+)
 from flipopt.sim.scene import PERCEPTION_Q, Scene
 
 

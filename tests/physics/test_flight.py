@@ -189,4 +189,5 @@ def test_first_contact_is_the_first_time_a_corner_reaches_the_table(size, axis, 
     for t in np.linspace(0, flight.contact_time, 60)[:-1]:
         assert lowest_corner(box, flight.state_at(t))[0] > -1e-9
     L0 = state.angular_momentum_world(box)
-    assert np.allclose(flight.contact_state.angular_momentum_world(box), L0, rtol=0, atol=1e-8 * np.linalg.norm(L0) + 1e-15)
+    assert np.allclose(flight.contact_state.angular_momentum_world(box), L0,
+                       rtol=0, atol=1e-8 * np.linalg.norm(L0) + 1e-15)

@@ -57,7 +57,8 @@ def test_solution_lands_at_the_aim_in_the_full_simulation(turn, vz):
 def test_solution_matches_the_planar_closed_form():
     spec = FlipSpec("quarter")
     solution = solve_release(BOX, spec, 0.4, nominal_release_orientation(BOX, spec), vertical_velocity=0.7)
-    expected = general_required_spin(0.4, 0.08, 0.20, spec.aimed_rotation(TOP), DEFAULT_AIM * TOP, vertical_velocity=0.7)
+    expected = general_required_spin(0.4, 0.08, 0.20, spec.aimed_rotation(TOP), DEFAULT_AIM * TOP,
+                                     vertical_velocity=0.7)
     assert solution.spin == pytest.approx(expected, rel=1e-9)
 
 
@@ -73,7 +74,8 @@ def test_spin_tolerances_take_the_landing_to_the_window_edges(edge, tilt):
     # the relative tolerance is about the tilt distance to the edge over the rotation
     assert abs(tolerance) == pytest.approx(abs(DEFAULT_AIM * TOP - tilt) / solution.rotation, rel=0.1)
     # just beyond the edge: out of the window
-    state = BoxState(solution.position, solution.R_world_box, solution.velocity, omega * (1 + 0.01 * np.sign(tolerance)))
+    state = BoxState(solution.position, solution.R_world_box, solution.velocity,
+                     omega * (1 + 0.01 * np.sign(tolerance)))
     assert not evaluate_landing(BOX, simulate_flight(BOX, state).contact_state).inside
 
 
