@@ -266,7 +266,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
         print(f"at {limit.velocity_margin:.2f} of the limits: {limit.summary()}")
     print(f"named flips at the planning margin ({VELOCITY_MARGIN:.2f} of the velocity limits):")
     for turn, v in verdicts.items():
-        if v.feasible:
+        if v.target is not None:  # feasible
             t = v.target
             verdict = (f"feasible: {t.rotation:.3f} rad at {t.spin:.2f} rad/s, {t.flight_time:.3f} s of flight, "
                        f"{t.impact_speed:.2f} m/s impact")

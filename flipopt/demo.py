@@ -12,8 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from flipopt.scenario import Scenario
+
+if TYPE_CHECKING:
+    from flipopt.physics import TiltSensitivity
+    from flipopt.planners.base import FlipPlan
+    from flipopt.run import FlipRun
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,13 +36,13 @@ class DemoReport:
     """
 
     scenario: Scenario
-    run: object
-    sensitivity: object
+    run: FlipRun
+    sensitivity: TiltSensitivity
     paper_spin: float
     files: tuple[Path, ...]
 
     @property
-    def plan(self):
+    def plan(self) -> FlipPlan:
         return self.run.plan
 
 
@@ -61,7 +67,7 @@ def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pic
     rotation = plan.request.flip.upright_turn - math.radians(plan.predicted_landing.tilt_deg)
     paper = paper_required_omega(bottom, land.width, land.height, delta_theta=rotation)
     files = list(run.files)
-    if pictures:
+    if recorder is not None:  # with pictures
         from flipopt.sim.media import plot_joint_velocities, write_gif
 
         files.append(write_gif(recorder.frames, out / "flip.gif", fps=20.0))

@@ -12,10 +12,17 @@ import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+
+if TYPE_CHECKING:
+    from flipopt.perception import BoxEstimate
+    from flipopt.planners.base import FlipPlan
+    from flipopt.sim.executor import Execution
+    from flipopt.sim.judge import Verdict
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,10 +39,10 @@ class FlipRun:
     """
 
     truth: BoxPose
-    estimate: object
-    plan: object
-    execution: object
-    verdict: object
+    estimate: BoxEstimate | None
+    plan: FlipPlan
+    execution: Execution
+    verdict: Verdict
     timings: dict
     files: tuple = ()
 

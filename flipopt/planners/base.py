@@ -21,7 +21,7 @@ import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -30,6 +30,10 @@ from flipopt.errors import InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from flipopt.io.flipfile import FlipRecord, PredictedLanding, ReleaseState
+    from flipopt.physics import BoxState, FlipSpec, Landing
 
 logger = logging.getLogger(__name__)
 
@@ -48,6 +52,12 @@ TABLE_CONTACT_TOL_M = 1e-3
 """The held box may come this close to touching the table during the throw [m] (round-off), no closer."""
 
 
+def _quarter_flip() -> FlipSpec:
+    from flipopt.physics import FlipSpec  # late: flipopt.physics imports SciPy
+
+    return FlipSpec("quarter")
+
+
 @dataclass(frozen=True, eq=False)
 class PlanRequest:
     """What to plan.
@@ -64,7 +74,7 @@ class PlanRequest:
 
     box: Box
     box_pose: BoxPose
-    flip: object = None
+    flip: FlipSpec = field(default_factory=_quarter_flip)  # None is taken too: the quarter turn
     start: np.ndarray = field(default_factory=lambda: np.array(HOME_Q))
     table_height: float = 0.0
     velocity_margin: float = VELOCITY_MARGIN
@@ -148,11 +158,11 @@ class FlipPlan:
     request: PlanRequest
     trajectory: Trajectory
     grasp: Grasp
-    release: object
-    predicted_landing: object
-    landing: object
+    release: ReleaseState
+    predicted_landing: PredictedLanding
+    landing: Landing
     diagnostics: PlanDiagnostics
-    box_state: object
+    box_state: BoxState
 
     @property
     def T_link7_box(self) -> np.ndarray:
@@ -162,14 +172,14 @@ class FlipPlan:
     @property
     def release_time(self) -> float:
         """The release instant [s]."""
-        return float(self.trajectory.release_time)
+        return self.trajectory._require_release()
 
     @property
     def spin(self) -> float:
         """The box's angular speed at release [rad/s]."""
         return float(np.linalg.norm(self.release.angular_velocity))
 
-    def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None):
+    def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None) -> FlipRecord:
         """The :class:`flipopt.io.flipfile.FlipRecord` of this plan (``flip.json``'s contents)."""
         from flipopt.io.flipfile import FlipRecord
 

@@ -27,6 +27,7 @@ import functools
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints
 from flipopt.release.programme import add_table_clearance
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1, "hold_out": 1, "brake": 8}
 """Constant-acceleration intervals per phase of the programme (the grasp dwell is a fixed hold).
@@ -75,10 +79,10 @@ Near the landing edge the horizontal speed carries about a tenth of the box's an
 @dataclass(frozen=True, eq=False)
 class _PhaseVariables:
     name: str
-    T: object  # duration [s]
-    Q: object  # 7 x (K+1) positions
-    V: object  # 7 x (K+1) velocities
-    A: object  # 7 x K accelerations
+    T: ca.MX  # duration [s]
+    Q: ca.MX  # 7 x (K+1) positions
+    V: ca.MX  # 7 x (K+1) velocities
+    A: ca.MX  # 7 x K accelerations
     K: int
 
 
@@ -134,7 +138,7 @@ class FlipProgramme:
             opti.subject_to(ca.dot(R[:, 2], down) >= math.cos(tol_rad))
             opti.subject_to(ca.dot(R[:, 1], self.p_closing) >= math.cos(tol_rad))
 
-        smooth = 0
+        smooth: ca.MX | float = 0
         order = list(INTERVALS)
         for i, name in enumerate(order):
             ph = phases[name]
@@ -395,4 +399,5 @@ class OptimizationPlanner(Planner):
             traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
             return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
                                     notes=(f"IPOPT {solve_s * 1000:.0f} ms, landing end {end:+d}",))
+        assert first_error is not None  # both ends were tried and failed
         raise first_error

@@ -27,12 +27,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics import GRAVITY, window_top_for_spin
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 MAX_HORIZONTAL_SPEED_M_S = 0.01
 """Largest horizontal speed of the box centre at release, per world axis [m/s]. NOTES.md: uncancelled
@@ -107,15 +111,15 @@ class LaunchExpressions:
     spin axis (world), spin [rad/s], release angle phi [rad], flight time t_f [s] (a decision variable)
     and impact vertical speed [m/s]."""
 
-    R_world_box: object
-    spin_axis: object
-    centre: object
-    centre_velocity: object
-    omega: object
-    spin: object
-    phi: object
-    flight_time: object
-    impact_vz: object
+    R_world_box: ca.MX
+    spin_axis: ca.MX
+    centre: ca.MX
+    centre_velocity: ca.MX
+    omega: ca.MX
+    spin: ca.MX
+    phi: ca.MX
+    flight_time: ca.MX
+    impact_vz: ca.MX
 
 
 def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,

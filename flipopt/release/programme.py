@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -280,8 +281,9 @@ class ReleaseProgramme:
         import casadi as ca
 
         self._args = (robot, box, spec, T_link7_box, spin_axis)
-        self._kwargs = dict(table_height=table_height, velocity_margin=velocity_margin,
-                            acceleration_margin=acceleration_margin, maximise_rotation=maximise_rotation)
+        self._kwargs: dict[str, Any] = dict(table_height=table_height, velocity_margin=velocity_margin,
+                                            acceleration_margin=acceleration_margin,
+                                            maximise_rotation=maximise_rotation)
         self.in_flight_clearance = in_flight_clearance
         self._core: ReleaseProgramme | None = None
 
@@ -485,6 +487,7 @@ class ReleaseProgramme:
                 starts = core._seeded(end, n_starts, seed, statuses)[:CANDIDATES]
                 relaxed_feasible = relaxed_feasible or bool(starts)
                 for start in starts:
+                    assert start.brake is not None  # _target gives every solved release its brake
                     target = self._solve_from(end, start.q, start.qd, start.run_up_time / RUN_UP_SLACK,
                                               start.flight_time, start.brake.q_rest, start.brake.duration_s)
                     if isinstance(target, str):

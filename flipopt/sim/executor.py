@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import FlipoptError, InvalidValueError
 from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from flipopt.physics import BoxState
 
 
 VELOCITY_TOLERANCE = 1e-3
@@ -93,7 +97,7 @@ class Execution:
     q_planned: np.ndarray
     max_tracking_error_rad: float
     separation_time: float
-    release_state: object
+    release_state: BoxState | None
     track: BoxTrack
 
 
@@ -132,7 +136,7 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
     dt = scene.config.time_step_s
     scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
     scene.place_box(box_pose)
-    release = float(trajectory.release_time)
+    release = trajectory._require_release()
     opening = release + config.release_delay_s
     t_end_motion = float(trajectory.t[-1])
     t_end = max(t_end_motion, release + config.settle_s)
