@@ -129,7 +129,7 @@ def hard() -> GeneratedSet:
         ("corner", np.concatenate([rng.uniform(*inner, 5), rng.uniform(*outer, 5)]), side[10:]),
     )
     yaw = rng.uniform(-math.pi, math.pi, 40)
-    poses = []
+    poses: list[tuple[str, float, float, float]] = []
     for name, r, a in groups:
         x, y = _polar(r, a)
         poses += [(f"{name}{i:02d}", x[i], y[i], yaw[len(poses)]) for i in range(10)]

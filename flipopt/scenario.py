@@ -318,7 +318,8 @@ class _Reader:
                               "field 'pose' must be an array of tables: write each pose as [[pose]], not [pose]")
         if not tables:
             raise self._error(None, "no poses; add at least one [[pose]] table with id, x, y (and yaw)")
-        poses, paper_success, first = [], {}, {}
+        first: dict[str, int] = {}  # pose id -> index of the pose that used it first
+        poses, paper_success = [], {}
         for i, values in enumerate(tables):
             self._check_keys("pose", i, values)
             pid = self._value("pose", i, values, "id")

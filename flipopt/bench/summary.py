@@ -50,7 +50,7 @@ def read_results(path: Path) -> list[BenchRow]:
 
 def row_from_record(record: dict) -> BenchRow:
     """A :class:`BenchRow` from the :data:`RESULT_COLUMNS` cells of one CSV record (other keys ignored)."""
-    kinds = {f.name: f.type for f in fields(BenchRow)}
+    kinds = {f.name: str(f.type) for f in fields(BenchRow)}  # annotations are strings (postponed)
     return BenchRow(**{k: _parse(record[k], kinds[k]) for k in RESULT_COLUMNS})
 
 

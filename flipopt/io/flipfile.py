@@ -512,7 +512,7 @@ def _box_of(reader: _JsonReader, doc: dict) -> Box:
     friction = reader.number(box, "friction", "box.")
     restitution = reader.number(box, "restitution", "box.", default=0.0)
     with reader.building("box"):
-        return Box(size=tuple(size), mass=mass, friction=friction, restitution=restitution)
+        return Box(size=(size[0], size[1], size[2]), mass=mass, friction=friction, restitution=restitution)
 
 
 def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
@@ -524,7 +524,8 @@ def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
 
 def _release_of(reader: _JsonReader, doc: dict) -> ReleaseState:
     release = reader.mapping(doc, "release")
-    values = {k: reader.numbers(release, k, 3, "release.") for k in ("position", "velocity", "angular_velocity")}
+    values: dict[str, Any] = {k: reader.numbers(release, k, 3, "release.")
+                              for k in ("position", "velocity", "angular_velocity")}
     with reader.building("release"):
         return ReleaseState(**values)
 
@@ -532,7 +533,7 @@ def _release_of(reader: _JsonReader, doc: dict) -> ReleaseState:
 def _landing_of(reader: _JsonReader, doc: dict) -> PredictedLanding:
     landing = reader.mapping(doc, "predicted_landing")
     p = "predicted_landing."
-    values = dict(
+    values: dict[str, Any] = dict(  # __post_init__ checks and converts each
         time=reader.number(landing, "time", p), tilt_deg=reader.number(landing, "tilt_deg", p),
         window_deg=tuple(reader.numbers(landing, "window_deg", 2, p)), xy=reader.numbers(landing, "xy", 2, p),
     )

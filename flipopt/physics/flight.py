@@ -129,9 +129,9 @@ def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
     else:
         s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
         q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    quat = np.array(q)
+    quat /= np.linalg.norm(quat)
+    return quat if quat[0] >= 0 else -quat
 
 
 def matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
@@ -259,7 +259,8 @@ def simulate_flight(
     if not (math.isfinite(g) and g > 0):
         raise InvalidValueError(f"simulate_flight: g must be positive and finite [m/s^2], got {g!r}")
     _check_release_above_table(box, state, table_height)
-    principal = tuple(float(v) for v in np.diag(box.inertia))
+    Ix, Iy, Iz = (float(v) for v in np.diag(box.inertia))
+    principal = (Ix, Iy, Iz)
     corners = box.corners()
     p0, v0 = state.position, state.velocity
 
@@ -268,8 +269,8 @@ def simulate_flight(
         centre_z = p0[2] + v0[2] * t - 0.5 * g * t * t
         return centre_z + float(np.min(corners @ R[2])) - table_height
 
-    lowest_height.terminal = True
-    lowest_height.direction = -1.0
+    lowest_height.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads events' options as attributes
+    lowest_height.direction = -1.0  # type: ignore[attr-defined]  # (scipy's API)
 
     t_bound = _contact_time_bound(box, state, table_height, g) * 1.001 + 1e-6
     y0 = np.concatenate([quaternion_from_matrix(state.R_world_box), state.omega_body])

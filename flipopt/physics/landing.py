@@ -261,6 +261,7 @@ class FlipSpec:
 
     def aimed_tilt(self, window_top: float) -> float:
         """The impact tilt aimed at [rad]: ``aim * window_top``."""
+        assert self.aim is not None  # __post_init__ resolves None to the turn's default
         return self.aim * window_top
 
     def rotation(self, window_top: float) -> float:

@@ -235,6 +235,7 @@ def _spin_direction(R0: np.ndarray, s: int, u: int, spec: FlipSpec) -> tuple[np.
         mismatch = abs(alpha - spec.upright_turn)
         if best is None or mismatch < best[3] - 1e-9:
             best = (n, alpha, residual, mismatch)
+    assert best is not None  # the first sign always sets it
     return best[0], best[1], best[2]
 
 

@@ -41,6 +41,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -50,6 +51,9 @@ from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
+
+if TYPE_CHECKING:
+    from pydrake.trajectories import BsplineTrajectory
 
 logger = logging.getLogger(__name__)
 
@@ -157,13 +161,16 @@ def kinematic_urdf(description) -> tuple[str, str]:
                 link.remove(element)
     children = set()
     for joint in root.findall("joint"):
-        children.add(joint.find("child").get("link"))
+        child = joint.find("child")
+        if child is None:
+            raise RobotDescriptionError(f"{description.urdf_path}: joint {joint.get('name')!r} has no <child>")
+        children.add(child.get("link"))
         if joint.get("name") in description.finger_joints:
             joint.set("type", "fixed")
             for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller"):
                 for element in joint.findall(tag):
                     joint.remove(element)
-    roots = [link.get("name") for link in root.findall("link") if link.get("name") not in children]
+    roots = [link.get("name", "") for link in root.findall("link") if link.get("name") not in children]
     if len(roots) != 1:
         raise RobotDescriptionError(f"{description.urdf_path}: expected one root link, found {roots}")
     return ET.tostring(root, encoding="unicode"), roots[0]
@@ -235,7 +242,7 @@ class Solved:
     SNOPT's exit code, major iterations and solve time [s]."""
 
     name: str
-    trajectory: object
+    trajectory: BsplineTrajectory
     info: int
     iterations: int
     solve_time_s: float
@@ -385,7 +392,8 @@ class DrakeKTOPlanner(Planner):
             self._add_pose(kto, f"tcp {label}", self.arm.tcp, T_world_tcp, np.eye(4), s, POSE_TOL_M, POSE_TOL_RAD)
         if launch is not None:
             self._add_launch(kto, *launch)
-        kto.SetInitialGuess(_initial_guess(kto, *guess, duration, qd_end))
+        waypoints, s_points = guess
+        kto.SetInitialGuess(_initial_guess(kto, waypoints, s_points, duration, qd_end))
 
         result, iterations = self._run_snopt(kto.prog())
         info = int(result.get_solver_details().info)

@@ -35,7 +35,7 @@ class JointLimits:
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
-    effort: np.ndarray = field(default=None)  # type: ignore[assignment]
+    effort: np.ndarray = field(default=None)  # type: ignore[arg-type]  # None: no torque limit, set in __post_init__
 
     def __post_init__(self) -> None:
         n = len(self.names)
@@ -79,14 +79,14 @@ class JointLimits:
         joints = {j.get("name"): j for j in root.iter("joint")}
         lower, upper, velocity, effort = [], [], [], []
         for name in joint_names:
-            if name not in joints or joints[name].find("limit") is None:
+            lim = joints[name].find("limit") if name in joints else None
+            if lim is None:
                 raise RobotDescriptionError(f"{urdf_path}: joint {name!r} with a <limit> not found")
-            lim = joints[name].find("limit")
-            try:
-                lower.append(float(lim.get("lower")))
-                upper.append(float(lim.get("upper")))
-                velocity.append(float(lim.get("velocity")))
-                effort.append(float(lim.get("effort")))
+            try:  # a missing attribute reads as "": a ValueError like a non-numeric one
+                lower.append(float(lim.get("lower", "")))
+                upper.append(float(lim.get("upper", "")))
+                velocity.append(float(lim.get("velocity", "")))
+                effort.append(float(lim.get("effort", "")))
             except (TypeError, ValueError) as exc:
                 raise RobotDescriptionError(
                     f"{urdf_path}: joint {name!r} needs numeric lower, upper, velocity and effort limits"
@@ -105,7 +105,8 @@ class JointLimits:
                 )
             acc.append(float(entry["acceleration"]))
             jerk.append(float(entry["jerk"]))
-        return cls(tuple(joint_names), lower, upper, velocity, acc, jerk, effort)
+        return cls(tuple(joint_names), np.array(lower), np.array(upper), np.array(velocity), np.array(acc),
+                   np.array(jerk), np.array(effort))
 
 
 def deg(values) -> np.ndarray:
