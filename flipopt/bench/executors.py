@@ -44,7 +44,7 @@ class SerialExecutor(Executor):
 
     name = "serial"
 
-    def run(self, tasks, progress=None):
+    def run(self, tasks: Sequence[BenchTask], progress: Progress | None = None) -> list[BenchRow]:
         rows = []
         try:
             for task in tasks:
@@ -66,7 +66,7 @@ class ProcessExecutor(Executor):
             raise InvalidValueError(f"workers must be at least 1, got {workers}")
         self.workers = workers
 
-    def run(self, tasks, progress=None):
+    def run(self, tasks: Sequence[BenchTask], progress: Progress | None = None) -> list[BenchRow]:
         rows: list[BenchRow | None] = [None] * len(tasks)
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
@@ -75,7 +75,7 @@ class ProcessExecutor(Executor):
                 rows[futures[future]] = future.result()
                 if progress:
                     progress(done, len(tasks))
-        return rows
+        return [row for row in rows if row is not None]  # every task has its row
 
 
 class DaskExecutor(Executor):
@@ -92,7 +92,7 @@ class DaskExecutor(Executor):
                                     "pip install 'flipopt[dask]' (or pip install -e '.[dask]')") from exc
         self.workers, self.address = workers, address
 
-    def run(self, tasks, progress=None):
+    def run(self, tasks: Sequence[BenchTask], progress: Progress | None = None) -> list[BenchRow]:
         from distributed import Client, LocalCluster, as_completed as dask_completed
 
         import dask.config
@@ -119,7 +119,7 @@ class DaskExecutor(Executor):
         finally:
             if cluster is not None:
                 cluster.close()
-        return rows
+        return [row for row in rows if row is not None]  # every task has its row
 
 
 def make_executor(name: str | None = None, workers: int = 1, address: str | None = None) -> Executor:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from itertools import pairwise
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -25,7 +26,7 @@ YAW_BIN_DEG = 30.0
 """Width of the yaw bins of ``outcomes_yaw.png`` [deg]."""
 
 
-def _pyplot():
+def _pyplot() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")

@@ -12,9 +12,14 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from flipopt.bench.summary import read_results, summarise
 from flipopt.errors import ResultsFileError
+
+if TYPE_CHECKING:
+    from flipopt.bench.tasks import BenchRow
+    from flipopt.scenario import ProblemSet
 
 RUN_FILE = "run.json"
 
@@ -78,7 +83,7 @@ OPTIONAL_COMPARATOR = SuiteRun("random100-drake", "The paper's method: Drake Kin
 """Run too when the ``drake`` extra is installed."""
 
 
-def write_run_info(out: Path, **info) -> Path:
+def write_run_info(out: Path, **info: Any) -> Path:
     """``run.json`` beside a run's results: how it was made (command, executor, wall time, options)."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / RUN_FILE
@@ -191,7 +196,7 @@ def _envelope_table(data: dict) -> list[str]:
     return lines + [""]
 
 
-def _paper_table(rows, problems) -> list[str]:
+def _paper_table(rows: list[BenchRow], problems: ProblemSet) -> list[str]:
     """The paper's Table I with the paper's outcome and ours per planner."""
     paper = _paper_outcomes(problems)
     planners = list(dict.fromkeys(r.planner for r in rows))
@@ -215,7 +220,7 @@ def _paper_table(rows, problems) -> list[str]:
     return lines
 
 
-def _paper_outcomes(problems) -> dict[str, bool | None]:
+def _paper_outcomes(problems: ProblemSet) -> dict[str, bool | None]:
     """``paper_success`` per pose id, as the problem file records it."""
     return {pid: problems.paper_success.get(pid) for pid, _ in problems.poses}
 

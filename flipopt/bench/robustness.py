@@ -22,6 +22,7 @@ import numpy as np
 from flipopt.bench.executors import Executor, Progress, make_executor
 from flipopt.bench.summary import RESULT_COLUMNS, format_cell, machine_summary, row_from_record, wilson_interval
 from flipopt.bench.tasks import BenchRow, Perturbation
+from flipopt.box import Box
 from flipopt.scenario import ProblemSet
 
 
@@ -101,7 +102,7 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     return out
 
 
-def _canonical(p: Perturbation, box) -> Perturbation:
+def _canonical(p: Perturbation, box: Box) -> Perturbation:
     """``p`` with friction and mass written out, so that 'the box's own' and its value are one condition."""
     return replace(p, friction=p.sim_box(box).friction, mass_kg=p.sim_box(box).mass)
 

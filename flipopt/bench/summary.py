@@ -9,8 +9,10 @@ import csv
 import math
 import platform
 from dataclasses import asdict, fields
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +56,7 @@ def row_from_record(record: dict) -> BenchRow:
     return BenchRow(**{k: _parse(record[k], kinds[k]) for k in RESULT_COLUMNS})
 
 
-def _parse(text: str, kind: str):
+def _parse(text: str, kind: str) -> Any:  # the type ``kind`` names
     if kind == "bool":
         if text not in ("True", "False"):
             raise ValueError(f"expected True or False, got {text!r}")
@@ -64,7 +66,7 @@ def _parse(text: str, kind: str):
     return text
 
 
-def format_cell(value):
+def format_cell(value: object) -> object:
     """A value as results.csv writes it: floats exactly (repr), NaN as empty."""
     if isinstance(value, float):
         return "" if math.isnan(value) else repr(value)
@@ -91,7 +93,7 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
         mine = [r for r in rows if r.planner == name]
         ok = [r for r in mine if r.solved]
         t = np.array([r.plan_time_s for r in ok]) if ok else np.array([math.nan])
-        def stat(attr, f, ok=ok):
+        def stat(attr: str, f: Callable[[list[float]], float], ok: list[BenchRow] = ok) -> float:
             values = [getattr(r, attr) for r in ok]
             return f(values) if values else math.nan
         lines.append(

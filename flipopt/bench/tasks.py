@@ -15,9 +15,15 @@ import math
 import time
 import zlib
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError, InvalidValueError
+
+if TYPE_CHECKING:
+    from flipopt.physics import FlipSpec
+    from flipopt.planners.base import FlipPlan
+    from flipopt.sim.scene import Scene
 
 DEFAULT_NOISE_SIGMA_M = 0.001
 """Depth noise of the overhead camera in benchmark runs with perception [m] (1 mm)."""
@@ -79,7 +85,7 @@ class BenchTask:
     perceive: bool = True
     perturbation: Perturbation = field(default_factory=Perturbation)
 
-    def flip_spec(self):
+    def flip_spec(self) -> FlipSpec:
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
         from flipopt.physics import FlipSpec
 
@@ -147,7 +153,7 @@ def run_task(task: BenchTask) -> BenchRow:
     return _row(task, plan, time.perf_counter() - started)
 
 
-def _row(task: BenchTask, plan, plan_time_s: float, **sim) -> BenchRow:
+def _row(task: BenchTask, plan: FlipPlan, plan_time_s: float, **sim: str) -> BenchRow:
     res = plan.diagnostics.residuals
     return BenchRow(task.problem_id, task.planner, True, "", plan_time_s, plan.trajectory.duration,
                     res["max_velocity_ratio"], res["max_acceleration_ratio"], plan.spin,
@@ -174,7 +180,7 @@ def _simulated_row(task: BenchTask) -> BenchRow:
                 final_tilt_deg=f"{run.verdict.final_tilt_deg:.2f}")
 
 
-def cell(box: Box, table_height: float):
+def cell(box: Box, table_height: float) -> Scene:
     """This process's simulated cell holding ``box`` (one is kept; another box replaces it)."""
     from flipopt.sim.scene import Scene
 
