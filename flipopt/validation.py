@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError
 
 
-def finite_array(values, name: str, shape: tuple[int, ...], unit: str = "") -> np.ndarray:
+def finite_array(values: ArrayLike, name: str, shape: tuple[int, ...], unit: str = "") -> np.ndarray:
     """``values`` as a read-only float array of ``shape``; InvalidValueError naming ``name`` (and its
     ``unit``) when it is not numbers, has another shape or holds NaN or inf."""
     units = f" [{unit}]" if unit else ""

@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, UnreachableError
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
 POSITION_TOL_M = 1e-5
 ORIENTATION_TOL_RAD = 1e-4
@@ -45,7 +50,8 @@ class PoseIK:
         finger_gap: gap between the pads held during IK [m] (does not move the tcp).
     """
 
-    def __init__(self, robot, frame: str | None = None, *, limit_margin: float = 0.02, finger_gap: float = 0.0):
+    def __init__(self, robot: RobotModel, frame: str | None = None, *, limit_margin: float = 0.02,
+                 finger_gap: float = 0.0):
         import placo
 
         self.robot = robot
@@ -70,7 +76,7 @@ class PoseIK:
     def solve(
         self,
         T_world_target: np.ndarray,
-        seed,
+        seed: ArrayLike,
         *,
         position_tol: float = POSITION_TOL_M,
         orientation_tol: float = ORIENTATION_TOL_RAD,

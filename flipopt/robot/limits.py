@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.validation import finite_array
@@ -109,7 +110,7 @@ class JointLimits:
                    np.array(jerk), np.array(effort))
 
 
-def deg(values) -> np.ndarray:
+def deg(values: ArrayLike) -> np.ndarray:
     """Degrees to radians, elementwise."""
     return np.asarray(values, dtype=float) * (math.pi / 180.0)
 

@@ -11,10 +11,12 @@ not move the ``tcp`` frame (it hangs from the flange, midway between the pads).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pinocchio as pin
 
 from flipopt.errors import InvalidValueError, RobotDescriptionError, UnknownNameError
@@ -136,7 +138,7 @@ class RobotModel:
         return self.model.getFrameId(frame)
 
     # --- configurations --------------------------------------------------------------------------
-    def check_configuration(self, q) -> np.ndarray:
+    def check_configuration(self, q: ArrayLike) -> np.ndarray:
         """q as a float array of shape (7,) [rad]; raises InvalidValueError otherwise."""
         arr = np.asarray(q, dtype=float).reshape(-1)
         if arr.shape != (self.dof,) or not np.all(np.isfinite(arr)):
@@ -147,25 +149,25 @@ class RobotModel:
         """A configuration drawn uniformly within the position limits shrunk by ``margin`` [rad]."""
         return rng.uniform(self.limits.lower + margin, self.limits.upper - margin)
 
-    def within_position_limits(self, q, tol: float = 0.0) -> bool:
+    def within_position_limits(self, q: ArrayLike, tol: float = 0.0) -> bool:
         """Whether every joint of q lies within its position limits (widened by ``tol`` [rad])."""
         q = self.check_configuration(q)
         return bool(np.all(q >= self.limits.lower - tol) and np.all(q <= self.limits.upper + tol))
 
     # --- kinematics ------------------------------------------------------------------------------
-    def frame_pose(self, q, frame: str) -> np.ndarray:
+    def frame_pose(self, q: ArrayLike, frame: str) -> np.ndarray:
         """T_world_frame (4x4) at configuration q [rad]."""
         fid = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
         return self.data.oMf[fid].homogeneous.copy()
 
-    def frame_poses(self, q, frames) -> dict[str, np.ndarray]:
+    def frame_poses(self, q: ArrayLike, frames: Iterable[str]) -> dict[str, np.ndarray]:
         """T_world_frame (4x4) for several frames at one configuration, by name."""
         ids = {name: self.frame_id(name) for name in frames}
         pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
         return {name: self.data.oMf[fid].homogeneous.copy() for name, fid in ids.items()}
 
-    def jacobian(self, q, frame: str) -> np.ndarray:
+    def jacobian(self, q: ArrayLike, frame: str) -> np.ndarray:
         """(6, 7) Jacobian of ``frame``'s origin velocity [m/s; rad/s], world-aligned axes."""
         fid = self.frame_id(frame)
         q = self.check_configuration(q)
@@ -173,7 +175,7 @@ class RobotModel:
         pin.updateFramePlacements(self.model, self.data)
         return pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED).copy()
 
-    def frame_velocity(self, q, qd, frame: str) -> tuple[np.ndarray, np.ndarray]:
+    def frame_velocity(self, q: ArrayLike, qd: ArrayLike, frame: str) -> tuple[np.ndarray, np.ndarray]:
         """(v, w): linear velocity of ``frame``'s origin [m/s] and angular velocity [rad/s], world frame."""
         fid = self.frame_id(frame)
         q, qd = self.check_configuration(q), self.check_configuration(qd)
@@ -181,7 +183,7 @@ class RobotModel:
         twist = pin.getFrameVelocity(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
         return twist.linear.copy(), twist.angular.copy()
 
-    def point_velocity(self, q, qd, frame: str, p_frame_point) -> np.ndarray:
+    def point_velocity(self, q: ArrayLike, qd: ArrayLike, frame: str, p_frame_point: ArrayLike) -> np.ndarray:
         """Velocity [m/s] in the world of a point fixed in ``frame`` at ``p_frame_point`` [m] (frame coordinates)."""
         T = self.frame_pose(q, frame)
         v, w = self.frame_velocity(q, qd, frame)
@@ -191,7 +193,7 @@ class RobotModel:
         return f"RobotModel({self.name!r}, dof={self.dof}, frames={len(self.frame_names)})"
 
 
-def _checked_transform(T, name: str) -> np.ndarray:
+def _checked_transform(T: ArrayLike, name: str) -> np.ndarray:
     T = np.array(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise InvalidValueError(f"{name} must be a finite 4x4 homogeneous transform")
