@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from flipopt.box import Box
@@ -98,14 +99,14 @@ def lowest_corner(box: Box, state: BoxState, table_height: float = 0.0) -> tuple
     return float(heights[index]), index
 
 
-def ballistic_position(position: np.ndarray, velocity: np.ndarray, t, g: float = GRAVITY) -> np.ndarray:
+def ballistic_position(position: np.ndarray, velocity: np.ndarray, t: ArrayLike, g: float = GRAVITY) -> np.ndarray:
     """Centre position at time(s) ``t`` [s] after release [m], shape (3,) or (N, 3) for array ``t``."""
     t = np.asarray(t, dtype=float)
     gravity = np.array([0.0, 0.0, -g])
     return position + np.multiply.outer(t, velocity) + 0.5 * np.multiply.outer(t**2, gravity)
 
 
-def ballistic_velocity(velocity: np.ndarray, t, g: float = GRAVITY) -> np.ndarray:
+def ballistic_velocity(velocity: np.ndarray, t: ArrayLike, g: float = GRAVITY) -> np.ndarray:
     """Centre velocity at time(s) ``t`` [s] after release [m/s], shape (3,) or (N, 3)."""
     t = np.asarray(t, dtype=float)
     return velocity + np.multiply.outer(t, np.array([0.0, 0.0, -g]))
@@ -211,7 +212,7 @@ class Flight:
             omega_world=R @ y[4:],
         )
 
-    def sample(self, times) -> list[BoxState]:
+    def sample(self, times: ArrayLike) -> list[BoxState]:
         """States at each of ``times`` [s] (each in [0, contact_time])."""
         return [self.state_at(float(t)) for t in np.asarray(times, dtype=float).ravel()]
 

@@ -11,6 +11,7 @@ the moment it leaves the fingers, and the box's flight and landing for the judge
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -21,6 +22,8 @@ from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
+    from flipopt.box import BoxPose
+    from flipopt.sim.scene import Scene
     from flipopt.physics import BoxState
 
 
@@ -112,7 +115,7 @@ def _gripper_command(trajectory: Trajectory, t: float, release: float, delay: fl
     return float(trajectory.at_time(min(late, float(trajectory.t[-1]))).gripper)
 
 
-def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> float:
+def _grip_force(scene: Scene, config: ExecutionConfig, t: float, release: float) -> float:
     """The finger force [N] at time t: the full grip force, relaxed linearly to
     ``config.release_grip_force_n`` over the ``release_ramp_s`` before the release; full force again
     (to open fast) from the release on."""
@@ -122,8 +125,8 @@ def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> flo
     return config.release_grip_force_n + s * (scene.finger_force - config.release_grip_force_n)
 
 
-def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = ExecutionConfig(),
-            on_step=None) -> Execution:
+def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: ExecutionConfig = ExecutionConfig(),
+            on_step: Callable[[float, Scene], None] | None = None) -> Execution:
     """Play ``trajectory`` in ``scene`` with the box starting at rest at ``box_pose``.
 
     ``on_step(t, scene)``, if given, is called after every physics step (e.g. to render frames).

@@ -11,8 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from flipopt.box import Box
+    from flipopt.sim.executor import Execution
 
 UPRIGHT_TOL_DEG = 10.0
 REST_SPEED_M_S = 5e-3
@@ -41,13 +46,13 @@ class Verdict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def tilt_deg(box, R_world_box) -> float:
+def tilt_deg(box: Box, R_world_box: np.ndarray) -> float:
     """Angle of the box's longest axis from vertical [deg], in [0, 90]."""
     a = R_world_box[:, box.longest_axis]
     return math.degrees(math.acos(min(1.0, abs(float(a[2])))))
 
 
-def judge(box, execution, window_top_deg: float | None = None) -> Verdict:
+def judge(box: Box, execution: Execution, window_top_deg: float | None = None) -> Verdict:
     """The verdict on an :class:`flipopt.sim.executor.Execution` of a flip of ``box``."""
     track = execution.track
     if len(track.t) == 0:

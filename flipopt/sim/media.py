@@ -4,8 +4,14 @@ joints' angular velocity against time, with the release instant marked)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
+    from flipopt.sim.scene import Scene
+    from flipopt.trajectory import Trajectory
 
 
 class FrameRecorder:
@@ -24,7 +30,7 @@ class FrameRecorder:
         self._next = self.start_s
         return self
 
-    def __call__(self, t: float, scene) -> None:
+    def __call__(self, t: float, scene: Scene) -> None:
         if self.start_s <= t <= self.stop_s and t >= self._next:
             self.frames.append(scene.render(scene.config.side).rgb)
             self._next += self.period
@@ -42,7 +48,8 @@ def write_gif(frames: list[np.ndarray], path: str | Path, fps: float = 20.0) -> 
     return path
 
 
-def plot_joint_velocities(trajectory, path: str | Path, robot=None, window_s: float = 1.5) -> Path:
+def plot_joint_velocities(trajectory: Trajectory, path: str | Path, robot: RobotModel | None = None,
+                          window_s: float = 1.5) -> Path:
     """The paper's Fig. 5, within the limits: each joint's velocity as a fraction of its published limit
     around the throw, with the release instant marked."""
     import matplotlib
@@ -54,7 +61,7 @@ def plot_joint_velocities(trajectory, path: str | Path, robot=None, window_s: fl
 
     robot = robot or RobotModel()
     t, qd = trajectory.t, trajectory.qd
-    release = float(trajectory.release_time)
+    release = trajectory._require_release()
     mask = (t >= release - window_s) & (t <= release + 0.5)
     fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
     for j in range(qd.shape[1]):

@@ -14,11 +14,17 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
+
+if TYPE_CHECKING:
+    from flipopt.physics import BoxState
+    from flipopt.robot.model import RobotModel
 
 
 @dataclass(frozen=True)
@@ -101,7 +107,8 @@ class Scene:
         table_height: the table plane's height [m].
     """
 
-    def __init__(self, box: Box, robot=None, config: SimConfig = SimConfig(), table_height: float = 0.0):
+    def __init__(self, box: Box, robot: RobotModel | None = None, config: SimConfig = SimConfig(),
+                 table_height: float = 0.0):
         import pybullet as pb
 
         from flipopt.robot.model import RobotModel
@@ -173,7 +180,7 @@ class Scene:
                           physicsClientId=c)
 
     # --- state -------------------------------------------------------------------------------------
-    def reset_arm(self, q, finger_gap: float = 0.0) -> None:
+    def reset_arm(self, q: ArrayLike, finger_gap: float = 0.0) -> None:
         """Teleport the arm to ``q`` (7,) [rad] at rest and the fingers to ``finger_gap`` [m]."""
         q = self.robot.check_configuration(q)
         for i, value in zip(self.arm_joints, q, strict=True):
@@ -188,7 +195,7 @@ class Scene:
         T = pose.transform(self.box, self.table_height)
         self.set_box_state(BoxState(T[:3, 3], T[:3, :3]))
 
-    def set_box_state(self, state) -> None:
+    def set_box_state(self, state: BoxState) -> None:
         """Teleport the box to a :class:`flipopt.physics.BoxState` (pose and velocities, world frame)."""
         from scipy.spatial.transform import Rotation
 
@@ -197,7 +204,7 @@ class Scene:
         pb.resetBasePositionAndOrientation(self.box_id, state.position.tolist(), quat.tolist(), physicsClientId=c)
         pb.resetBaseVelocity(self.box_id, state.velocity.tolist(), state.omega_world.tolist(), physicsClientId=c)
 
-    def box_state(self):
+    def box_state(self) -> BoxState:
         """The box's :class:`flipopt.physics.BoxState` now (world frame)."""
         from flipopt.physics import BoxState
 
@@ -251,7 +258,7 @@ class Scene:
     def __enter__(self) -> Scene:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
