@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, TrajectoryFormatError
 from flipopt.robot.limits import JointLimits
@@ -67,7 +68,7 @@ def _read_only(values: np.ndarray) -> np.ndarray:
     return view
 
 
-def _as_float_array(values, field: str, shape: tuple[int, ...], unit: str) -> np.ndarray:
+def _as_float_array(values: ArrayLike, field: str, shape: tuple[int, ...], unit: str) -> np.ndarray:
     try:
         arr = np.array(values, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -101,7 +102,7 @@ def _check_finite(table: np.ndarray, columns: Sequence[str]) -> None:
         )
 
 
-def check_phase_label(label, row: int) -> str:
+def check_phase_label(label: object, row: int) -> str:
     """The label if it is a str of printable characters without ``,`` or ``"``; else InvalidSampleError."""
     if not isinstance(label, str):
         raise InvalidSampleError(
@@ -117,7 +118,7 @@ def check_phase_label(label, row: int) -> str:
     return label
 
 
-def _phase_tuple(phase, n: int) -> tuple[str, ...]:
+def _phase_tuple(phase: str | Iterable[str], n: int) -> tuple[str, ...]:
     labels = (phase,) * n if isinstance(phase, str) else tuple(phase)
     if len(labels) != n:
         raise InvalidValueError(f"Trajectory.phase must have N = {n} labels (or be one str), got {len(labels)}")
@@ -137,7 +138,8 @@ def _check_increasing(t: np.ndarray) -> None:
     )
 
 
-def _hermite(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, times: np.ndarray):
+def _hermite(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+             times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Cubic Hermite q, its derivative qd, and linear qdd at ``times`` (all inside [t[0], t[-1]])."""
     k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
     h = (t[k + 1] - t[k])[:, None]
@@ -315,7 +317,8 @@ class LimitsReport:
         return self.summary()
 
 
-def _peaks_of(names, quantity: str, ratio: np.ndarray, value: np.ndarray, limit: np.ndarray, times) -> list:
+def _peaks_of(names: Sequence[str], quantity: str, ratio: np.ndarray, value: np.ndarray, limit: np.ndarray,
+              times: np.ndarray) -> list[LimitPeak]:
     """One LimitPeak per joint from per-sample ``ratio``, ``value`` and ``limit`` arrays of shape (M, 7)."""
     rows = np.argmax(ratio, axis=0)
     return [
@@ -407,7 +410,7 @@ class Trajectory:
     # ----- constructors -----------------------------------------------------------------------------
 
     @classmethod
-    def from_table(cls, table, phase, release_time: float | None) -> Trajectory:
+    def from_table(cls, table: ArrayLike, phase: str | Iterable[str], release_time: float | None) -> Trajectory:
         """From an (N, 23) array whose columns are :data:`NUMERIC_COLUMNS` (t, q1..q7, qd1..qd7,
         qdd1..qdd7, gripper), the inverse of :meth:`as_table`."""
         arr = np.asarray(table, dtype=float)
@@ -418,12 +421,13 @@ class Trajectory:
             )
         return cls(
             t=arr[:, 0], q=arr[:, 1:8], qd=arr[:, 8:15], qdd=arr[:, 15:22], gripper=arr[:, 22],
-            phase=phase, release_time=release_time,
+            phase=_phase_tuple(phase, len(arr)), release_time=release_time,
         )
 
     @classmethod
     def from_positions(
-        cls, t, q, *, gripper, phase, release_time: float | None, bc_type="clamped"
+        cls, t: ArrayLike, q: ArrayLike, *, gripper: ArrayLike, phase: str | Iterable[str], release_time: float | None,
+        bc_type: str | tuple = "clamped",
     ) -> Trajectory:
         """From positions only: qd and qdd are the first and second derivatives of the cubic spline
         through (t, q) (``scipy.interpolate.CubicSpline``, ``bc_type`` as there; the default
@@ -445,7 +449,7 @@ class Trajectory:
         return cls(
             t=t_arr, q=q_arr, qd=spline(t_arr, 1), qdd=spline(t_arr, 2),
             gripper=np.broadcast_to(np.asarray(gripper, dtype=float), t_arr.shape),
-            phase=phase, release_time=release_time,
+            phase=_phase_tuple(phase, len(t_arr)), release_time=release_time,
         )
 
     @classmethod
@@ -523,7 +527,7 @@ class Trajectory:
 
     # ----- evaluation -------------------------------------------------------------------------------
 
-    def at_times(self, times) -> TrajectorySamples:
+    def at_times(self, times: ArrayLike) -> TrajectorySamples:
         """The state at each of ``times`` [s] (any order, each within [t[0], t[-1]]).
 
         q by cubic Hermite interpolation of q with qd, qd its exact derivative, qdd linear, gripper and
