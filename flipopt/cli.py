@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 
 from flipopt.errors import FlipoptError
 
@@ -98,7 +99,7 @@ def _cmd_perceive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress_printer(label: str):
+def _progress_printer(label: str) -> Callable[[int, int], None]:
     """``progress(done, total)`` for stderr: a bar with the time left on a terminal, else a line
     every tenth of the work."""
     import time

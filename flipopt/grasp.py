@@ -13,11 +13,15 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import GraspError, InvalidValueError
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
 APPROACH_HEIGHT_M = 0.10
 """Height of the above-object pose over the pick pose [m] (the paper's "slightly increased z")."""
@@ -48,7 +52,7 @@ class GripperGeometry:
     finger_speed: float
 
     @classmethod
-    def of(cls, robot) -> GripperGeometry:
+    def of(cls, robot: RobotModel) -> GripperGeometry:
         """Read from the robot description's ``limits.toml`` ([gripper]) and its finger stroke."""
         table = tomllib.loads(robot.description.limits_path.read_text()).get("gripper", {})
         try:
@@ -127,7 +131,7 @@ def reference_closing_direction(x: float, y: float) -> np.ndarray:
 def plan_grasp(
     box: Box,
     box_pose: BoxPose,
-    robot,
+    robot: RobotModel,
     *,
     table_height: float = 0.0,
     approach_height: float = APPROACH_HEIGHT_M,
