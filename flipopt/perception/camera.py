@@ -17,10 +17,14 @@ through ``inv(P @ V)`` and dividing by ``w`` gives the world point the pixel saw
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import InvalidValueError
+
+if TYPE_CHECKING:
+    from flipopt.sim.scene import CameraImage
 
 FAR_PLANE_BUFFER = 1.0 - 1e-7
 """Depth-buffer values at or above this saw nothing (the far plane) and are dropped [-]."""
@@ -101,12 +105,12 @@ def pixel_ndc(rows: np.ndarray, cols: np.ndarray, width: int, height: int) -> tu
     return x, y
 
 
-def camera_position(image) -> np.ndarray:
+def camera_position(image: CameraImage) -> np.ndarray:
     """The optical centre (3,) of a :class:`~flipopt.sim.scene.CameraImage` [m, world frame]."""
     return np.linalg.inv(np.asarray(image.view, dtype=float))[:3, 3]
 
 
-def unproject(image, *, noise_sigma: float = 0.0, seed: int = 0) -> PointCloud:
+def unproject(image: CameraImage, *, noise_sigma: float = 0.0, seed: int = 0) -> PointCloud:
     """Every pixel of a :class:`~flipopt.sim.scene.CameraImage` as a world point; far-plane pixels dropped.
 
     Args:
@@ -149,13 +153,14 @@ def unproject(image, *, noise_sigma: float = 0.0, seed: int = 0) -> PointCloud:
                       colors)
 
 
-def _apply(M: np.ndarray, x: np.ndarray, y: np.ndarray, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _apply(M: np.ndarray, x: np.ndarray, y: np.ndarray,
+           z: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``M @ [x, y, z, 1]`` divided by its w, for arrays of coordinates (one array a row: fast)."""
     out = [M[i, 0] * x + M[i, 1] * y + M[i, 2] * z + M[i, 3] for i in range(4)]
     return out[0] / out[3], out[1] / out[3], out[2] / out[3]
 
 
-def project(image, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def project(image: CameraImage, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Where world points (N, 3) [m] fall in the image: continuous ``(row, col)`` [px], each (N,).
 
     The inverse of :func:`unproject`'s pixel convention: the pixel that saw a point is
@@ -170,7 +175,7 @@ def project(image, points_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows, cols
 
 
-def pixel_pitch_at(image, z_world: float) -> float:
+def pixel_pitch_at(image: CameraImage, z_world: float) -> float:
     """The side of one pixel's footprint on the horizontal plane at height ``z_world`` [m], for a camera
     looking straight down (the overhead camera): the spacing of neighbouring pixels' rays there."""
     cam = image.camera

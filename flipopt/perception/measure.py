@@ -8,12 +8,16 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
 from flipopt.perception.estimators import ESTIMATORS, get_estimator
 from flipopt.perception.pipeline import estimate_error, segment_image
+
+if TYPE_CHECKING:
+    from flipopt.sim.scene import SimConfig
 
 AXIS_ALIGNED_YAWS = (0.0, 0.5 * math.pi, -0.5 * math.pi, math.pi)
 """The yaws along the world axes [rad], where the paper's method fails (Sec. VI.A)."""
@@ -33,7 +37,8 @@ class Trial:
     width: float
 
 
-def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5, radius=(0.42, 0.80),
+def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5,
+                 radius: tuple[float, float] = (0.42, 0.80),
                  azimuth_deg: float = 135.0) -> list[tuple[BoxPose, bool]]:
     """``n`` seeded poses: radius [m] from the base and azimuth within +-``azimuth_deg`` uniform; every
     pose with index ``i`` where ``floor((i+1) * share) > floor(i * share)`` takes an axis-aligned yaw,
@@ -50,7 +55,7 @@ def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5, radius=(0
 
 
 def measure(n: int = 100, *, seed: int = 0, noise_sigma: float = 0.001, box: Box = Box(),
-            estimators: tuple[str, ...] | None = None, sim_config=None) -> list[Trial]:
+            estimators: tuple[str, ...] | None = None, sim_config: SimConfig | None = None) -> list[Trial]:
     """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator on the
     same segment, with depth noise ``noise_sigma`` [m] seeded per pose."""
     from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
@@ -103,7 +108,7 @@ def markdown_table(summary: dict[tuple[str, str], dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> None:
+def main(argv: list[str] | None = None) -> None:
     """Command line: print the error table (``--poses``, ``--seed``, ``--noise`` [m])."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=100)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -20,12 +20,16 @@ from flipopt.perception.errors import PerceptionError
 from flipopt.perception.estimators import DEFAULT_ESTIMATOR, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
 
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
+    from flipopt.sim.scene import CameraImage, SimConfig
+
 GRIP_CLEARANCE_M = 0.02
 """What a box's narrower side must leave of the gripper's stroke to be taken [m] (a clearance of
 :data:`flipopt.grasp.CLEARANCE_M` on both sides)."""
 
 
-def grip_width_limit(robot=None) -> float:
+def grip_width_limit(robot: RobotModel | None = None) -> float:
     """The widest box side the gripper can take [m]: its stroke less :data:`GRIP_CLEARANCE_M`
     (``robot``: a :class:`~flipopt.robot.model.RobotModel`; the default iiwa + WSG-50 if None)."""
     from flipopt.grasp import GripperGeometry
@@ -34,7 +38,7 @@ def grip_width_limit(robot=None) -> float:
     return GripperGeometry.of(robot or RobotModel()).stroke - GRIP_CLEARANCE_M
 
 
-def segment_image(image, *, noise_sigma: float = 0.0, seed: int = 0, table_height: float = 0.0,
+def segment_image(image: CameraImage, *, noise_sigma: float = 0.0, seed: int = 0, table_height: float = 0.0,
                   robot_base_xy: tuple[float, float] = (0.0, 0.0),
                   config: SegmentationConfig | None = None) -> BoxSegment:
     """The box's points in an overhead :class:`~flipopt.sim.scene.CameraImage` (world frame, [m]).
@@ -68,7 +72,7 @@ def check_graspable(estimate: BoxEstimate, max_grip_width: float) -> None:
             "gripper can take (stroke less clearance); use a box with a side at most that wide")
 
 
-def perceive_box(image, *, estimator: str = DEFAULT_ESTIMATOR, noise_sigma: float = 0.0, seed: int = 0,
+def perceive_box(image: CameraImage, *, estimator: str = DEFAULT_ESTIMATOR, noise_sigma: float = 0.0, seed: int = 0,
                  table_height: float = 0.0, robot_base_xy: tuple[float, float] = (0.0, 0.0),
                  config: SegmentationConfig | None = None, max_grip_width: float | None = None) -> BoxEstimate:
     """The box's planar pose from one overhead depth image.
@@ -120,7 +124,7 @@ class Perception(NamedTuple):
 
 
 def perceive(box: Box, pose: BoxPose, *, estimator: str = DEFAULT_ESTIMATOR, noise: float = 0.0, seed: int = 0,
-             table_height: float = 0.0, sim_config=None) -> Perception:
+             table_height: float = 0.0, sim_config: SimConfig | None = None) -> Perception:
     """Place ``box`` at ``pose`` in a fresh :class:`~flipopt.sim.scene.Scene` with the arm at
     :data:`~flipopt.sim.scene.PERCEPTION_Q`, render the overhead camera once and estimate.
 

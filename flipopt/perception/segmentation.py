@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ class SegmentationConfig:
             raise InvalidValueError(f"SegmentationConfig.min_pixels must be at least 1, got {self.min_pixels!r}")
 
     @classmethod
-    def for_noise(cls, noise_sigma: float, **overrides) -> SegmentationConfig:
+    def for_noise(cls, noise_sigma: float, **overrides: Any) -> SegmentationConfig:
         """Thresholds widened for Gaussian depth noise of ``noise_sigma`` [m]: the table tolerance to
         at least 5 sigma, the top band to at least 3 sigma."""
         base = cls(**overrides)
