@@ -8,12 +8,16 @@ instant on (``brake``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
 from flipopt.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from flipopt.release.programme import Brake
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,7 +43,7 @@ def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segmen
     return Segment(phase, t, np.tile(q, (n, 1)), zeros, zeros.copy())
 
 
-def brake_segment(brake, dt: float = 0.01) -> Segment:
+def brake_segment(brake: Brake, dt: float = 0.01) -> Segment:
     """The release programme's brake (:class:`flipopt.release.programme.Brake`: a coast at the release
     velocity, a straight-line deceleration, then a cubic Hermite to rest) sampled exactly, every ``dt`` [s] or
     finer and at the end of the coast and of the line brake (where the acceleration steps), as the ``brake``

@@ -12,12 +12,18 @@ Frames: world, z up; configurations [rad], (7,); heights [m] above the table pla
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from flipopt.errors import PlanningError
 
 # the same clearances as the release programme's run-up and brake (one definition, there)
 from flipopt.release.programme import TABLE_CLEARANCE_M, WRIST_CLEARANCE_M
+
+if TYPE_CHECKING:
+    from flipopt.box import Box
+    from flipopt.robot.model import RobotModel
 
 CHECK_STEP_RAD = 0.02
 """Largest joint-space distance between two checked configurations of a line [rad]."""
@@ -32,13 +38,15 @@ ROUND_OFF_M = 1e-4
 """Clearance deficits up to this are round-off (the release programme puts the run-up start on its bound) [m]."""
 
 
-def lowest_box_height(robot, q: np.ndarray, T_link7_box: np.ndarray, box, table_height: float = 0.0) -> float:
+def lowest_box_height(robot: RobotModel, q: np.ndarray, T_link7_box: np.ndarray, box: Box,
+                      table_height: float = 0.0) -> float:
     """Height of the held box's lowest corner above the table at ``q`` [m] (negative: inside it)."""
     T = robot.frame_pose(q, robot.description.link7_frame) @ T_link7_box
     return float(np.min((T[:3, :3] @ box.corners().T)[2] + T[2, 3])) - table_height
 
 
-def table_clearance(robot, q: np.ndarray, T_link7_box: np.ndarray, box, table_height: float = 0.0) -> float:
+def table_clearance(robot: RobotModel, q: np.ndarray, T_link7_box: np.ndarray, box: Box,
+                    table_height: float = 0.0) -> float:
     """Smallest margin [m] at ``q``: the box's lowest corner above ``table_height + TABLE_CLEARANCE_M``,
     or the link-7 origin above ``table_height + WRIST_CLEARANCE_M``, whichever is smaller (negative: too low)."""
     T7 = robot.frame_pose(q, robot.description.link7_frame)
@@ -47,7 +55,8 @@ def table_clearance(robot, q: np.ndarray, T_link7_box: np.ndarray, box, table_he
     return min(lowest - table_height - TABLE_CLEARANCE_M, float(T7[2, 3]) - table_height - WRIST_CLEARANCE_M)
 
 
-def _line_margin(robot, q_from, q_to, T_link7_box, box, table_height) -> tuple[float, float]:
+def _line_margin(robot: RobotModel, q_from: np.ndarray, q_to: np.ndarray, T_link7_box: np.ndarray, box: Box,
+                 table_height: float) -> tuple[float, float]:
     """(worst margin [m], where along the line in [0, 1])."""
     n = max(2, int(np.ceil(np.linalg.norm(q_to - q_from) / CHECK_STEP_RAD)) + 1)
     worst, at = np.inf, 0.0
@@ -58,7 +67,8 @@ def _line_margin(robot, q_from, q_to, T_link7_box, box, table_height) -> tuple[f
     return worst, at
 
 
-def _lifted(robot, q: np.ndarray, T_link7_box, box, table_height, lower, upper) -> np.ndarray:
+def _lifted(robot: RobotModel, q: np.ndarray, T_link7_box: np.ndarray, box: Box, table_height: float,
+            lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """``q`` moved along the gradient of its table clearance until it has LIFT_MARGIN_M to spare."""
     q = q.copy()
     for _ in range(20):
@@ -76,7 +86,7 @@ def _lifted(robot, q: np.ndarray, T_link7_box, box, table_height, lower, upper) 
     return q
 
 
-def clear_waypoints(robot, q_from: np.ndarray, q_to: np.ndarray, T_link7_box: np.ndarray, box, *,
+def clear_waypoints(robot: RobotModel, q_from: np.ndarray, q_to: np.ndarray, T_link7_box: np.ndarray, box: Box, *,
                     table_height: float = 0.0, position_margin: float = 0.03) -> list[np.ndarray]:
     """Configurations from ``q_from`` to ``q_to`` (both included) whose straight joint-space lines keep
     the held box and the wrist above the table (:func:`table_clearance` >= 0 at every checked point).

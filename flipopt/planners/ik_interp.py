@@ -44,8 +44,10 @@ import logging
 import math
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
@@ -55,6 +57,12 @@ from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
 from flipopt.robot.limits import JointLimits
+
+if TYPE_CHECKING:
+    from toppra import SplineInterpolator
+    from toppra.interpolator import AbstractGeometricPath
+
+    from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -102,7 +110,7 @@ class _LinePath:
     def path_interval(self) -> np.ndarray:
         return np.array([0.0, self.length])
 
-    def __call__(self, s, order: int = 0) -> np.ndarray:
+    def __call__(self, s: ArrayLike, order: int = 0) -> np.ndarray:
         s_arr = np.asarray(s, dtype=float)
         flat = np.atleast_1d(s_arr)[:, None]
         if order == 0:
@@ -123,7 +131,7 @@ def _line(q_from: np.ndarray, q_to: np.ndarray) -> _LinePath:
     return _LinePath(np.asarray(q_from, dtype=float), u, length)
 
 
-def _spline(waypoints: np.ndarray):
+def _spline(waypoints: np.ndarray) -> _LinePath | SplineInterpolator:
     """A cubic spline through ``waypoints`` (M, 7), parametrised by cumulative joint-space chord length [rad]."""
     import toppra as ta
 
@@ -136,7 +144,7 @@ def _spline(waypoints: np.ndarray):
     return ta.SplineInterpolator(ss, waypoints)
 
 
-def _path_length(path) -> float:
+def _path_length(path: _LinePath | SplineInterpolator) -> float:
     interval = path.path_interval
     return float(interval[1] - interval[0])
 
@@ -170,7 +178,7 @@ class IKInterpolationPlanner(Planner):
 
     name = "ik"
 
-    def __init__(self, robot=None):
+    def __init__(self, robot: RobotModel | None = None):
         super().__init__(robot)
         from flipopt.robot.ik import PoseIK
 
@@ -194,7 +202,7 @@ class IKInterpolationPlanner(Planner):
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
         timings: list[SegmentTiming] = []
 
-        def timed(phase: str, path, *, sd_start: float = 0.0, sd_end: float = 0.0,
+        def timed(phase: str, path: _LinePath | SplineInterpolator, *, sd_start: float = 0.0, sd_end: float = 0.0,
                   velocity_cap: np.ndarray | None = None) -> list[Segment]:
             if _path_length(path) < MIN_PATH_LENGTH_RAD:
                 return []
@@ -231,6 +239,7 @@ class IKInterpolationPlanner(Planner):
         segments += [_snap_end(throw[0], q_r, qd_r)]
         # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
         # clear of the box)
+        assert target.brake is not None  # the release programme gives every target its brake
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)
@@ -251,8 +260,8 @@ class IKInterpolationPlanner(Planner):
 # ----- timing one path ---------------------------------------------------------------------------
 
 
-def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, sd_end: float = 0.0,
-              velocity_cap: np.ndarray | None = None) -> tuple[Segment, SegmentTiming]:
+def time_path(path: _LinePath | SplineInterpolator, limits: JointLimits, phase: str, *, sd_start: float = 0.0,
+              sd_end: float = 0.0, velocity_cap: np.ndarray | None = None) -> tuple[Segment, SegmentTiming]:
     """Time-optimal timing of ``path`` (TOPP-RA's ``path(s, order)`` contract, ``s`` [rad]) under
     ``limits`` (already scaled by the planning margins), sampled densely.
 
@@ -305,7 +314,7 @@ def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, s
     )
 
 
-def _sample(trajectory, phase: str) -> Segment:
+def _sample(trajectory: AbstractGeometricPath, phase: str) -> Segment:
     """Samples of a TOPP-RA ``ParametrizeConstAccel`` trajectory: every <= SAMPLE_DT_S, at its grid
     times and KNOT_OFFSET_S either side of them; at a grid time the acceleration is the mean of the
     constant path accelerations on either side."""

@@ -4,11 +4,16 @@ them (sampled so that joint-space interpolation between the samples stays on the
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import UnreachableError
 from flipopt.grasp import Grasp
+
+if TYPE_CHECKING:
+    from flipopt.robot.ik import PoseIK
+    from flipopt.robot.model import RobotModel
 
 WORKSPACE_RADIUS_M = (0.42, 0.80)
 """Distances from the base axis at which top-down picks of the default box are reachable [m]
@@ -33,7 +38,7 @@ class KeyConfigurations:
     descent: np.ndarray
 
 
-def key_configurations(robot, ik, grasp: Grasp, start: np.ndarray) -> KeyConfigurations:
+def key_configurations(robot: RobotModel, ik: PoseIK, grasp: Grasp, start: np.ndarray) -> KeyConfigurations:
     """IK of the key poses, seeded from ``start`` turned towards the box (joint 1 at the box's azimuth),
     each next pose seeded from the previous one so the solutions stay on one branch.
 

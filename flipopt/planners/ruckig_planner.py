@@ -34,6 +34,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import TYPE_CHECKING
 
 import numpy as np
 import ruckig
@@ -45,6 +46,9 @@ from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
@@ -82,7 +86,7 @@ class RuckigLimits:
     jerk: np.ndarray
 
 
-def ruckig_limits(robot, request: PlanRequest, release_qd: np.ndarray | None = None) -> RuckigLimits:
+def ruckig_limits(robot: RobotModel, request: PlanRequest, release_qd: np.ndarray | None = None) -> RuckigLimits:
     """Ruckig's limits for ``request``: the robot's velocity and acceleration limits scaled by the
     request's margins, and the robot's jerk limits.
 
@@ -115,7 +119,7 @@ class RuckigPlanner(Planner):
 
     name = "ruckig"
 
-    def __init__(self, robot=None):
+    def __init__(self, robot: RobotModel | None = None):
         from flipopt.robot.ik import PoseIK
 
         super().__init__(robot)
@@ -153,6 +157,7 @@ class RuckigPlanner(Planner):
         # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
         # clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
+        assert target.brake is not None  # the release programme gives every target its brake
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
         trajectory = assemble(segments, grasp)
 
@@ -188,7 +193,7 @@ class RuckigPlanner(Planner):
 
     def motion(self, phase: str, limits: RuckigLimits, q0: np.ndarray, qd0: np.ndarray,
                 q1: np.ndarray | None, qd1: np.ndarray, *,
-                synchronization=ruckig.Synchronization.Time) -> Segment:
+                synchronization: ruckig.Synchronization = ruckig.Synchronization.Time) -> Segment:
         """One time-optimal Ruckig motion, as a :class:`Segment` labelled ``phase``.
 
         From (q0 [rad], qd0 [rad/s], zero acceleration) to (q1 [rad], qd1 [rad/s], zero acceleration)
@@ -262,7 +267,7 @@ class RuckigPlanner(Planner):
                 status=status, binding=f"{lim.names[j]} position")
 
 
-def _sample_times(trajectory) -> np.ndarray:
+def _sample_times(trajectory: ruckig.Trajectory) -> np.ndarray:
     """Sample times [s] of a Ruckig trajectory: a uniform grid of at most SAMPLE_DT_S with both ends,
     plus every joint's profile switching times (brake pre-phase, the seven jerk phases, accel post-phase)."""
     duration = float(trajectory.duration)
