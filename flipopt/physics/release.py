@@ -16,8 +16,10 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from flipopt.box import Box
@@ -261,7 +263,8 @@ def _in_band(outcome: _Outcome, alpha_target: float) -> bool:
     return abs(outcome.rotation - alpha_target) < math.pi / 4
 
 
-def _find_aimed_spin(base, u, guess, target, alpha_target) -> _Outcome | None:
+def _find_aimed_spin(base: _SteadyFlight, u: int, guess: float, target: float,
+                     alpha_target: float) -> _Outcome | None:
     """Root of signed tilt - target in spin near ``guess`` [rad/s], or None."""
 
     def residual(spin: float) -> float:
@@ -280,7 +283,8 @@ def _find_aimed_spin(base, u, guess, target, alpha_target) -> _Outcome | None:
     return None
 
 
-def _scan_aimed_spin(base, u, max_spin, target, alpha_target) -> _Outcome | None:
+def _scan_aimed_spin(base: _SteadyFlight, u: int, max_spin: float, target: float,
+                     alpha_target: float) -> _Outcome | None:
     """Smallest spin up to ``max_spin`` landing at ``target`` in the right band, by a grid and Brent."""
     t_bound = base.time_bound()
     count = int(min(2000, max(64, math.ceil(max_spin * t_bound / 0.05))))
@@ -300,7 +304,7 @@ def _scan_aimed_spin(base, u, max_spin, target, alpha_target) -> _Outcome | None
     return None
 
 
-def _edge_spin(base, u, aimed: _Outcome, direction: float) -> float:
+def _edge_spin(base: _SteadyFlight, u: int, aimed: _Outcome, direction: float) -> float:
     """Spin [rad/s] at which the landing reaches a window edge, going from ``aimed`` in ``direction``:
     -1 (less spin, more tilt left) to the window's top, +1 (more spin) to upright."""
 
@@ -321,7 +325,8 @@ def _edge_spin(base, u, aimed: _Outcome, direction: float) -> float:
     return inside  # still inside at the search's end: report the range searched
 
 
-def _guess_spin(box, u, s, position_z, vz, table_height, g, alpha_target, target) -> float | None:
+def _guess_spin(box: Box, u: int, s: int, position_z: float, vz: float, table_height: float, g: float,
+                alpha_target: float, target: float) -> float | None:
     w_axis = 3 - u - s
     landing_height = centre_above_lowest_point(box.size[w_axis], box.size[u], target)
     drop = position_z - table_height - landing_height
@@ -412,7 +417,8 @@ def solve_release(
     )
 
 
-def _infeasible_reason(base, u, spec, max_spin, guess, alpha_target, release_height) -> str:
+def _infeasible_reason(base: _SteadyFlight, u: int, spec: FlipSpec, max_spin: float, guess: float | None,
+                       alpha_target: float, release_height: float) -> str:
     where = (f"{spec.turn!r} flip from a centre {release_height:.4g} m high, "
              f"vertical velocity {base.velocity[2]:.4g} m/s")
     if guess is None:
@@ -436,8 +442,8 @@ def release_solutions(
     spec: FlipSpec,
     release_height: float,
     R_world_box: np.ndarray,
-    vertical_velocities,
-    **kwargs,
+    vertical_velocities: ArrayLike,
+    **kwargs: Any,
 ) -> tuple[ReleaseSolution, ...]:
     """:func:`solve_release` for each vertical velocity [m/s] in ``vertical_velocities``; infeasible ones are
     left out. ``kwargs`` pass on to :func:`solve_release` (not ``vertical_velocity``)."""
@@ -456,8 +462,8 @@ def best_release(
     spec: FlipSpec,
     release_height: float,
     R_world_box: np.ndarray,
-    vertical_velocities=DEFAULT_VERTICAL_VELOCITIES,
-    **kwargs,
+    vertical_velocities: ArrayLike = DEFAULT_VERTICAL_VELOCITIES,
+    **kwargs: Any,
 ) -> ReleaseSolution:
     """The solution of :func:`release_solutions` with the largest :attr:`ReleaseSolution.spin_tolerance`
     (ties within 1e-4 broken by lower impact speed).
@@ -505,7 +511,7 @@ def late_release_state(state: BoxState, dt: float) -> BoxState:
     return BoxState(state.position + state.velocity * dt, R, state.velocity, state.omega_world)
 
 
-def _signed_tilt(box, state, upright_axis, table_height, g) -> float:
+def _signed_tilt(box: Box, state: BoxState, upright_axis: int | None, table_height: float, g: float) -> float:
     flight = simulate_flight(box, state, table_height=table_height, g=g)
     return evaluate_landing(box, flight.contact_state, upright_axis).signed_tilt
 
