@@ -39,11 +39,13 @@ import math
 import re
 import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import MissingExtraError, PlanningError, RobotDescriptionError
 from flipopt.grasp import Grasp
@@ -53,7 +55,13 @@ from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
 
 if TYPE_CHECKING:
+    from pydrake.multibody.tree import Frame
+    from pydrake.planning import KinematicTrajectoryOptimization
+    from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
     from pydrake.trajectories import BsplineTrajectory
+
+    from flipopt.robot.limits import JointLimits
+    from flipopt.robot.model import RobotDescription, RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -141,7 +149,7 @@ def _require_pydrake() -> None:
         ) from exc
 
 
-def kinematic_urdf(description) -> tuple[str, str]:
+def kinematic_urdf(description: RobotDescription) -> tuple[str, str]:
     """The robot's URDF reduced to what planning needs, as text, and the name of its root link.
 
     Visual and collision geometry (mesh paths, package:// URIs), transmissions and gazebo tags are
@@ -185,7 +193,7 @@ class DrakeArm:
             seven joints in order.
     """
 
-    def __init__(self, robot):
+    def __init__(self, robot: RobotModel):
         from pydrake.math import RigidTransform
         from pydrake.multibody.parsing import Parser
         from pydrake.multibody.plant import MultibodyPlant
@@ -211,7 +219,7 @@ class DrakeArm:
         self.link7 = plant.GetFrameByName(robot.description.link7_frame)
         self.link7_ad = self.plant_ad.GetFrameByName(robot.description.link7_frame)
 
-    def frame_pose(self, q: np.ndarray, frame) -> np.ndarray:
+    def frame_pose(self, q: np.ndarray, frame: Frame) -> np.ndarray:
         """T_world_frame (4x4) at q [rad]."""
         self.plant.SetPositions(self.context, q)
         return frame.CalcPoseInWorld(self.context).GetAsMatrix4()
@@ -227,7 +235,7 @@ class LaunchState:
     omega: np.ndarray
 
     @classmethod
-    def of(cls, robot, grasp: Grasp, q: np.ndarray, qd: np.ndarray) -> LaunchState:
+    def of(cls, robot: RobotModel, grasp: Grasp, q: np.ndarray, qd: np.ndarray) -> LaunchState:
         """The launch state of the held box at joint state (q [rad], qd [rad/s])."""
         link7 = robot.description.link7_frame
         T_world_link7 = robot.frame_pose(q, link7)
@@ -280,7 +288,7 @@ class DrakeKTOPlanner(Planner):
         """Raise MissingExtraError where pydrake is not installed."""
         _require_pydrake()
 
-    def __init__(self, robot=None):
+    def __init__(self, robot: RobotModel | None = None):
         super().__init__(robot)
         _require_pydrake()
         from pydrake.solvers import SnoptSolver
@@ -348,8 +356,10 @@ class DrakeKTOPlanner(Planner):
 
     # --- one programme -------------------------------------------------------------------------
 
-    def _solve(self, name: str, limits, *, guess, duration: float, q_start: np.ndarray, qd_end: np.ndarray,
-               qd_start: np.ndarray | None = None, poses=(), launch=None) -> Solved:
+    def _solve(self, name: str, limits: JointLimits, *, guess: tuple[ArrayLike, Sequence[float] | np.ndarray],
+               duration: float, q_start: np.ndarray, qd_end: np.ndarray, qd_start: np.ndarray | None = None,
+               poses: Sequence[tuple[str, np.ndarray, float]] = (),
+               launch: tuple[LaunchState, Grasp] | None = None) -> Solved:
         """Build and solve one KTO programme.
 
         Args:
@@ -406,8 +416,8 @@ class DrakeKTOPlanner(Planner):
         return Solved(name, kto.ReconstructTrajectory(result), info, iterations,
                       float(result.get_solver_details().solve_time))
 
-    def _add_pose(self, kto, label: str, frame, T_world_target: np.ndarray, T_frame_point: np.ndarray, s: float,
-                  tol_m: float, tol_rad: float) -> None:
+    def _add_pose(self, kto: KinematicTrajectoryOptimization, label: str, frame: Frame, T_world_target: np.ndarray,
+                  T_frame_point: np.ndarray, s: float, tol_m: float, tol_rad: float) -> None:
         """The pose T_frame_point of ``frame`` at T_world_target within tol_m [m, norm] and tol_rad [rad]
         at s; ``label`` names the constraints in failure messages."""
         from pydrake.math import RotationMatrix
@@ -424,7 +434,7 @@ class DrakeKTOPlanner(Planner):
             RotationMatrix(T_frame_point[:3, :3]), tol_rad, arm.context), s)
         orientation.evaluator().set_description(f"{label} orientation (trace form) at s={s:.3f}")
 
-    def _add_launch(self, kto, launch: LaunchState, grasp: Grasp) -> None:
+    def _add_launch(self, kto: KinematicTrajectoryOptimization, launch: LaunchState, grasp: Grasp) -> None:
         """At s = 1: the box at its release pose and its spatial velocity the launch twist."""
         from pydrake.multibody.optimization import SpatialVelocityConstraint
 
@@ -443,7 +453,7 @@ class DrakeKTOPlanner(Planner):
         binding = kto.AddVelocityConstraintAtNormalizedTime(twist, 1.0)
         binding.evaluator().set_description("launch twist (box centre v x, y, z [m/s], |w|^2, cos of w's angle) at s=1")
 
-    def _run_snopt(self, prog):
+    def _run_snopt(self, prog: MathematicalProgram) -> tuple[MathematicalProgramResult, int]:
         """Solve with SNOPT under the limits; returns the result and SNOPT's major iterations."""
         from pydrake.solvers import CommonSolverOption, SolverOptions
 
@@ -462,7 +472,7 @@ class DrakeKTOPlanner(Planner):
 # --- helpers ---------------------------------------------------------------------------------------
 
 
-def _violations(result, prog, tol: float = 1e-6) -> str:
+def _violations(result: MathematicalProgramResult, prog: MathematicalProgram, tol: float = 1e-6) -> str:
     """The constraints the last iterate violates by more than ``tol`` (the first three, with values)."""
     names = result.GetInfeasibleConstraintNames(prog, tol)
     if not names:
@@ -476,7 +486,7 @@ def _describe(name: str) -> str:
             "brake": "release state -> rest"}[name]
 
 
-def _rest_to_rest_time(q0: np.ndarray, q1: np.ndarray, limits) -> float:
+def _rest_to_rest_time(q0: np.ndarray, q1: np.ndarray, limits: JointLimits) -> float:
     """Time [s] of the slowest joint's rest-to-rest trapezoidal move q0 -> q1 at the scaled limits."""
     d = np.abs(np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float))
     v, a = limits.velocity, limits.acceleration
@@ -484,7 +494,8 @@ def _rest_to_rest_time(q0: np.ndarray, q1: np.ndarray, limits) -> float:
     return max(float(t.max()), 0.05)
 
 
-def _initial_guess(kto, waypoints, s_points, duration: float, qd_end: np.ndarray):
+def _initial_guess(kto: KinematicTrajectoryOptimization, waypoints: ArrayLike, s_points: Sequence[float] | np.ndarray,
+                   duration: float, qd_end: np.ndarray) -> BsplineTrajectory:
     """A B-spline with kto's basis over [0, duration] [s]: control points on the piecewise-linear path
     through ``waypoints`` at their normalised times ``s_points`` (at the Greville abscissae), starting
     at rest and ending with velocity ``qd_end`` [rad/s]."""
@@ -517,7 +528,8 @@ def _end_state(solved: Solved, *, rest: bool) -> tuple[np.ndarray, np.ndarray]:
     return q, qd
 
 
-def _sample(solved: Solved, phases, *, rest_end: bool = False, start=None) -> list[Segment]:
+def _sample(solved: Solved, phases: Sequence[tuple[str, float, float]], *, rest_end: bool = False,
+            start: tuple[np.ndarray, np.ndarray] | None = None) -> list[Segment]:
     """Segments of a solved programme, one per (phase, s_from, s_to): samples at most SAMPLE_DT_S
     apart, at every B-spline knot (the cubic's jerk steps there) and END_OFFSET_S inside the
     programme's ends, each segment ending where the next starts. ``rest_end`` sets the
