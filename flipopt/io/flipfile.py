@@ -106,7 +106,7 @@ class _ArrayFieldsEq:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        for f in fields(self):  # type: ignore[arg-type]
+        for f in fields(self):  # type: ignore[arg-type]  # a mixin: self is the dataclass it is mixed into
             a, b = getattr(self, f.name), getattr(other, f.name)
             if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
                 if not np.array_equal(a, b):
@@ -115,7 +115,7 @@ class _ArrayFieldsEq:
                 return False
         return True
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable (typeshed types __hash__ as a method only)
 
 
 @dataclass(frozen=True, eq=False)

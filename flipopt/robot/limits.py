@@ -27,7 +27,7 @@ class JointLimits:
         velocity: |qd| limits [rad/s].
         acceleration: |qdd| limits [rad/s^2].
         jerk: |qddd| limits [rad/s^3].
-        effort: torque limits [N m].
+        effort: torque limits [N m]; empty or None: none (infinite).
     """
 
     names: tuple[str, ...]
@@ -36,12 +36,12 @@ class JointLimits:
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
-    effort: np.ndarray = field(default=None)  # type: ignore[arg-type]  # None: no torque limit, set in __post_init__
+    effort: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty (or None): no torque limits
 
     def __post_init__(self) -> None:
         n = len(self.names)
         object.__setattr__(self, "names", tuple(self.names))
-        if self.effort is None:
+        if self.effort is None or np.size(self.effort) == 0:
             object.__setattr__(self, "effort", np.full(n, np.inf))
         for name in ("lower", "upper", "velocity", "acceleration", "jerk"):
             object.__setattr__(self, name, finite_array(np.ravel(getattr(self, name)), f"JointLimits.{name}", (n,)))
