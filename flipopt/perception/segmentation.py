@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, PerceptionError
 from flipopt.perception.camera import PointCloud
-from flipopt.perception.errors import PerceptionError
 
 
 @dataclass(frozen=True)

@@ -29,9 +29,8 @@ at ``robot.limits`` scaled by ``request.velocity_margin`` / ``request.accelerati
 by :data:`TOPPRA_SHRINK` (the release velocity itself is never shrunk: it is the target). The output
 is TOPP-RA's constant-path-acceleration parametrisation (``ParametrizeConstAccel``): positions and
 velocities are exactly ``p(s(t))`` and ``p'(s) sd(t)``, and its samples stay within the limits given
-to TOPP-RA. TOPP-RA's default spline output was measured to overshoot the acceleration limits by
-2-12 % near the bang-bang switches (a cubic spline through a profile whose acceleration jumps), and
-the velocity cap at the release by ~1e-4: not usable for a check at every sample. The price is that
+to TOPP-RA (its default spline output, a cubic spline through a profile whose acceleration jumps,
+overshoots the limits near the switches: docs/experiments.md). The price is that
 accelerations step at the switches (TOPP-RA is not jerk limited): samples are taken every
 <= :data:`SAMPLE_DT_S`, at every TOPP-RA grid time, and :data:`KNOT_OFFSET_S` either side of it, so
 that the velocity-consistency residual stays far below 1e-3 rad/s (at a grid time the acceleration is
@@ -49,7 +48,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from flipopt.errors import InvalidValueError, PlanningError
+from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
@@ -215,7 +214,7 @@ class IKInterpolationPlanner(Planner):
         speed = float(np.linalg.norm(qd_r))
         if not speed > 0:
             raise PlanningError("ik: the release target has zero joint velocity: nothing to throw",
-                                status=target.status, binding="release target")
+                                kind=FailureKind.SOLVER_FAILURE, status=target.status, binding="release target")
         run_up = 0.5 * target.run_up_time * qd_r
         q_b = q_r - run_up
         # on the throw line and the follow-through the path speed is capped at |qd_r|
@@ -301,7 +300,7 @@ def time_path(path: _LinePath | SplineInterpolator, limits: JointLimits, phase: 
             raise PlanningError(
                 f"ik: TOPP-RA cannot time the {phase!r} path ({length:.4f} rad long, path speed "
                 f"{sd_start:.4g} -> {sd_end:.4g} rad/s) within the scaled limits: {status}",
-                status=status, binding=f"{phase} timing",
+                kind=FailureKind.SOLVER_FAILURE, status=status, binding=f"{phase} timing",
             )
         segment = _sample(trajectory, phase)
         excess = _limit_excess(segment, limits)
@@ -310,7 +309,7 @@ def time_path(path: _LinePath | SplineInterpolator, limits: JointLimits, phase: 
         worst = excess
     raise PlanningError(
         f"ik: the TOPP-RA timing of {phase!r} leaves the scaled limits even with shrink {TOPPRA_SHRINK[-1]}: {worst}",
-        status=status, binding=f"{phase} limits",
+        kind=FailureKind.SOLVER_FAILURE, status=status, binding=f"{phase} limits",
     )
 
 
@@ -363,7 +362,7 @@ def _snap_end(segment: Segment, q_r: np.ndarray, qd_r: np.ndarray) -> Segment:
     if gap_q > RELEASE_TOL or gap_qd > RELEASE_TOL:
         raise PlanningError(
             f"ik: the timed run-up ends {gap_q:.2e} rad / {gap_qd:.2e} rad/s away from the release target",
-            status="release_missed", binding="release state",
+            kind=FailureKind.SOLVER_FAILURE, status="release_missed", binding="release state",
         )
     q, qd = segment.q.copy(), segment.qd.copy()
     q[-1], qd[-1] = q_r, qd_r

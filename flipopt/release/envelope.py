@@ -4,9 +4,8 @@ is refused.
 :func:`largest_rotation` solves the release-state programme of :mod:`flipopt.release.programme` with the
 release angle about the spin axis free and the in-air rotation maximised, on both landing ends, from
 seeded starts and by continuation from the next larger margin (the optimum at 1.00 of the limits,
-followed down in small steps, beats random starts at 0.9: NOTES.md found 3.65 rad that way against 3.43
-from multi-start alone). The joints on their (scaled) velocity limits at the optimum are the binding
-limits. :func:`explain_infeasible` says why a flip is refused.
+followed down in small steps, beats random starts at 0.9: docs/experiments.md). The joints on their (scaled)
+velocity limits at the optimum are the binding limits. :func:`explain_infeasible` says why a flip is refused.
 """
 
 from __future__ import annotations
@@ -82,7 +81,7 @@ def _binding(robot, target: ReleaseTarget, velocity_margin: float) -> tuple[str,
 def _max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
     from flipopt.physics import DEFAULT_AIM, FlipSpec
 
-    # the envelope lands at the quarter flip's aim (0.9 of the window top), as NOTES.md measured it
+    # the envelope lands at the quarter flip's aim (0.9 of the window top)
     return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis,
                             table_height=table_height,
                             velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
@@ -124,7 +123,7 @@ def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margi
             candidates.append(previous)
     if not candidates:
         raise InfeasibleFlipError(f"no release within {velocity_margin:.2f} of the velocity limits lands any flip "
-                                  "of this box on either end")
+                                  "of this box on either end", velocity_margin=velocity_margin)
     best = max(candidates, key=lambda t: t.rotation)
     return RotationLimit(best.rotation, best.spin, best.flight_time, best.impact_speed,
                          _binding(robot, best, velocity_margin), velocity_margin, acceleration_margin, best)
@@ -186,11 +185,14 @@ def explain_infeasible(robot, box, spec, T_link7_box, spin_axis, table_height, v
                                  velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
     except InfeasibleFlipError:
         return InfeasibleFlipError(
-            f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box")
+            f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box",
+            asked_rotation_rad=nominal, velocity_margin=velocity_margin)
+    turn = largest_turn(limit, spec.upright_turn - nominal)
     return InfeasibleFlipError(
         f"{asked}; within {velocity_margin:.2f} of the joint velocity limits the {limit.summary()}; flips up to "
-        f"about --flip {math.floor(100 * largest_turn(limit, spec.upright_turn - nominal)) / 100:.2f} "
-        "(rad to upright) are within reach"
+        f"about --flip {math.floor(100 * turn) / 100:.2f} (rad to upright) are within reach",
+        asked_rotation_rad=nominal, largest_rotation_rad=limit.rotation, velocity_margin=velocity_margin,
+        binding_limits=limit.binding, largest_turn_rad=turn,
     )
 
 

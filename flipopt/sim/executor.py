@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flipopt.errors import FlipoptError, InvalidValueError
+from flipopt.errors import InvalidValueError, TrackingError
 from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
 
@@ -31,25 +31,19 @@ VELOCITY_TOLERANCE = 1e-3
 """A joint faster than (1 + this) times its published velocity limit fails the run."""
 
 
-class TrackingError(FlipoptError):
-    """The simulated arm could not follow the trajectory within the stated bound (the figure says how far)."""
-
-
 @dataclass(frozen=True)
 class ExecutionConfig:
     """How a trajectory is played.
 
     Attributes:
-        settle_s: simulated time after the release before judging [s] (NOTES.md: the box can rock on
-            its end for up to 2.4 s).
+        settle_s: simulated time after the release before judging [s] (a landed box can rock on its
+            end for seconds: docs/experiments.md).
         tracking_bound_rad: largest joint tracking error allowed until the release [rad]; above it the
             run fails rather than scoring a flip the real arm could not do.
         position_gain, velocity_gain: PyBullet's position-control gains.
         record_dt_s: how often the box's state is recorded after the release [s].
-        release_grip_force_n: grip force the fingers relax to just before the release [N]: the full
-            80 N through the throw (a 10 N grip let the box slip 14 % of its spin in the run-up), then
-            30 N at the release (opening from 80 N pushed released boxes off their spin by up to 66 %);
-            measured in docs/simulation.md.
+        release_grip_force_n: grip force the fingers relax to just before the release [N] (the full
+            80 N holds through the throw; docs/simulation.md has the measurements).
         release_ramp_s: how long before the release the grip relaxes from the full force [s].
         rest_stop_s: once the motion is over and the box has been at rest (the judge's thresholds)
             this long without a break, the run stops early: nothing at rest starts moving by itself.
@@ -173,7 +167,9 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
             j = int(np.argmax(over))
             raise TrackingError(
                 f"joint {j + 1} reached {over[j]:.3f} of its published velocity limit at t = {t_next:.3f} s: "
-                "PyBullet's motor overshot the command, and a real arm would not; the run is not scored")
+                "PyBullet's motor overshot the command, and a real arm would not; the run is not scored",
+                quantity="velocity", value=float(over[j]), bound=1.0 + VELOCITY_TOLERANCE, time_s=t_next,
+                joint=lim.names[j])
         planned = trajectory.at_time(min(t_next, t_end_motion)).q
         times.append(t_next)
         q_act.append(q)
@@ -183,7 +179,8 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
             if worst > config.tracking_bound_rad:
                 raise TrackingError(
                     f"the simulated arm lags the trajectory by {worst:.4f} rad at t = {t_next:.3f} s (bound "
-                    f"{config.tracking_bound_rad} rad): the real arm could not follow it either")
+                    f"{config.tracking_bound_rad} rad): the real arm could not follow it either",
+                    quantity="tracking error", value=worst, bound=config.tracking_bound_rad, time_s=t_next)
             continue
         touching = scene.box_touches("robot")
         if release_state is None and not touching:
