@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import re
 from enum import Enum
+from typing import Any
 
 
 class FlipoptError(Exception):
     """Root of every error flipopt raises."""
 
-    def __reduce__(self):  # keyword-only fields survive pickling (errors cross process pools)
+    def __reduce__(self) -> tuple[Any, ...]:  # keyword-only fields survive pickling (errors cross process pools)
         return _restore_error, (type(self), self.args, self.__dict__)
 
 

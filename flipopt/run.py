@@ -12,10 +12,17 @@ import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+
+if TYPE_CHECKING:
+    from flipopt.perception import BoxEstimate
+    from flipopt.planners.base import FlipPlan
+    from flipopt.sim.executor import Execution
+    from flipopt.sim.judge import Verdict
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,10 +39,10 @@ class FlipRun:
     """
 
     truth: BoxPose
-    estimate: object
-    plan: object
-    execution: object
-    verdict: object
+    estimate: BoxEstimate | None
+    plan: FlipPlan
+    execution: Execution
+    verdict: Verdict
     timings: dict
     files: tuple = ()
 
@@ -64,7 +71,8 @@ class FlipRun:
         v, t = self.verdict, self.timings
         return (f"{'UPRIGHT' if v.upright else 'FAILED'}: {v.reason}; first contact {v.first_contact_tilt_deg:.1f} deg "
                 f"(planned {self.plan.predicted_landing.tilt_deg:.1f}); {t['total_s']:.2f} s "
-                f"(perception {t['perception_s']:.2f}, planning {t['planning_s']:.2f}, simulation {t['simulation_s']:.2f})")
+                f"(perception {t['perception_s']:.2f}, planning {t['planning_s']:.2f}, "
+                f"simulation {t['simulation_s']:.2f})")
 
 
 def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,

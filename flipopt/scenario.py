@@ -63,7 +63,7 @@ class ProblemSet:
     poses: tuple[tuple[str, BoxPose], ...]
     paper_success: dict[str, bool] = field(default_factory=dict)
 
-    def with_turn(self, turn: str | float) -> "ProblemSet":
+    def with_turn(self, turn: str | float) -> ProblemSet:
         """The same poses with another flip (a name or a turn to upright [rad], checked by FlipSpec) at
         that flip's default aim (the set's aim was chosen for its own flip)."""
         from dataclasses import replace
@@ -149,7 +149,8 @@ _KEYS: dict[str, dict[str, _Key]] = {
     "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
     "flip": {
         "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
-        "aim": _Key((float,), None, "aim = 0.9  # fraction of the landing window's top, in (0, 1]; default: the flip's"),
+        "aim": _Key((float,), None,
+                    "aim = 0.9  # fraction of the landing window's top, in (0, 1]; default: the flip's"),
     },
     "pose": {
         "id": _Key((str,), None, 'id = "p000"'),
@@ -317,7 +318,8 @@ class _Reader:
                               "field 'pose' must be an array of tables: write each pose as [[pose]], not [pose]")
         if not tables:
             raise self._error(None, "no poses; add at least one [[pose]] table with id, x, y (and yaw)")
-        poses, paper_success, first = [], {}, {}
+        first: dict[str, int] = {}  # pose id -> index of the pose that used it first
+        poses, paper_success = [], {}
         for i, values in enumerate(tables):
             self._check_keys("pose", i, values)
             pid = self._value("pose", i, values, "id")

@@ -9,8 +9,10 @@ import csv
 import math
 import platform
 from dataclasses import asdict, fields
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,11 +52,11 @@ def read_results(path: Path) -> list[BenchRow]:
 
 def row_from_record(record: dict) -> BenchRow:
     """A :class:`BenchRow` from the :data:`RESULT_COLUMNS` cells of one CSV record (other keys ignored)."""
-    kinds = {f.name: f.type for f in fields(BenchRow)}
+    kinds = {f.name: str(f.type) for f in fields(BenchRow)}  # annotations are strings (postponed)
     return BenchRow(**{k: _parse(record[k], kinds[k]) for k in RESULT_COLUMNS})
 
 
-def _parse(text: str, kind: str):
+def _parse(text: str, kind: str) -> Any:  # the type ``kind`` names
     if kind == "bool":
         if text not in ("True", "False"):
             raise ValueError(f"expected True or False, got {text!r}")
@@ -64,7 +66,7 @@ def _parse(text: str, kind: str):
     return text
 
 
-def format_cell(value):
+def format_cell(value: object) -> object:
     """A value as results.csv writes it: floats exactly (repr), NaN as empty."""
     if isinstance(value, float):
         return "" if math.isnan(value) else repr(value)
@@ -75,7 +77,8 @@ def machine_summary() -> str:
     """The machine and the versions of the libraries that do the work."""
     import os
 
-    versions = ", ".join(f"{p} {metadata.version(p)}" for p in ("pin", "casadi", "placo", "ruckig", "toppra", "numpy", "scipy"))
+    versions = ", ".join(f"{p} {metadata.version(p)}"
+                         for p in ("pin", "casadi", "placo", "ruckig", "toppra", "numpy", "scipy"))
     return (f"{platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; {versions}")
 
 
@@ -90,7 +93,7 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
         mine = [r for r in rows if r.planner == name]
         ok = [r for r in mine if r.solved]
         t = np.array([r.plan_time_s for r in ok]) if ok else np.array([math.nan])
-        def stat(attr, f):
+        def stat(attr: str, f: Callable[[list[float]], float], ok: list[BenchRow] = ok) -> float:
             values = [getattr(r, attr) for r in ok]
             return f(values) if values else math.nan
         lines.append(

@@ -22,7 +22,8 @@ import os
 import tempfile
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ class _ArrayFieldsEq:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        for f in fields(self):  # type: ignore[arg-type]
+        for f in fields(self):  # type: ignore[arg-type]  # a mixin: self is the dataclass it is mixed into
             a, b = getattr(self, f.name), getattr(other, f.name)
             if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
                 if not np.array_equal(a, b):
@@ -114,7 +115,7 @@ class _ArrayFieldsEq:
                 return False
         return True
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable (typeshed types __hash__ as a method only)
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,7 +277,7 @@ def write_atomically(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
 
 def _format_row(values: np.ndarray, label: str, row: int) -> str:
     """One CSV line; TrajectoryFormatError naming the column and row for NaN, inf or a bad label."""
-    for column, value in zip(NUMERIC_COLUMNS, values):
+    for column, value in zip(NUMERIC_COLUMNS, values, strict=True):
         if not math.isfinite(value):
             raise TrajectoryFormatError(
                 f"cannot write {column} at row {row} = {float(value)!r}: every value must be finite"
@@ -293,7 +294,7 @@ def _csv_lines(trajectory: Trajectory) -> Iterator[str]:
             f"phase labels for {len(table)} samples; the format needs {len(NUMERIC_COLUMNS)} and one a sample"
         )
     yield ",".join(CSV_HEADER) + "\n"
-    for row, (values, label) in enumerate(zip(table, trajectory.phase)):
+    for row, (values, label) in enumerate(zip(table, trajectory.phase, strict=True)):
         yield _format_row(values, label, row)
 
 
@@ -322,7 +323,7 @@ def _parse_rows(path: Path, lines: list[str]) -> tuple[np.ndarray, tuple[str, ..
             raise TrajectoryFormatError(
                 f"{path}: line {line_no} has {len(fields_)} fields, the header has {len(CSV_HEADER)}"
             )
-        rows.append([_parse_float(v, path, line_no, c) for c, v in zip(NUMERIC_COLUMNS, fields_)])
+        rows.append([_parse_float(v, path, line_no, c) for c, v in zip(NUMERIC_COLUMNS, fields_[:-1], strict=True)])
         phases.append(fields_[-1])
     return np.array(rows, dtype=float).reshape(-1, len(NUMERIC_COLUMNS)), tuple(phases)
 
@@ -511,7 +512,7 @@ def _box_of(reader: _JsonReader, doc: dict) -> Box:
     friction = reader.number(box, "friction", "box.")
     restitution = reader.number(box, "restitution", "box.", default=0.0)
     with reader.building("box"):
-        return Box(size=tuple(size), mass=mass, friction=friction, restitution=restitution)
+        return Box(size=(size[0], size[1], size[2]), mass=mass, friction=friction, restitution=restitution)
 
 
 def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
@@ -523,7 +524,8 @@ def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
 
 def _release_of(reader: _JsonReader, doc: dict) -> ReleaseState:
     release = reader.mapping(doc, "release")
-    values = {k: reader.numbers(release, k, 3, "release.") for k in ("position", "velocity", "angular_velocity")}
+    values: dict[str, Any] = {k: reader.numbers(release, k, 3, "release.")
+                              for k in ("position", "velocity", "angular_velocity")}
     with reader.building("release"):
         return ReleaseState(**values)
 
@@ -531,7 +533,7 @@ def _release_of(reader: _JsonReader, doc: dict) -> ReleaseState:
 def _landing_of(reader: _JsonReader, doc: dict) -> PredictedLanding:
     landing = reader.mapping(doc, "predicted_landing")
     p = "predicted_landing."
-    values = dict(
+    values: dict[str, Any] = dict(  # __post_init__ checks and converts each
         time=reader.number(landing, "time", p), tilt_deg=reader.number(landing, "tilt_deg", p),
         window_deg=tuple(reader.numbers(landing, "window_deg", 2, p)), xy=reader.numbers(landing, "xy", 2, p),
     )

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from flipopt.box import Box
@@ -98,14 +99,14 @@ def lowest_corner(box: Box, state: BoxState, table_height: float = 0.0) -> tuple
     return float(heights[index]), index
 
 
-def ballistic_position(position: np.ndarray, velocity: np.ndarray, t, g: float = GRAVITY) -> np.ndarray:
+def ballistic_position(position: np.ndarray, velocity: np.ndarray, t: ArrayLike, g: float = GRAVITY) -> np.ndarray:
     """Centre position at time(s) ``t`` [s] after release [m], shape (3,) or (N, 3) for array ``t``."""
     t = np.asarray(t, dtype=float)
     gravity = np.array([0.0, 0.0, -g])
     return position + np.multiply.outer(t, velocity) + 0.5 * np.multiply.outer(t**2, gravity)
 
 
-def ballistic_velocity(velocity: np.ndarray, t, g: float = GRAVITY) -> np.ndarray:
+def ballistic_velocity(velocity: np.ndarray, t: ArrayLike, g: float = GRAVITY) -> np.ndarray:
     """Centre velocity at time(s) ``t`` [s] after release [m/s], shape (3,) or (N, 3)."""
     t = np.asarray(t, dtype=float)
     return velocity + np.multiply.outer(t, np.array([0.0, 0.0, -g]))
@@ -129,9 +130,9 @@ def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
     else:
         s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
         q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    quat = np.array(q)
+    quat /= np.linalg.norm(quat)
+    return quat if quat[0] >= 0 else -quat
 
 
 def matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
@@ -211,7 +212,7 @@ class Flight:
             omega_world=R @ y[4:],
         )
 
-    def sample(self, times) -> list[BoxState]:
+    def sample(self, times: ArrayLike) -> list[BoxState]:
         """States at each of ``times`` [s] (each in [0, contact_time])."""
         return [self.state_at(float(t)) for t in np.asarray(times, dtype=float).ravel()]
 
@@ -259,7 +260,8 @@ def simulate_flight(
     if not (math.isfinite(g) and g > 0):
         raise InvalidValueError(f"simulate_flight: g must be positive and finite [m/s^2], got {g!r}")
     _check_release_above_table(box, state, table_height)
-    principal = tuple(float(v) for v in np.diag(box.inertia))
+    Ix, Iy, Iz = (float(v) for v in np.diag(box.inertia))
+    principal = (Ix, Iy, Iz)
     corners = box.corners()
     p0, v0 = state.position, state.velocity
 
@@ -268,8 +270,8 @@ def simulate_flight(
         centre_z = p0[2] + v0[2] * t - 0.5 * g * t * t
         return centre_z + float(np.min(corners @ R[2])) - table_height
 
-    lowest_height.terminal = True
-    lowest_height.direction = -1.0
+    lowest_height.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads events' options as attributes
+    lowest_height.direction = -1.0  # type: ignore[attr-defined]  # (scipy's API)
 
     t_bound = _contact_time_bound(box, state, table_height, g) * 1.001 + 1e-6
     y0 = np.concatenate([quaternion_from_matrix(state.R_world_box), state.omega_body])

@@ -16,8 +16,10 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from flipopt.box import Box
@@ -37,6 +39,10 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_SPIN = 30.0
 """Largest spin the solver considers [rad/s] unless told otherwise."""
+
+DEFAULT_VERTICAL_VELOCITIES = np.linspace(0.0, 3.0, 13)
+"""The vertical release velocities :func:`best_release` tries unless told otherwise [m/s] (read-only)."""
+DEFAULT_VERTICAL_VELOCITIES.flags.writeable = False
 
 ROTATION_STEP_RAD = 0.02
 """Largest rotation between two samples of the lowest corner's height [rad]."""
@@ -231,6 +237,7 @@ def _spin_direction(R0: np.ndarray, s: int, u: int, spec: FlipSpec) -> tuple[np.
         mismatch = abs(alpha - spec.upright_turn)
         if best is None or mismatch < best[3] - 1e-9:
             best = (n, alpha, residual, mismatch)
+    assert best is not None  # the first sign always sets it
     return best[0], best[1], best[2]
 
 
@@ -256,7 +263,8 @@ def _in_band(outcome: _Outcome, alpha_target: float) -> bool:
     return abs(outcome.rotation - alpha_target) < math.pi / 4
 
 
-def _find_aimed_spin(base, u, guess, target, alpha_target) -> _Outcome | None:
+def _find_aimed_spin(base: _SteadyFlight, u: int, guess: float, target: float,
+                     alpha_target: float) -> _Outcome | None:
     """Root of signed tilt - target in spin near ``guess`` [rad/s], or None."""
 
     def residual(spin: float) -> float:
@@ -275,7 +283,8 @@ def _find_aimed_spin(base, u, guess, target, alpha_target) -> _Outcome | None:
     return None
 
 
-def _scan_aimed_spin(base, u, max_spin, target, alpha_target) -> _Outcome | None:
+def _scan_aimed_spin(base: _SteadyFlight, u: int, max_spin: float, target: float,
+                     alpha_target: float) -> _Outcome | None:
     """Smallest spin up to ``max_spin`` landing at ``target`` in the right band, by a grid and Brent."""
     t_bound = base.time_bound()
     count = int(min(2000, max(64, math.ceil(max_spin * t_bound / 0.05))))
@@ -295,7 +304,7 @@ def _scan_aimed_spin(base, u, max_spin, target, alpha_target) -> _Outcome | None
     return None
 
 
-def _edge_spin(base, u, aimed: _Outcome, direction: float) -> float:
+def _edge_spin(base: _SteadyFlight, u: int, aimed: _Outcome, direction: float) -> float:
     """Spin [rad/s] at which the landing reaches a window edge, going from ``aimed`` in ``direction``:
     -1 (less spin, more tilt left) to the window's top, +1 (more spin) to upright."""
 
@@ -316,7 +325,8 @@ def _edge_spin(base, u, aimed: _Outcome, direction: float) -> float:
     return inside  # still inside at the search's end: report the range searched
 
 
-def _guess_spin(box, u, s, position_z, vz, table_height, g, alpha_target, target) -> float | None:
+def _guess_spin(box: Box, u: int, s: int, position_z: float, vz: float, table_height: float, g: float,
+                alpha_target: float, target: float) -> float | None:
     w_axis = 3 - u - s
     landing_height = centre_above_lowest_point(box.size[w_axis], box.size[u], target)
     drop = position_z - table_height - landing_height
@@ -409,8 +419,10 @@ def solve_release(
     )
 
 
-def _infeasible_reason(base, u, spec, max_spin, guess, alpha_target, release_height) -> str:
-    where = f"{spec.turn!r} flip from a centre {release_height:.4g} m high, vertical velocity {base.velocity[2]:.4g} m/s"
+def _infeasible_reason(base: _SteadyFlight, u: int, spec: FlipSpec, max_spin: float, guess: float | None,
+                       alpha_target: float, release_height: float) -> str:
+    where = (f"{spec.turn!r} flip from a centre {release_height:.4g} m high, "
+             f"vertical velocity {base.velocity[2]:.4g} m/s")
     if guess is None:
         vz = max(float(base.velocity[2]), 0.0)
         apex = release_height + vz * vz / (2.0 * base.g)
@@ -432,15 +444,16 @@ def release_solutions(
     spec: FlipSpec,
     release_height: float,
     R_world_box: np.ndarray,
-    vertical_velocities,
-    **kwargs,
+    vertical_velocities: ArrayLike,
+    **kwargs: Any,
 ) -> tuple[ReleaseSolution, ...]:
     """:func:`solve_release` for each vertical velocity [m/s] in ``vertical_velocities``; infeasible ones are
     left out. ``kwargs`` pass on to :func:`solve_release` (not ``vertical_velocity``)."""
     solutions = []
     for vz in np.asarray(vertical_velocities, dtype=float).ravel():
         try:
-            solutions.append(solve_release(box, spec, release_height, R_world_box, vertical_velocity=float(vz), **kwargs))
+            solutions.append(solve_release(box, spec, release_height, R_world_box, vertical_velocity=float(vz),
+                                           **kwargs))
         except InfeasibleFlipError as error:
             logger.debug("vertical velocity %.4g m/s infeasible: %s", vz, error)
     return tuple(solutions)
@@ -451,8 +464,8 @@ def best_release(
     spec: FlipSpec,
     release_height: float,
     R_world_box: np.ndarray,
-    vertical_velocities=np.linspace(0.0, 3.0, 13),
-    **kwargs,
+    vertical_velocities: ArrayLike = DEFAULT_VERTICAL_VELOCITIES,
+    **kwargs: Any,
 ) -> ReleaseSolution:
     """The solution of :func:`release_solutions` with the largest :attr:`ReleaseSolution.spin_tolerance`
     (ties within 1e-4 broken by lower impact speed).
@@ -501,7 +514,7 @@ def late_release_state(state: BoxState, dt: float) -> BoxState:
     return BoxState(state.position + state.velocity * dt, R, state.velocity, state.omega_world)
 
 
-def _signed_tilt(box, state, upright_axis, table_height, g) -> float:
+def _signed_tilt(box: Box, state: BoxState, upright_axis: int | None, table_height: float, g: float) -> float:
     flight = simulate_flight(box, state, table_height=table_height, g=g)
     return evaluate_landing(box, flight.contact_state, upright_axis).signed_tilt
 

@@ -62,11 +62,13 @@ class FallbackPlanner(FlipPlanner):
                 failures.append(exc)
                 continue
             notes = (f"auto: {name} produced this plan",
-                     *(f"{n} failed: {e}" for n, e in zip(self.order, failures)), *plan.diagnostics.notes)
+                     # the planners tried before this one, each failed
+                     *(f"{n} failed: {e}" for n, e in zip(self.order, failures, strict=False)), *plan.diagnostics.notes)
             return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
         last = failures[-1]
         raise PlanningError(
-            "every planner failed: " + " | ".join(f"{n} failed: {e}" for n, e in zip(self.order, failures)),
+            "every planner failed: "
+            + " | ".join(f"{n} failed: {e}" for n, e in zip(self.order, failures, strict=True)),
             kind=FailureKind.ALL_PLANNERS_FAILED, status=last.status, binding=last.binding, joint=last.joint,
             quantity=last.quantity, value=last.value, limit=last.limit, causes=tuple(failures))
 

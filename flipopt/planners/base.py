@@ -33,7 +33,8 @@ from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from flipopt.physics import BoxState, Flight, Landing
+    from flipopt.io.flipfile import FlipRecord, PredictedLanding, ReleaseState
+    from flipopt.physics import BoxState, Flight, FlipSpec, Landing
     from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
@@ -92,6 +93,12 @@ CONTRACT = ContractTolerances()
 """The tolerances every planner's plan is checked with."""
 
 
+def _quarter_flip() -> FlipSpec:
+    from flipopt.physics import FlipSpec  # late: flipopt.physics imports SciPy
+
+    return FlipSpec("quarter")
+
+
 @dataclass(frozen=True, eq=False)
 class PlanRequest:
     """What to plan.
@@ -108,7 +115,7 @@ class PlanRequest:
 
     box: Box
     box_pose: BoxPose
-    flip: object = None
+    flip: FlipSpec = field(default_factory=_quarter_flip)  # None is taken too: the quarter turn
     start: np.ndarray = field(default_factory=lambda: np.array(HOME_Q))
     table_height: float = 0.0
     velocity_margin: float = VELOCITY_MARGIN
@@ -192,11 +199,11 @@ class FlipPlan:
     request: PlanRequest
     trajectory: Trajectory
     grasp: Grasp
-    release: object
-    predicted_landing: object
-    landing: object
+    release: ReleaseState
+    predicted_landing: PredictedLanding
+    landing: Landing
     diagnostics: PlanDiagnostics
-    box_state: object
+    box_state: BoxState
 
     @property
     def T_link7_box(self) -> np.ndarray:
@@ -206,14 +213,14 @@ class FlipPlan:
     @property
     def release_time(self) -> float:
         """The release instant [s]."""
-        return float(self.trajectory.release_time)
+        return self.trajectory._require_release()
 
     @property
     def spin(self) -> float:
         """The box's angular speed at release [rad/s]."""
         return float(np.linalg.norm(self.release.angular_velocity))
 
-    def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None):
+    def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None) -> FlipRecord:
         """The :class:`flipopt.io.flipfile.FlipRecord` of this plan (``flip.json``'s contents)."""
         from flipopt.io.flipfile import FlipRecord
 
@@ -261,7 +268,7 @@ class FlipPlanner(ABC):
 
         self.robot = robot or RobotModel()
 
-    @classmethod
+    @classmethod  # noqa: B027 (a hook with a default, not abstract: most planners need no extra)
     def check_available(cls) -> None:
         """Raise :class:`flipopt.errors.MissingExtraError` where the planner needs an optional extra
         that is not installed (cheap: call it before a long run)."""
@@ -333,8 +340,10 @@ class ContractReport:
 
     Attributes:
         checks: the clauses.
-        box_state: the box at release from forward kinematics and the grasp (:class:`flipopt.physics.BoxState`).
-        flight: the full flight simulation from that state; landing: its first contact (:class:`flipopt.physics.Landing`).
+        box_state: the box at release from forward kinematics and the grasp
+            (:class:`flipopt.physics.BoxState`).
+        flight: the full flight simulation from that state; landing: its first contact
+            (:class:`flipopt.physics.Landing`).
     """
 
     checks: tuple[ContractCheck, ...]
@@ -470,14 +479,15 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
     assert state is not None and flight is not None and landing is not None  # a passed contract computed them
     release = ReleaseState(position=state.position, velocity=state.velocity, angular_velocity=state.omega_world)
     predicted = PredictedLanding(
-        time=traj.release_time + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
+        time=traj._require_release() + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
         window_deg=(0.0, math.degrees(landing.window_top)), xy=flight.contact_state.position[:2],
     )
     report = traj.limits_report(robot.limits)
     diagnostics = PlanDiagnostics(
         planner=planner, status=result.status, iterations=result.iterations, plan_time_s=plan_time_s,
         residuals={
-            "pick_position_m": contract["pick position"].value, "pick_orientation_rad": contract["pick orientation"].value,
+            "pick_position_m": contract["pick position"].value,
+            "pick_orientation_rad": contract["pick orientation"].value,
             "velocity_consistency_rad_s": contract["velocity consistency"].value,
             "landing_margin_rad": landing.margin, "max_velocity_ratio": float(report.ratios("velocity").max()),
             "max_acceleration_ratio": float(report.ratios("acceleration").max()),

@@ -42,8 +42,11 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from itertools import pairwise
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
@@ -53,6 +56,12 @@ from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
 from flipopt.robot.limits import JointLimits
+
+if TYPE_CHECKING:
+    from toppra import SplineInterpolator
+    from toppra.interpolator import AbstractGeometricPath
+
+    from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -100,7 +109,7 @@ class _LinePath:
     def path_interval(self) -> np.ndarray:
         return np.array([0.0, self.length])
 
-    def __call__(self, s, order: int = 0) -> np.ndarray:
+    def __call__(self, s: ArrayLike, order: int = 0) -> np.ndarray:
         s_arr = np.asarray(s, dtype=float)
         flat = np.atleast_1d(s_arr)[:, None]
         if order == 0:
@@ -121,7 +130,7 @@ def _line(q_from: np.ndarray, q_to: np.ndarray) -> _LinePath:
     return _LinePath(np.asarray(q_from, dtype=float), u, length)
 
 
-def _spline(waypoints: np.ndarray):
+def _spline(waypoints: np.ndarray) -> _LinePath | SplineInterpolator:
     """A cubic spline through ``waypoints`` (M, 7), parametrised by cumulative joint-space chord length [rad]."""
     import toppra as ta
 
@@ -134,7 +143,7 @@ def _spline(waypoints: np.ndarray):
     return ta.SplineInterpolator(ss, waypoints)
 
 
-def _path_length(path) -> float:
+def _path_length(path: _LinePath | SplineInterpolator) -> float:
     interval = path.path_interval
     return float(interval[1] - interval[0])
 
@@ -168,7 +177,7 @@ class IKInterpolationPlanner(Planner):
 
     name = "ik"
 
-    def __init__(self, robot=None):
+    def __init__(self, robot: RobotModel | None = None):
         super().__init__(robot)
         from flipopt.robot.ik import PoseIK
 
@@ -192,7 +201,7 @@ class IKInterpolationPlanner(Planner):
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
         timings: list[SegmentTiming] = []
 
-        def timed(phase: str, path, *, sd_start: float = 0.0, sd_end: float = 0.0,
+        def timed(phase: str, path: _LinePath | SplineInterpolator, *, sd_start: float = 0.0, sd_end: float = 0.0,
                   velocity_cap: np.ndarray | None = None) -> list[Segment]:
             if _path_length(path) < MIN_PATH_LENGTH_RAD:
                 return []
@@ -222,12 +231,14 @@ class IKInterpolationPlanner(Planner):
         # above the box -> run-up start: straight lines through waypoints that keep the box off the table
         transfer = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
                                    table_height=request.table_height)
-        for a, b in zip(transfer[:-1], transfer[1:]):
+        for a, b in pairwise(transfer):
             segments += timed("throw", _line(a, b))
         run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)
         segments += [_snap_end(throw[0], q_r, qd_r)]
-        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest clear of the box)
+        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
+        # clear of the box)
+        assert target.brake is not None  # the release programme gives every target its brake
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)
@@ -248,8 +259,8 @@ class IKInterpolationPlanner(Planner):
 # ----- timing one path ---------------------------------------------------------------------------
 
 
-def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, sd_end: float = 0.0,
-              velocity_cap: np.ndarray | None = None) -> tuple[Segment, SegmentTiming]:
+def time_path(path: _LinePath | SplineInterpolator, limits: JointLimits, phase: str, *, sd_start: float = 0.0,
+              sd_end: float = 0.0, velocity_cap: np.ndarray | None = None) -> tuple[Segment, SegmentTiming]:
     """Time-optimal timing of ``path`` (TOPP-RA's ``path(s, order)`` contract, ``s`` [rad]) under
     ``limits`` (already scaled by the planning margins), sampled densely.
 
@@ -302,7 +313,7 @@ def time_path(path, limits: JointLimits, phase: str, *, sd_start: float = 0.0, s
     )
 
 
-def _sample(trajectory, phase: str) -> Segment:
+def _sample(trajectory: AbstractGeometricPath, phase: str) -> Segment:
     """Samples of a TOPP-RA ``ParametrizeConstAccel`` trajectory: every <= SAMPLE_DT_S, at its grid
     times and KNOT_OFFSET_S either side of them; at a grid time the acceleration is the mean of the
     constant path accelerations on either side."""

@@ -29,6 +29,7 @@ import functools
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -47,6 +48,9 @@ from flipopt.release.brake import (
     add_brake,
     add_table_clearance,
 )
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1}
 """Constant-acceleration intervals per phase of the programme up to the release (the grasp dwell is a
@@ -91,10 +95,10 @@ docs/experiments.md)."""
 @dataclass(frozen=True, eq=False)
 class _PhaseVariables:
     name: str
-    T: object  # duration [s]
-    Q: object  # 7 x (K+1) positions
-    V: object  # 7 x (K+1) velocities
-    A: object  # 7 x K accelerations
+    T: ca.MX  # duration [s]
+    Q: ca.MX  # 7 x (K+1) positions
+    V: ca.MX  # 7 x (K+1) velocities
+    A: ca.MX  # 7 x K accelerations
     K: int
 
 
@@ -149,7 +153,7 @@ class FlipProgramme:
             opti.subject_to(ca.dot(R[:, 2], down) >= math.cos(tol_rad))
             opti.subject_to(ca.dot(R[:, 1], self.p_closing) >= math.cos(tol_rad))
 
-        smooth = 0
+        smooth: ca.MX | float = 0
         order = list(INTERVALS)
         for i, name in enumerate(order):
             ph = phases[name]
@@ -173,7 +177,7 @@ class FlipProgramme:
                 prev = phases[order[i - 1]]
                 opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
                 opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
-        a, d, l = (phases[n] for n in ("approach", "descend", "lift"))
+        a, d, up = (phases[n] for n in ("approach", "descend", "lift"))
         t_throw, t = phases["throw"], phases["hold_in"]
         opti.subject_to(a.Q[:, 0] == self.p_start)
         opti.subject_to(a.V[:, 0] == 0)
@@ -182,11 +186,11 @@ class FlipProgramme:
         pose_constraints(a.Q[:, a.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
         for k in range(1, d.K):
             pose_constraints(d.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
-            pose_constraints(l.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
+            pose_constraints(up.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
         opti.subject_to(d.V[:, d.K] == 0)
         pose_constraints(d.Q[:, d.K], self.p_pick, POSE_TOL_M["pick"], ORIENTATION_TOL_RAD["pick"])
-        opti.subject_to(l.V[:, l.K] == 0)
-        pose_constraints(l.Q[:, l.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+        opti.subject_to(up.V[:, up.K] == 0)
+        pose_constraints(up.Q[:, up.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
         # the release and the launch condition
         launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
                                         T_link7_box=self.p_T_link7_box, end=self.p_end)
@@ -211,7 +215,8 @@ class FlipProgramme:
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2)
         opti.solver("ipopt", {"print_time": False, "expand": True},
-                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, "mu_strategy": "adaptive"})
+                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES,
+                     "mu_strategy": "adaptive"})
         self.duration = duration
 
     # --- solving -----------------------------------------------------------------------------------
@@ -281,7 +286,7 @@ def _sample_phase(name: str, T: float, Q: np.ndarray, V: np.ndarray, A: np.ndarr
     """Exact samples of one phase: every knot, and points between them <= SAMPLE_DT_S apart."""
     K = A.shape[0]
     h = T / K
-    per = max(1, int(math.ceil(h / SAMPLE_DT_S)))
+    per = max(1, math.ceil(h / SAMPLE_DT_S))
     ts, qs, vs, acc = [], [], [], []
     for k in range(K):
         for j in range(per):
@@ -366,7 +371,7 @@ class OptimizationPlanner(Planner):
 
     def __init__(self, robot=None):
         super().__init__(robot)
-        self._warm = None
+        self._warm: Planner | None = None
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1) -> FlipProgramme:
         """The (cached) programme for this request's box, flip and margins, with its parameters set."""
@@ -381,7 +386,9 @@ class OptimizationPlanner(Planner):
         from flipopt.planners.base import get_planner
 
         if self._warm is None:
-            self._warm = get_planner("ik")(self.robot)
+            warm = get_planner("ik")(self.robot)
+            assert isinstance(warm, Planner)  # ik plans a trajectory
+            self._warm = warm
         return self._warm.plan_trajectory(request, grasp).trajectory
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
@@ -408,4 +415,5 @@ class OptimizationPlanner(Planner):
             traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
             return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
                                     notes=(f"IPOPT {solve_s * 1000:.0f} ms, landing end {end:+d}",))
+        assert first_error is not None  # both ends were tried and failed
         raise first_error

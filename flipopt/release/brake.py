@@ -12,8 +12,12 @@ release [s], world frame.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 TABLE_CLEARANCE_M = 0.02
 """Least height of the box's lowest point above the table along the run-up and follow-through [m].
@@ -164,12 +168,12 @@ class SymbolicBrake:
     """A :class:`Brake` as CasADi expressions after a symbolic release state ``(q, qd)``: its decision
     variables are ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :func:`add_brake`."""
 
-    opti: object
-    q: object
-    qd: object
-    q_rest: object
-    duration: object
-    line_ratio: object
+    opti: ca.Opti
+    q: ca.MX
+    qd: ca.MX
+    q_rest: ca.MX
+    duration: ca.MX
+    line_ratio: ca.MX
 
     @classmethod
     def of(cls, opti, q, qd) -> SymbolicBrake:

@@ -6,9 +6,11 @@ condition of :mod:`flipopt.release.condition`, velocity limits scaled by the pla
 around q for a straight joint-space run-up and follow-through at the acceleration limits (the paper's
 "follow-through" before the release), along which the box stays above the table, and a brake after it
 (:class:`Brake`: a short coast at the release velocity, a straight-line deceleration while the fingers
-open, then a cubic Hermite to rest at a configuration the programme chooses) that keeps the hand clear of the box in flight. Costs:
+open, then a cubic Hermite to rest at a configuration the programme chooses) that keeps the hand clear of the
+box in flight. Costs:
 impact speed (the landing tolerates more tilt error at low impact speed), the horizontal speed (it
-topples landings), then spin (a slower spin tolerates more timing error); or, for the envelope (:mod:`flipopt.release.envelope`), the largest
+topples landings), then spin (a slower spin tolerates more timing error); or, for the envelope
+(:mod:`flipopt.release.envelope`), the largest
 rotation in the air.
 
 Both landing ends (:data:`flipopt.release.condition.LANDING_ENDS`) are one built programme with the end
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -100,9 +103,9 @@ class ReleaseTarget:
     end: int = 1
     cost: float = math.nan
     half_turns: int = 1
-    brake: "Brake | None" = None
+    brake: Brake | None = None
 
-    def turned(self, delta: float) -> "ReleaseTarget":
+    def turned(self, delta: float) -> ReleaseTarget:
         """The same release turned by ``delta`` [rad] about the base axis (joint 1 moves by delta)."""
         c, s = math.cos(delta), math.sin(delta)
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -130,8 +133,9 @@ class ReleaseProgramme:
         import casadi as ca
 
         self._args = (robot, box, spec, T_link7_box, spin_axis)
-        self._kwargs = dict(table_height=table_height, velocity_margin=velocity_margin,
-                            acceleration_margin=acceleration_margin, maximise_rotation=maximise_rotation)
+        self._kwargs: dict[str, Any] = dict(table_height=table_height, velocity_margin=velocity_margin,
+                                            acceleration_margin=acceleration_margin,
+                                            maximise_rotation=maximise_rotation)
         self.in_flight_clearance = in_flight_clearance
         self._core: ReleaseProgramme | None = None
 
@@ -162,9 +166,11 @@ class ReleaseProgramme:
             opti.subject_to(opti.bounded(lo, position, hi))
         for f in RUN_UP_SAMPLES:
             self._table_clearance(opti, kin, q - f * run_up, table_height)
-        # the brake after it: a line brake, then a Hermite to rest, within the limits, above the table and clear of the box
+        # the brake after it: a line brake, then a Hermite to rest, within the limits, above the table and clear
+        # of the box
         limits = BrakeLimits(lo, hi, vmax, amax, table_height)
-        add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits, in_flight_clearance=in_flight_clearance)
+        add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits,
+                  in_flight_clearance=in_flight_clearance)
         self._brake = brake
         # joint 1 is turned towards the box afterwards: keep the release near its middle
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
@@ -212,6 +218,7 @@ class ReleaseProgramme:
                 starts = core._seeded(end, n_starts, seed, statuses)[:CANDIDATES]
                 relaxed_feasible = relaxed_feasible or bool(starts)
                 for start in starts:
+                    assert start.brake is not None  # _target gives every solved release its brake
                     target = self._solve_from(end, start.q, start.qd, start.run_up_time / RUN_UP_SLACK,
                                               start.flight_time, start.brake.q_rest, start.brake.duration_s)
                     if isinstance(target, str):
@@ -232,7 +239,7 @@ class ReleaseProgramme:
             )
         return best
 
-    def _core_programme(self) -> "ReleaseProgramme":
+    def _core_programme(self) -> ReleaseProgramme:
         if self._core is None:
             self._core = ReleaseProgramme(*self._args, **self._kwargs, in_flight_clearance=False)
         return self._core

@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, UnreachableError
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
 POSITION_TOL_M = 1e-5
 ORIENTATION_TOL_RAD = 1e-4
@@ -45,7 +50,8 @@ class PoseIK:
         finger_gap: gap between the pads held during IK [m] (does not move the tcp).
     """
 
-    def __init__(self, robot, frame: str | None = None, *, limit_margin: float = 0.02, finger_gap: float = 0.0):
+    def __init__(self, robot: RobotModel, frame: str | None = None, *, limit_margin: float = 0.02,
+                 finger_gap: float = 0.0):
         import placo
 
         self.robot = robot
@@ -53,7 +59,7 @@ class PoseIK:
         robot.frame_id(self.frame)  # raises UnknownNameError listing the frames
         self._wrapper = placo.RobotWrapper(str(robot.description.urdf_path), placo.Flags.ignore_collisions)
         lim = robot.limits
-        for name, lo, hi in zip(lim.names, lim.lower, lim.upper):
+        for name, lo, hi in zip(lim.names, lim.lower, lim.upper, strict=True):
             self._wrapper.set_joint_limits(name, lo + limit_margin, hi - limit_margin)
         self._solver = placo.KinematicsSolver(self._wrapper)
         self._solver.mask_fbase(True)
@@ -70,7 +76,7 @@ class PoseIK:
     def solve(
         self,
         T_world_target: np.ndarray,
-        seed,
+        seed: ArrayLike,
         *,
         position_tol: float = POSITION_TOL_M,
         orientation_tol: float = ORIENTATION_TOL_RAD,
@@ -85,7 +91,7 @@ class PoseIK:
         names = self.robot.description.arm_joints
         lo, hi = self.robot.limits.lower + self.limit_margin, self.robot.limits.upper - self.limit_margin
         seed = np.clip(seed, lo, hi)
-        for name, value in zip(names, seed):
+        for name, value in zip(names, seed, strict=True):
             self._wrapper.set_joint(name, float(value))
         self._wrapper.update_kinematics()
         self._task.T_world_frame = self._T_base_world @ T

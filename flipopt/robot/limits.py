@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.validation import finite_array
@@ -26,7 +27,7 @@ class JointLimits:
         velocity: |qd| limits [rad/s].
         acceleration: |qdd| limits [rad/s^2].
         jerk: |qddd| limits [rad/s^3].
-        effort: torque limits [N m].
+        effort: torque limits [N m]; empty or None: none (infinite).
     """
 
     names: tuple[str, ...]
@@ -35,12 +36,12 @@ class JointLimits:
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
-    effort: np.ndarray = field(default=None)  # type: ignore[assignment]
+    effort: np.ndarray = field(default_factory=lambda: np.empty(0))  # empty (or None): no torque limits
 
     def __post_init__(self) -> None:
         n = len(self.names)
         object.__setattr__(self, "names", tuple(self.names))
-        if self.effort is None:
+        if self.effort is None or np.size(self.effort) == 0:
             object.__setattr__(self, "effort", np.full(n, np.inf))
         for name in ("lower", "upper", "velocity", "acceleration", "jerk"):
             object.__setattr__(self, name, finite_array(np.ravel(getattr(self, name)), f"JointLimits.{name}", (n,)))
@@ -58,7 +59,7 @@ class JointLimits:
         """Number of joints."""
         return len(self.names)
 
-    def scaled(self, velocity: float = 1.0, acceleration: float = 1.0, jerk: float = 1.0) -> "JointLimits":
+    def scaled(self, velocity: float = 1.0, acceleration: float = 1.0, jerk: float = 1.0) -> JointLimits:
         """Limits with velocity, acceleration and jerk multiplied by factors in (0, 1] (a planning margin)."""
         for name, factor in (("velocity", velocity), ("acceleration", acceleration), ("jerk", jerk)):
             if not 0 < factor <= 1:
@@ -69,7 +70,7 @@ class JointLimits:
         )
 
     @classmethod
-    def from_files(cls, urdf_path: Path, limits_path: Path, joint_names: tuple[str, ...]) -> "JointLimits":
+    def from_files(cls, urdf_path: Path, limits_path: Path, joint_names: tuple[str, ...]) -> JointLimits:
         """Read position, velocity and effort limits of ``joint_names`` from the URDF and
         acceleration and jerk limits from the TOML data file."""
         try:
@@ -79,14 +80,14 @@ class JointLimits:
         joints = {j.get("name"): j for j in root.iter("joint")}
         lower, upper, velocity, effort = [], [], [], []
         for name in joint_names:
-            if name not in joints or joints[name].find("limit") is None:
+            lim = joints[name].find("limit") if name in joints else None
+            if lim is None:
                 raise RobotDescriptionError(f"{urdf_path}: joint {name!r} with a <limit> not found")
-            lim = joints[name].find("limit")
-            try:
-                lower.append(float(lim.get("lower")))
-                upper.append(float(lim.get("upper")))
-                velocity.append(float(lim.get("velocity")))
-                effort.append(float(lim.get("effort")))
+            try:  # a missing attribute reads as "": a ValueError like a non-numeric one
+                lower.append(float(lim.get("lower", "")))
+                upper.append(float(lim.get("upper", "")))
+                velocity.append(float(lim.get("velocity", "")))
+                effort.append(float(lim.get("effort", "")))
             except (TypeError, ValueError) as exc:
                 raise RobotDescriptionError(
                     f"{urdf_path}: joint {name!r} needs numeric lower, upper, velocity and effort limits"
@@ -105,10 +106,11 @@ class JointLimits:
                 )
             acc.append(float(entry["acceleration"]))
             jerk.append(float(entry["jerk"]))
-        return cls(tuple(joint_names), lower, upper, velocity, acc, jerk, effort)
+        return cls(tuple(joint_names), np.array(lower), np.array(upper), np.array(velocity), np.array(acc),
+                   np.array(jerk), np.array(effort))
 
 
-def deg(values) -> np.ndarray:
+def deg(values: ArrayLike) -> np.ndarray:
     """Degrees to radians, elementwise."""
     return np.asarray(values, dtype=float) * (math.pi / 180.0)
 

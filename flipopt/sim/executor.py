@@ -11,13 +11,20 @@ the moment it leaves the fingers, and the box's flight and landing for the judge
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import InvalidValueError, TrackingError
 from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
 from flipopt.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from flipopt.box import BoxPose
+    from flipopt.sim.scene import Scene
+    from flipopt.physics import BoxState
 
 
 VELOCITY_TOLERANCE = 1e-3
@@ -87,7 +94,7 @@ class Execution:
     q_planned: np.ndarray
     max_tracking_error_rad: float
     separation_time: float
-    release_state: object
+    release_state: BoxState | None
     track: BoxTrack
 
 
@@ -102,7 +109,7 @@ def _gripper_command(trajectory: Trajectory, t: float, release: float, delay: fl
     return float(trajectory.at_time(min(late, float(trajectory.t[-1]))).gripper)
 
 
-def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> float:
+def _grip_force(scene: Scene, config: ExecutionConfig, t: float, release: float) -> float:
     """The finger force [N] at time t: the full grip force, relaxed linearly to
     ``config.release_grip_force_n`` over the ``release_ramp_s`` before the release; full force again
     (to open fast) from the release on."""
@@ -112,8 +119,8 @@ def _grip_force(scene, config: ExecutionConfig, t: float, release: float) -> flo
     return config.release_grip_force_n + s * (scene.finger_force - config.release_grip_force_n)
 
 
-def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = ExecutionConfig(),
-            on_step=None) -> Execution:
+def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: ExecutionConfig = ExecutionConfig(),
+            on_step: Callable[[float, Scene], None] | None = None) -> Execution:
     """Play ``trajectory`` in ``scene`` with the box starting at rest at ``box_pose``.
 
     ``on_step(t, scene)``, if given, is called after every physics step (e.g. to render frames).
@@ -126,12 +133,12 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
     dt = scene.config.time_step_s
     scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
     scene.place_box(box_pose)
-    release = float(trajectory.release_time)
+    release = trajectory._require_release()
     opening = release + config.release_delay_s
     t_end_motion = float(trajectory.t[-1])
     t_end = max(t_end_motion, release + config.settle_s)
-    n_steps = int(math.ceil(t_end / dt))
-    record_every = max(1, int(round(config.record_dt_s / dt)))
+    n_steps = math.ceil(t_end / dt)
+    record_every = max(1, round(config.record_dt_s / dt))
     times, q_act, q_plan = [], [], []
     track_t, track_states, on_table, on_robot = [], [], [], []
     separation, release_state = math.nan, None
@@ -184,7 +191,8 @@ def execute(scene, trajectory: Trajectory, box_pose, config: ExecutionConfig = E
             track_states.append(state)
             on_table.append(scene.box_touches("table"))
             on_robot.append(touching)
-            resting = (np.linalg.norm(state.velocity) < REST_SPEED_M_S and np.linalg.norm(state.omega_world) < REST_SPIN_RAD_S
+            resting = (np.linalg.norm(state.velocity) < REST_SPEED_M_S
+                       and np.linalg.norm(state.omega_world) < REST_SPIN_RAD_S
                        and not touching and t_next > t_end_motion)
             rest_since = (rest_since if rest_since is not None else t_next) if resting else None
             if rest_since is not None and t_next - rest_since >= config.rest_stop_s:

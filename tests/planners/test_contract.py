@@ -43,7 +43,7 @@ def random_poses(n=N_POSES, seed=7):
     radius = rng.uniform(0.45, 0.78, n)
     azimuth = rng.uniform(-2.0, 2.0, n)
     yaw = rng.uniform(-math.pi, math.pi, n)
-    return [BoxPose(r * math.cos(a), r * math.sin(a), w) for r, a, w in zip(radius, azimuth, yaw)]
+    return [BoxPose(r * math.cos(a), r * math.sin(a), w) for r, a, w in zip(radius, azimuth, yaw, strict=True)]
 
 
 @pytest.fixture(scope="module", params=PLANNERS)
@@ -123,7 +123,8 @@ def test_auto_falls_back_to_the_next_planner_and_says_why(robot, monkeypatch):
     ik = get_planner("ik")
 
     def fail(self, request, grasp):
-        raise PlanningError("ik: broken on purpose", kind=FailureKind.SOLVER_FAILURE, status="Maximum_Iterations_Exceeded")
+        raise PlanningError("ik: broken on purpose", kind=FailureKind.SOLVER_FAILURE,
+                            status="Maximum_Iterations_Exceeded")
 
     monkeypatch.setattr(ik, "plan_trajectory", fail)
     plan = get_planner("auto")(robot).plan(PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3)))
@@ -133,7 +134,8 @@ def test_auto_falls_back_to_the_next_planner_and_says_why(robot, monkeypatch):
     with pytest.raises(PlanningError) as refused:
         get_planner("auto")(robot, order=("ik",)).plan(PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3)))
     error = refused.value
-    assert error.kind is FailureKind.ALL_PLANNERS_FAILED and [c.status for c in error.causes] == ["Maximum_Iterations_Exceeded"]
+    assert error.kind is FailureKind.ALL_PLANNERS_FAILED
+    assert [c.status for c in error.causes] == ["Maximum_Iterations_Exceeded"]
     assert error.status == "Maximum_Iterations_Exceeded"
 
 

@@ -65,7 +65,7 @@ def test_the_hand_stays_out_of_the_flying_box(robot, plans, planner):
         times = np.linspace(OPENED_S, flight.contact_time, 40)
         samples = traj.at_times(traj.release_time + times)
         worst = math.inf
-        for t, q in zip(times, np.asarray(samples.q)):
+        for t, q in zip(times, np.asarray(samples.q), strict=True):
             state = flight.state_at(float(t))
             T_tcp = robot.frame_pose(q, robot.description.tcp_frame)
             p, R = T_tcp[:3, 3], T_tcp[:3, :3]

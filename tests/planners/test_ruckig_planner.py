@@ -179,7 +179,8 @@ def test_motion_errors_are_typed(robot, planner):
     with pytest.raises(PlanningError) as outside:
         planner.motion("approach", limits, q0, zero, beyond, zero)
     error = outside.value
-    assert error.kind is FailureKind.LIMIT_EXCEEDED and (error.joint, error.quantity) == (robot.limits.names[3], "position")
+    assert error.kind is FailureKind.LIMIT_EXCEEDED
+    assert (error.joint, error.quantity) == (robot.limits.names[3], "position")
     assert error.value > error.limit == pytest.approx(robot.limits.upper[3])
 
 
