@@ -14,8 +14,8 @@ if TYPE_CHECKING:
     from flipopt.planners.base import FlipPlan
 
 
-FIRST_PLAN_NOTE = ("first plan in this process, so this includes one-off costs: imports, the release-target solve, "
-                   "building the programme; later plans in the same process reuse them, docs/planners.md")
+FIRST_PLAN_NOTE = ("first plan in this process, so this includes one-off costs: imports, the release target (solved "
+                   "once per machine, then read from the store), building the programme; docs/planners.md")
 """Said after the plan line's "planned in N ms": every command plans once in a fresh process."""
 
 

@@ -1,9 +1,22 @@
 """Shared fixtures: one robot model per test session (loading the URDF takes ~10 ms)."""
 
+import atexit
+import os
+import shutil
+import tempfile
+
 import numpy as np
 import pytest
 
 from flipopt.robot.model import RobotModel
+
+
+# Release targets are stored on disk between processes (flipopt.release.store): the tests start with an
+# empty store of their own (never the user's), shared by the CLI subprocesses and benchmark workers they
+# start.
+_STORE = tempfile.mkdtemp(prefix="flipopt-test-store-")
+os.environ["FLIPOPT_CACHE_DIR"] = _STORE
+atexit.register(shutil.rmtree, _STORE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -1,9 +1,10 @@
 """The release for a request: the programme's best release for the box, flip, grasp frame and margins
-(cached), turned about the base axis towards the box; a flip no release lands is refused with the
-envelope's figures (:func:`flipopt.release.envelope.explain_infeasible`); :func:`flip_verdict` says whether a named or
+(cached in the process and on disk, :mod:`flipopt.release.store`), turned about the base axis towards
+the box; a flip no release lands is refused with the envelope's figures
+(:func:`flipopt.release.envelope.explain_infeasible`); :func:`flip_verdict` says whether a named or
 explicit flip lands within the limits.
 
-Imports run one way: condition <- programme <- envelope <- targets.
+Imports run one way: condition <- brake <- programme <- envelope, store <- targets.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
 from flipopt.release.envelope import explain_infeasible, flip_rotation, largest_rotation, transform_key
+from flipopt.release import store
 from flipopt.release.programme import POSITION_MARGIN_RAD, ReleaseProgramme, ReleaseTarget
 
 
@@ -33,7 +35,17 @@ def _cached_target(robot_key, box, turn, aim, T_key, spin_axis, table_height, ve
     from flipopt.physics import FlipSpec
 
     robot = _ROBOTS[robot_key]
-    spec = FlipSpec(turn, aim)
+    key = store.entry_key(robot, box, turn, aim, T_key, spin_axis, table_height, velocity_margin, acceleration_margin)
+    stored = store.load(key)
+    if stored is not None:
+        return stored
+    target = _solve_target(robot, box, FlipSpec(turn, aim), T_key, spin_axis, table_height, velocity_margin,
+                           acceleration_margin)
+    store.save(key, target)
+    return target
+
+
+def _solve_target(robot, box, spec, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
     programme = ReleaseProgramme(robot, box, spec, np.array(T_key), spin_axis, table_height=table_height,
                                  velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
     try:
