@@ -22,11 +22,16 @@ import os
 import tempfile
 from dataclasses import fields
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
+
+if TYPE_CHECKING:
+    from flipopt.box import Box
+    from flipopt.robot.model import RobotModel
 
 CACHE_ENV = "FLIPOPT_CACHE_DIR"
 """Environment variable naming the cache directory (``off`` or empty turns the store off)."""
@@ -50,10 +55,10 @@ def cache_dir() -> Path | None:
 @functools.lru_cache(maxsize=1)
 def _code_fingerprint() -> str:
     """Hash of the source that builds and solves the programme, and of the solver's and NumPy's versions."""
-    import casadi
+    from importlib.metadata import version
 
     root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256(f"{FORMAT_VERSION} casadi {casadi.__version__} numpy {np.__version__}".encode())
+    digest = hashlib.sha256(f"{FORMAT_VERSION} casadi {version('casadi')} numpy {np.__version__}".encode())
     for package in _SOURCE_PACKAGES:
         for path in sorted((root / package).glob("*.py")):
             digest.update(path.name.encode())
@@ -69,8 +74,8 @@ def _description_fingerprint(urdf_path: str, limits_path: str) -> str:
     return digest.hexdigest()
 
 
-def entry_key(robot, box, turn, aim, T_key, spin_axis: int, table_height: float, velocity_margin: float,
-              acceleration_margin: float) -> str:
+def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None, T_key: tuple[float, ...],
+              spin_axis: int, table_height: float, velocity_margin: float, acceleration_margin: float) -> str:
     """The hash naming a target's entry (hex)."""
     description = robot.description
     inputs = {
@@ -87,7 +92,7 @@ def entry_key(robot, box, turn, aim, T_key, spin_axis: int, table_height: float,
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def _encode(value):
+def _encode(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return {"array": value.tolist()}
     if isinstance(value, Brake):
@@ -95,7 +100,7 @@ def _encode(value):
     return value
 
 
-def _decode(value):
+def _decode(value: Any) -> Any:
     if isinstance(value, dict) and "array" in value:
         return np.asarray(value["array"], dtype=float)
     if isinstance(value, dict) and "brake" in value:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,8 +20,11 @@ from flipopt.release.envelope import explain_infeasible, flip_rotation, largest_
 from flipopt.release import store
 from flipopt.release.programme import POSITION_MARGIN_RAD, ReleaseProgramme, ReleaseTarget
 
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
-_ROBOTS: dict[str, object] = {}
+
+_ROBOTS: dict[str, RobotModel] = {}
 """One robot model per description (the cache is shared by every planner's own RobotModel)."""
 
 
