@@ -18,6 +18,7 @@ import numpy as np
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import GraspError, InvalidValueError
+from flipopt.robot.reach import check_top_down_reach
 
 APPROACH_HEIGHT_M = 0.10
 """Height of the above-object pose over the pick pose [m] (the paper's "slightly increased z")."""
@@ -138,6 +139,7 @@ def plan_grasp(
 
     Raises:
         GraspError: the box is too wide, too tall for the palm, or already upright.
+        UnreachableError: the pick lies outside the arm's reach (checked before any solver sees it).
     """
     if not approach_height > 0:
         raise InvalidValueError(f"approach_height must be positive [m], got {approach_height}")
@@ -167,6 +169,7 @@ def plan_grasp(
     T_world_tcp_pick[:3, 3] = [box_pose.x, box_pose.y, tcp_z]
     T_world_tcp_above = T_world_tcp_pick.copy()
     T_world_tcp_above[2, 3] += approach_height
+    check_top_down_reach(robot, box_pose.x, box_pose.y, (T_world_tcp_pick[2, 3], T_world_tcp_above[2, 3]))
 
     T_tcp_box = np.linalg.inv(T_world_tcp_pick) @ T_world_box
     q0 = np.zeros(robot.dof)

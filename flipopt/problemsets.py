@@ -19,7 +19,8 @@ import numpy as np
 from flipopt.resources import data_dir
 
 RADIUS_M = (0.45, 0.78)
-"""Distances from the base axis of the random workspace [m], inside the reachable 0.42-0.80 m."""
+"""Distances from the base axis of the random workspace [m], inside the measured 0.42-0.80 m where the IK
+finds top-down picks (the arm's geometry bounds them: :class:`flipopt.robot.reach.ArmGeometry`)."""
 
 AZIMUTH_RAD = 2.36
 """Largest |azimuth| of a pose about world z [rad] (+-135 deg: not behind the robot)."""

@@ -9,10 +9,7 @@ import numpy as np
 
 from flipopt.errors import UnreachableError
 from flipopt.grasp import Grasp
-
-WORKSPACE_RADIUS_M = (0.42, 0.80)
-"""Distances from the base axis at which top-down picks of the default box are reachable [m]
-(measured: IK fails below about 0.41 m, where joint 4 cannot fold further, and beyond the arm's reach)."""
+from flipopt.robot.reach import ArmGeometry
 
 DESCENT_SAMPLES = 5
 """Configurations along the vertical line from above to the pick (both included)."""
@@ -53,9 +50,10 @@ def key_configurations(robot, ik, grasp: Grasp, start: np.ndarray) -> KeyConfigu
             line.append(q)
     except UnreachableError as exc:
         p = grasp.box_pose
+        inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
         raise UnreachableError(
             f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(p.x, p.y):.3f} m from the base axis) cannot be picked "
-            f"top-down: {exc}. Picks are reachable about {WORKSPACE_RADIUS_M[0]:.2f}-{WORKSPACE_RADIUS_M[1]:.2f} m "
-            "from the base axis", status=exc.status, binding=exc.binding) from exc
+            f"top-down: {exc}. Picks need {inner:.2f}-{outer:.2f} m from the base axis (the arm's link lengths and "
+            "joint 4's limit; the other joints' limits narrow it)", status=exc.status, binding=exc.binding) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)
