@@ -74,6 +74,11 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
              execution_config=None) -> FlipRun:
     """Flip ``box`` lying at ``box_pose`` (x, y [m], yaw [rad]) in the simulated cell.
 
+    Raises:
+        InvalidValueError: an unusable ``noise_sigma`` or ``seed``; UnreachableError, GraspError: the
+            box cannot be picked where it lies (all three before the cell is built); PlanningError and
+            its children from planning.
+
     Args:
         perceive: estimate the pose from the overhead depth camera (else plan for the true pose).
         estimator, noise_sigma, seed: perception's estimator, depth noise [m] and its seed.
@@ -87,13 +92,21 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         execution_config: how the executor plays the plan (:class:`flipopt.sim.executor.ExecutionConfig`,
             e.g. a late release); None: the defaults.
     """
-    from flipopt.planning import plan_flip
+    from flipopt.grasp import plan_grasp
+    from flipopt.perception.segmentation import SegmentationConfig
+    from flipopt.planning import plan_flip, shared_planner
     from flipopt.sim.executor import ExecutionConfig, execute
     from flipopt.sim.judge import judge
     from flipopt.sim.scene import PERCEPTION_Q, Scene
+    from flipopt.validation import random_seed
 
     box = box or Box()
     truth = box_pose if isinstance(box_pose, BoxPose) else BoxPose(*box_pose)
+    # what can be refused is refused before the cell is built: the noise, its seed, the reach and the grasp
+    if perceive:
+        SegmentationConfig.for_noise(noise_sigma, "noise_sigma")
+        random_seed(seed)
+    plan_grasp(box, truth, shared_planner(planner).robot, table_height=table_height)
     started = time.perf_counter()
     own = scene is None
     scene = scene or Scene(sim_box or box, table_height=table_height)

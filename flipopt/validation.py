@@ -21,3 +21,11 @@ def finite_array(values, name: str, shape: tuple[int, ...], unit: str = "") -> n
         raise InvalidValueError(f"{name} must be finite{units}, got {arr.tolist()!r:.200}")
     arr.setflags(write=False)
     return arr
+
+
+def random_seed(seed, name: str = "seed") -> int:
+    """``seed`` of ``np.random.default_rng`` as an int; InvalidValueError naming ``name`` unless it is a
+    non-negative integer (numpy refuses negative seeds)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidValueError(f"{name} must be a non-negative integer (a random generator's seed), got {seed!r}")
+    return int(seed)

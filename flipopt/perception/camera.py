@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flipopt.errors import InvalidValueError
+from flipopt.validation import random_seed
 
 FAR_PLANE_BUFFER = 1.0 - 1e-7
 """Depth-buffer values at or above this saw nothing (the far plane) and are dropped [-]."""
@@ -118,11 +119,12 @@ def unproject(image, *, noise_sigma: float = 0.0, seed: int = 0) -> PointCloud:
         The :class:`PointCloud` [m, world frame], with the image's colours.
 
     Raises:
-        InvalidValueError: a negative or non-finite ``noise_sigma``, or a depth buffer whose shape is
-            not the camera's.
+        InvalidValueError: a negative or non-finite ``noise_sigma``, a negative ``seed``, or a depth buffer
+            whose shape is not the camera's.
     """
     if not (np.isfinite(noise_sigma) and noise_sigma >= 0):
         raise InvalidValueError(f"noise_sigma must be a non-negative depth noise [m], got {noise_sigma!r}")
+    seed = random_seed(seed)
     cam = image.camera
     depth = np.asarray(image.depth_buffer, dtype=float)
     if depth.shape != (cam.height, cam.width):

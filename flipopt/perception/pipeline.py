@@ -14,11 +14,11 @@ from typing import NamedTuple
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError
 from flipopt.perception.camera import pixel_pitch_at, unproject
 from flipopt.perception.errors import PerceptionError
 from flipopt.perception.estimators import DEFAULT_ESTIMATOR, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
+from flipopt.validation import random_seed
 
 GRIP_CLEARANCE_M = 0.02
 """What a box's narrower side must leave of the gripper's stroke to be taken [m] (a clearance of
@@ -133,8 +133,8 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str = DEFAULT_ESTIMATOR, noi
     """
     from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 
-    if not (math.isfinite(noise) and noise >= 0):
-        raise InvalidValueError(f"noise must be a non-negative depth noise [m], got {noise!r}")
+    SegmentationConfig.for_noise(noise, "noise")  # refuse unusable noise before building the scene
+    random_seed(seed)
     with Scene(box, config=sim_config or SimConfig(), table_height=table_height) as scene:
         scene.reset_arm(PERCEPTION_Q)
         scene.place_box(pose)

@@ -21,6 +21,13 @@ from flipopt.perception.camera import PointCloud
 from flipopt.perception.errors import PerceptionError
 
 
+TABLE_SIGMAS = 5.0
+"""With depth noise, points within this many noise sigmas of the table plane are the table."""
+
+TOP_SIGMAS = 3.0
+"""With depth noise, the top-face layer is at least this many noise sigmas thick (half-width)."""
+
+
 @dataclass(frozen=True)
 class SegmentationConfig:
     """Thresholds of the segmentation.
@@ -53,13 +60,27 @@ class SegmentationConfig:
             raise InvalidValueError(f"SegmentationConfig.min_pixels must be at least 1, got {self.min_pixels!r}")
 
     @classmethod
-    def for_noise(cls, noise_sigma: float, **overrides) -> "SegmentationConfig":
+    def for_noise(cls, noise_sigma: float, name: str = "noise_sigma", **overrides) -> "SegmentationConfig":
         """Thresholds widened for Gaussian depth noise of ``noise_sigma`` [m]: the table tolerance to
-        at least 5 sigma, the top band to at least 3 sigma."""
+        at least TABLE_SIGMAS sigma, the top band to at least TOP_SIGMAS sigma.
+
+        Raises:
+            InvalidValueError: naming ``name``, for a negative or non-finite noise, or one so large that
+                the widened table tolerance reaches ``max_object_height_m`` (nothing is left between
+                the table and the robot).
+        """
         base = cls(**overrides)
+        if not (math.isfinite(noise_sigma) and noise_sigma >= 0):
+            raise InvalidValueError(f"{name} must be a non-negative depth noise [m], got {noise_sigma!r}")
+        largest = base.max_object_height_m / TABLE_SIGMAS
+        if noise_sigma >= largest:
+            raise InvalidValueError(
+                f"{name} = {noise_sigma!r} m is too much depth noise to segment: the table tolerance widens to "
+                f"{TABLE_SIGMAS:g} sigma ({TABLE_SIGMAS * noise_sigma:.3g} m), which must stay below the "
+                f"{base.max_object_height_m:g} m above which points are the robot; use a noise below {largest:g} m")
         return cls(**{**base.__dict__,
-                      "table_tolerance_m": max(base.table_tolerance_m, 5.0 * noise_sigma),
-                      "top_band_m": max(base.top_band_m, 3.0 * noise_sigma)})
+                      "table_tolerance_m": max(base.table_tolerance_m, TABLE_SIGMAS * noise_sigma),
+                      "top_band_m": max(base.top_band_m, TOP_SIGMAS * noise_sigma)})
 
 
 @dataclass(frozen=True, eq=False)
