@@ -12,6 +12,8 @@ robot's limits on every motor command (:mod:`flipopt.sim.executor`).
 
 from __future__ import annotations
 
+import os
+import sys
 import tomllib
 from dataclasses import dataclass
 
@@ -91,6 +93,28 @@ class CameraImage:
     camera: CameraConfig
 
 
+def import_pybullet():
+    """The ``pybullet`` module, imported with the C library's ``pybullet build time`` banner (written to
+    the process's stderr on the first import) silenced; later imports are the cached module."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr descriptor to silence
+        import pybullet
+
+        return pybullet
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
 class Scene:
     """One PyBullet world (DIRECT, no display) with the robot, the table and the box.
 
@@ -102,11 +126,9 @@ class Scene:
     """
 
     def __init__(self, box: Box, robot=None, config: SimConfig = SimConfig(), table_height: float = 0.0):
-        import pybullet as pb
-
         from flipopt.robot.model import RobotModel
 
-        self.pb = pb
+        self.pb = pb = import_pybullet()
         self.box, self.config, self.table_height = box, config, table_height
         self.robot = robot or RobotModel()
         self.client = pb.connect(pb.DIRECT)
