@@ -115,9 +115,13 @@ def load_problem_set(name_or_path: str | Path) -> ProblemSet:
         raise ScenarioFileError(f"cannot read scenario {str(name_or_path)!r}: no such file, nor a built-in set of that "
                                 f"name; built-in sets: {', '.join(problem_set_names())}")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioFileError(f"cannot read scenario {path}: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        line = path.read_bytes()[:exc.start].count(b"\n") + 1
+        raise ScenarioFileError(f"{path}:{line}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the file "
+                                "as UTF-8") from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
