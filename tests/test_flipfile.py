@@ -327,8 +327,16 @@ def test_crlf_line_endings_are_read(tmp_path):
 
 
 def test_missing_file_is_a_format_error(tmp_path):
-    with pytest.raises(TrajectoryFormatError, match="cannot read"):
+    with pytest.raises(TrajectoryFormatError) as info:
         read_flip(tmp_path / "nothing_here")
+    assert str(tmp_path / "nothing_here") in str(info.value)
+
+
+def test_a_missing_csv_is_named_as_given(tmp_path):
+    given = tmp_path / "missing" / "flip.csv"
+    with pytest.raises(TrajectoryFormatError) as info:
+        read_flip(given)
+    assert str(given) in str(info.value) and str(given.with_suffix(".json")) not in str(info.value)
 
 
 # ----- malformed JSON -------------------------------------------------------------------------------

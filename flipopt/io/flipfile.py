@@ -603,8 +603,21 @@ def write_flip(
 
 
 def read_flip(path: str | os.PathLike) -> tuple[Trajectory, FlipRecord]:
-    """Read the pair written by :func:`write_flip` (``path``: directory, ``.csv`` or ``.json``)."""
+    """Read the pair written by :func:`write_flip` (``path``: directory, ``.csv`` or ``.json``).
+
+    Raises:
+        TrajectoryFormatError: ``path`` or the file beside it missing (the message names the one the
+            caller gave first), unreadable or malformed (naming file, line and key or column).
+    """
     csv_path, json_path = flip_paths(path)
+    given = Path(path)
+    if not given.exists():
+        raise TrajectoryFormatError(f"{given}: no such file or directory; give flip.csv, flip.json or the "
+                                    "directory holding both")
+    for partner in (csv_path, json_path):
+        if not partner.is_file():
+            raise TrajectoryFormatError(f"{partner}: no such file; flipopt writes flip.csv and flip.json together "
+                                        "(flipopt flip --out DIR): keep both in one directory")
     record, release_time = record_from_json(_load_json(json_path), json_path)
     table, phases = _read_csv_table(csv_path)
     t_first, t_last = float(table[0, 0]), float(table[-1, 0])
