@@ -67,3 +67,19 @@ class MissingExtraError(FlipoptError):
 
 class ResultsFileError(FlipoptError):
     """A benchmark results file is unreadable or malformed; the message names the file and line."""
+
+
+# ----- added for issue #12 (bad inputs) -------------------------------------------------------------
+
+
+class TrajectoryLimitError(FlipoptError):
+    """A trajectory goes beyond the robot's limits; carries the first violation's ``column`` (``q3``,
+    ``qd1``, ``qdd7``, ``gripper``), ``row`` (0-based sample index), ``value`` and ``limit`` (in ``unit``)."""
+
+    def __init__(self, message: str, *, column: str, row: int, value: float, limit: float, unit: str):
+        self.column = column
+        self.row = row
+        self.value = value
+        self.limit = limit
+        self.unit = unit
+        super().__init__(message)

@@ -25,7 +25,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from flipopt.errors import InvalidValueError, TrajectoryFormatError
+from flipopt.errors import InvalidValueError, TrajectoryFormatError, TrajectoryLimitError
 from flipopt.robot.limits import JointLimits
 
 DOF = 7
@@ -148,6 +148,79 @@ def _hermite(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, time
     vel = (6 * s2 - 6 * s) * (q0 - q1) / h + (3 * s2 - 4 * s + 1) * v0 + (3 * s2 - 2 * s) * v1
     acc = (1 - s) * qdd[k] + s * qdd[k + 1]
     return pos, vel, acc
+
+
+@dataclass(frozen=True)
+class LimitViolation:
+    """The first sample of a trajectory beyond a limit (see :func:`first_limit_violation`).
+
+    Attributes:
+        column: the exchange file's column: ``q1`` ... ``q7``, ``qd1`` ..., ``qdd1`` ..., ``gripper``.
+        row: 0-based sample index; time_s: its time [s].
+        value: the sample's value; limit: the bound it crosses (signed: the lower bound for a position
+            below it, ``-limit`` for a negative velocity beyond it), both in ``unit``.
+        unit: ``rad``, ``rad/s``, ``rad/s^2`` or ``m``.
+    """
+
+    column: str
+    row: int
+    time_s: float
+    value: float
+    limit: float
+    unit: str
+
+    def __str__(self) -> str:
+        return (f"{self.column} = {self.value:.6g} {self.unit} at sample {self.row} (t = {self.time_s:.6g} s) is "
+                f"beyond its limit {self.limit:.6g} {self.unit}")
+
+
+def first_limit_violation(trajectory: "Trajectory", limits: JointLimits, gripper_stroke: float,
+                          tol: float = 1e-6) -> LimitViolation | None:
+    """The earliest sample (and in it the first column) beyond the joint position, velocity or
+    acceleration limits or the gripper's stroke [m], each with a relative tolerance ``tol``; None
+    when every sample is within them. Jerk is not checked: the sampled trajectories' finite-difference
+    jerk is no limit the planners or the simulated arm keep (see :meth:`Trajectory.limits_report`)."""
+    if limits.dof != trajectory.dof:
+        raise InvalidValueError(f"limits have {limits.dof} joints, the trajectory has {trajectory.dof}")
+    n = len(trajectory.t)
+    span = limits.upper - limits.lower
+    groups = [  # (columns, values (N, k), lower bounds (k,), upper bounds (k,), slack (k,), unit)
+        (JOINT_COLUMNS["q"], trajectory.q, limits.lower, limits.upper, tol * span, "rad"),
+        (JOINT_COLUMNS["qd"], trajectory.qd, -limits.velocity, limits.velocity, tol * limits.velocity, "rad/s"),
+        (JOINT_COLUMNS["qdd"], trajectory.qdd, -limits.acceleration, limits.acceleration,
+         tol * limits.acceleration, "rad/s^2"),
+        (("gripper",), trajectory.gripper.reshape(n, 1), np.zeros(1), np.array([gripper_stroke]),
+         np.array([tol * gripper_stroke]), "m"),
+    ]
+    below = np.column_stack([values < lo - slack for _, values, lo, _, slack, _ in groups])
+    above = np.column_stack([values > hi + slack for _, values, _, hi, slack, _ in groups])
+    bad = below | above
+    if not bad.any():
+        return None
+    row = int(np.argmax(bad.any(axis=1)))
+    flat = int(np.argmax(bad[row]))
+    col = flat
+    for columns, values, lo, hi, _, unit in groups:
+        if col < len(columns):
+            limit = lo[col] if below[row, flat] else hi[col]
+            return LimitViolation(columns[col], row, float(trajectory.t[row]), float(values[row, col]),
+                                  float(limit), unit)
+        col -= len(columns)
+    raise AssertionError("unreachable: a flagged column lies in one of the groups")
+
+
+def check_within_limits(trajectory: "Trajectory", limits: JointLimits, gripper_stroke: float,
+                        source: str = "the trajectory") -> None:
+    """Raise :class:`flipopt.errors.TrajectoryLimitError` naming ``source`` and the first violation of
+    :func:`first_limit_violation` (for a CSV, the line is the sample index + 2)."""
+    violation = first_limit_violation(trajectory, limits, gripper_stroke)
+    if violation is None:
+        return
+    v = violation
+    raise TrajectoryLimitError(
+        f"{source}: line {v.row + 2}, column {v.column}: {v}; the robot cannot play it (limits: the robot "
+        "description's URDF and limits.toml); re-plan or slow the trajectory down",
+        column=v.column, row=v.row, value=v.value, limit=v.limit, unit=v.unit)
 
 
 @dataclass(frozen=True, eq=False)
