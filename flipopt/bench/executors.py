@@ -16,6 +16,7 @@ or on the tasks before it, all executors give the same rows (wall times aside). 
 from __future__ import annotations
 
 import multiprocessing
+import signal
 from abc import ABC, abstractmethod
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Sequence
@@ -69,13 +70,23 @@ class ProcessExecutor(Executor):
     def run(self, tasks, progress=None):
         rows: list[BenchRow | None] = [None] * len(tasks)
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context, initializer=_ignore_interrupts)
+        try:
             futures = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
             for done, future in enumerate(as_completed(futures), start=1):
                 rows[futures[future]] = future.result()
                 if progress:
                     progress(done, len(tasks))
+        except BaseException:  # Ctrl-C (or a failure): drop the queued tasks, let the running ones end
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
         return rows
+
+
+def _ignore_interrupts() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (one message, exit 130), not every worker's."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class DaskExecutor(Executor):

@@ -7,7 +7,7 @@ The format is specified in ``docs/exchange-format.md``; other tools read it, so 
   gives back bit-identical numbers;
 * atomic: each file is written to a temporary file in the same directory, fsynced and moved over the
   target with ``os.replace``; a failure before or during writing leaves the old files untouched and
-  no temporary file behind;
+  no temporary file behind, and Ctrl-C is held back until the pair is written;
 * typed errors: NaN or inf is refused with a :class:`~flipopt.errors.TrajectoryFormatError` naming the
   column and row; a malformed file raises one naming the file and the CSV line (1 = header) or the
   json key.
@@ -19,7 +19,9 @@ import contextlib
 import json
 import math
 import os
+import signal
 import tempfile
+import threading
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Iterable, Iterator
@@ -254,10 +256,30 @@ def _fsync_directory(directory: Path) -> None:
             os.close(fd)
 
 
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back (on the main thread of a POSIX process) until the block ends, so
+    that Ctrl-C cannot land between creating a temporary file and taking note of it; elsewhere a no-op."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def write_atomically(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
     """Write every (path, text chunks) pair: all to temporary files first, then each moved over its
     target with ``os.replace``. If producing or writing any chunk fails, no target is touched and no
-    temporary file remains."""
+    temporary file remains; Ctrl-C is held back until the files are written (then it interrupts)."""
+    with _interrupts_deferred():
+        _write_all(files)
+
+
+def _write_all(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
     temps: list[tuple[Path, Path]] = []
     try:
         for target, chunks in files:

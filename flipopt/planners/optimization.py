@@ -32,6 +32,7 @@ import numpy as np
 
 from flipopt.errors import PlanningError
 from flipopt.grasp import Grasp
+from flipopt.interrupts import raise_if_interrupted
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints
@@ -246,6 +247,7 @@ class FlipProgramme:
         try:
             sol = self.opti.solve()
         except RuntimeError as exc:
+            raise_if_interrupted()  # IPOPT reports Ctrl-C as a failed solve
             stats = self.opti.stats()
             status = str(stats.get("return_status", "unknown"))
             raise PlanningError(

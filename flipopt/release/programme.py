@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
+from flipopt.interrupts import raise_if_interrupted
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
 
 RUN_UP_SLACK = 1.15
@@ -558,6 +559,7 @@ class ReleaseProgramme:
         try:
             sol = opti.solve()
         except RuntimeError:
+            raise_if_interrupted()  # IPOPT reports Ctrl-C as a failed solve
             return str(opti.stats()["return_status"])
         return self._target(sol, end)
 
