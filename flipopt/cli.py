@@ -1,18 +1,64 @@
-"""The ``flipopt`` command: argument parsing and printing only; the work is the library's."""
+"""Plan, check and simulate box flips with a KUKA iiwa 14 and a WSG-50 gripper.
+
+The ``flipopt`` command: it parses and checks the arguments (everything that can be refused is refused
+before any long work), calls the library and prints; a :class:`FlipoptError` becomes one line on stderr
+and exit status 2, Ctrl-C one line and status 130.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
+from pathlib import Path
 
-from flipopt.errors import FlipoptError
+from flipopt.errors import FlipoptError, InvalidValueError
+
+INTERRUPTED_STATUS = 130
+"""Exit status after Ctrl-C (128 + SIGINT, as shells report it)."""
+
+
+def _check_out_dir(out: str, option: str = "--out", flip_file: bool = False) -> None:
+    """Refuse, before any work, an output directory that cannot be made: an existing file, or a path
+    below a file. With ``flip_file``, ``out`` may also be a ``.csv``/``.json`` path (see
+    :func:`flipopt.io.flipfile.flip_paths`), whose directory is checked."""
+    path = Path(out)
+    if flip_file and path.suffix.lower() in (".csv", ".json"):
+        path = path.parent
+    if path.exists() and not path.is_dir():
+        raise InvalidValueError(f"{option} {out}: exists and is not a directory; give a directory (it is made if "
+                                "missing) or remove the file")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InvalidValueError(f"{option} {out}: {parent} is a file, not a directory, so {out} cannot be "
+                                        "made; give a path below a directory")
+            break
+
+
+def _check_noise_and_seed(noise: float, seed: int) -> None:
+    """Refuse an unusable ``--noise`` or ``--seed`` before building the simulated cell."""
+    from flipopt.perception.segmentation import SegmentationConfig
+    from flipopt.validation import random_seed
+
+    SegmentationConfig.for_noise(noise, "--noise")
+    random_seed(seed, "--seed")
+
+
+def _refuse_unused(args: argparse.Namespace, needs: str, options: dict[str, str]) -> None:
+    """Refuse options (dest -> flag) given a value while ``needs`` (a flag) is off: they would do nothing."""
+    given = [flag for dest, flag in options.items() if getattr(args, dest) is not None]
+    if given:
+        raise InvalidValueError(f"{', '.join(given)} only act{'s' if len(given) == 1 else ''} with {needs}; add "
+                                f"{needs} or drop {'it' if len(given) == 1 else 'them'}")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from flipopt.demo import run_demo
     from flipopt.scenario import load_scenario
 
+    _check_out_dir(args.out)
     scenario = load_scenario(args.scenario, args.pose)
     report = run_demo(scenario, args.out, planner=args.planner, pictures=not args.no_pictures)
     run, plan, pose = report.run, report.plan, scenario.box_pose
@@ -45,15 +91,19 @@ def _turn(text: str) -> str | float:
 
 def _cmd_flip(args: argparse.Namespace) -> int:
     turn = _turn(args.flip)
+    _check_out_dir(args.out, flip_file=True)
     if args.sim:
         from flipopt.run import run_flip
 
-        run = run_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn, noise_sigma=args.noise,
-                       seed=args.seed, out_dir=args.out)
+        noise, seed = args.noise or 0.0, args.seed or 0
+        _check_noise_and_seed(noise, seed)
+        run = run_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn, noise_sigma=noise,
+                       seed=seed, out_dir=args.out)
         print(f"{run.plan.summary()}\n{run.summary()}; wrote {run.files[0]} and {run.files[1]}")
         return 0 if run.success else 1
     from flipopt.planning import plan_flip
 
+    _refuse_unused(args, "--sim", {"noise": "--noise", "seed": "--seed"})
     plan = plan_flip((args.x, args.y, args.yaw), planner=args.planner, flip=turn)
     csv_path, json_path = plan.to_csv(args.out)
     print(f"{plan.summary()}; wrote {csv_path} and {json_path}")
@@ -63,12 +113,16 @@ def _cmd_flip(args: argparse.Namespace) -> int:
 def _cmd_play(args: argparse.Namespace) -> int:
     import math
 
-    from flipopt.io.flipfile import read_flip
+    from flipopt.io.flipfile import flip_paths, read_flip
+    from flipopt.robot.model import RobotModel
     from flipopt.sim.executor import execute
     from flipopt.sim.judge import judge
     from flipopt.sim.scene import Scene
+    from flipopt.trajectory import check_within_limits
 
     trajectory, record = read_flip(args.flip)
+    robot = RobotModel()
+    check_within_limits(trajectory, robot.limits, robot.finger_stroke, source=str(flip_paths(args.flip)[0]))
     with Scene(record.box, table_height=record.table_height) as scene:
         execution = execute(scene, trajectory, record.box_pose)
     verdict = judge(record.box, execution, record.predicted_landing.window_deg[1])
@@ -86,6 +140,7 @@ def _cmd_perceive(args: argparse.Namespace) -> int:
     from flipopt.box import Box, BoxPose
     from flipopt.perception.pipeline import perceive
 
+    _check_noise_and_seed(args.noise, args.seed)
     result = perceive(Box(), BoxPose(args.x, args.y, args.yaw), estimator=args.estimator, noise=args.noise,
                       seed=args.seed)
     e = result.estimate
@@ -128,6 +183,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from flipopt.bench.summary import machine_summary
     from flipopt.scenario import load_problem_set
 
+    if not args.sim:
+        _refuse_unused(args, "--sim", {"no_perception": "--no-perception"})
+    args.no_perception = bool(args.no_perception)
+    _check_out_dir(args.out)
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(_turn(args.flip))
@@ -165,6 +224,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from flipopt.bench.summary import machine_summary
     from flipopt.scenario import load_problem_set
 
+    if args.poses < 1:
+        raise InvalidValueError(f"--poses must be at least 1, got {args.poses}")
+    _check_out_dir(args.out)
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(_turn(args.flip))
@@ -172,8 +234,9 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
     rows = run_study(problems, names, args.poses, executor=executor, progress=_progress_printer("flips"))
-    command = (f"flipopt robustness --problems {args.problems} --planners {','.join(names)} --poses {args.poses} "
-               f"--workers {args.workers} --out {args.out}")
+    command = (f"flipopt robustness --problems {args.problems} --planners {','.join(names)} "
+               + (f"--flip {args.flip} " if args.flip is not None else "")
+               + f"--poses {args.poses} --workers {args.workers} --out {args.out}")
     wall = time.perf_counter() - started
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     out = Path(args.out)
@@ -189,12 +252,18 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from flipopt.bench.report import suite_commands, write_page
 
     results, page = Path(args.results), Path(args.page)
+    if not args.make_runs:
+        _refuse_unused(args, "--run", {"workers": "--workers", "only": "--only", "drake": "--drake"})
+    args.workers = 2 if args.workers is None else args.workers
+    args.drake = args.drake or "auto"
+    if page.is_dir():
+        raise InvalidValueError(f"--page {args.page}: is a directory; give the page's file name, e.g. docs/results.md")
+    _check_out_dir(str(page.parent), "--page")
     if args.make_runs:
+        _check_out_dir(args.results, "--results")
         drake = args.drake == "yes" or (args.drake == "auto" and _has_drake())
         only = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else ()
         for run, argv in suite_commands(results, args.workers, drake, only):
@@ -228,7 +297,6 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     from flipopt.box import Box, BoxPose
-    from flipopt.errors import InvalidValueError
     from flipopt.grasp import plan_grasp
     from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
     from flipopt.planners.base import ACCELERATION_MARGIN, VELOCITY_MARGIN
@@ -239,6 +307,8 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     if bad:
         raise InvalidValueError(f"--margins: each margin is a fraction of the velocity limits in (0, 1], got "
                                 f"{', '.join(map(str, bad))}; e.g. --margins 1.0 0.9")
+    if args.out is not None:
+        _check_out_dir(args.out)
     robot, box = RobotModel(), Box()
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
     limits = envelope(robot, box, grasp.T_link7_box, grasp.grip_axis, margins=tuple(args.margins))
@@ -249,8 +319,6 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
             "margins": [limit.as_dict() for limit in limits],
             "flips": {turn: v.as_dict() for turn, v in verdicts.items()}}
     if args.out is not None:
-        from pathlib import Path
-
         from flipopt.bench.report import ENVELOPE_FILE, write_run_info
         from flipopt.bench.summary import machine_summary
 
@@ -291,15 +359,28 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _finite_float(text: str) -> float:
+    """An argparse type: a finite number (``inf`` and ``nan`` are no place on the table)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
 def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--x", type=float, required=True, help="box centre x [m], world frame")
-    parser.add_argument("--y", type=float, required=True, help="box centre y [m], world frame")
-    parser.add_argument("--yaw", type=float, default=0.0, help="box yaw about world z [rad]")
+    parser.add_argument("--x", type=_finite_float, required=True, help="box centre x [m], world frame")
+    parser.add_argument("--y", type=_finite_float, required=True, help="box centre y [m], world frame")
+    parser.add_argument("--yaw", type=_finite_float, default=0.0, help="box yaw about world z [rad] (default 0)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flipopt`` command."""
-    parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0],
+                                     epilog="A negative number may follow its option (--yaw -1.5, --x -inf) or "
+                                     "be joined to it (--yaw=-1.5).")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="the main job on the built-in default scenario (or a scenario file)")
@@ -318,8 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     flip.add_argument("--out", default="out", help="output directory (default: out)")
     flip.add_argument("--sim", action="store_true",
                       help="perceive, plan, simulate and judge in the PyBullet cell; flip.json gets sim and timings")
-    flip.add_argument("--noise", type=float, default=0.0, help="with --sim: depth noise sigma [m]")
-    flip.add_argument("--seed", type=int, default=0, help="with --sim: seed of the depth noise")
+    flip.add_argument("--noise", type=float, default=None, help="with --sim: depth noise sigma [m] (default 0)")
+    flip.add_argument("--seed", type=int, default=None, help="with --sim: seed of the depth noise (default 0)")
     flip.set_defaults(run=_cmd_flip)
 
     play = sub.add_parser("play", help="play a flip.csv (+ flip.json beside it) in the simulated cell and judge it")
@@ -329,8 +410,8 @@ def build_parser() -> argparse.ArgumentParser:
     per = sub.add_parser("perceive", help="place the default box, render the overhead camera, estimate its pose")
     _add_box_pose_arguments(per)
     per.add_argument("--estimator", default="min-area-rect", help="min-area-rect (default) or corners (the paper's)")
-    per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m]")
-    per.add_argument("--seed", type=int, default=0, help="seed of the depth noise")
+    per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m] (default 0)")
+    per.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
     per.set_defaults(run=_cmd_perceive)
 
     bench = sub.add_parser("bench", help="plan (and with --sim fly) every pose of a problem set with every planner; results.csv, "
@@ -338,13 +419,15 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--problems", required=True,
                        help="problem set: a TOML file or a built-in set's name (e.g. random200, paper_table1)")
     bench.add_argument("--planners", default="opt,ik,ruckig",
-                       help="comma-separated planner names (also drake-kto, with the drake extra)")
+                       help="comma-separated planner names (default: opt,ik,ruckig; also drake-kto, with the "
+                       "drake extra)")
     bench.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
     bench.add_argument("--flip", default=None,
                        help="the flip for every pose instead of the set's own: quarter, half, three-quarter or a "
                        "rotation to upright [rad]")
     bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
-    bench.add_argument("--no-perception", action="store_true", help="with --sim: plan for the true pose")
+    bench.add_argument("--no-perception", action="store_true", default=None,
+                       help="with --sim: plan for the true pose")
     _add_executor_arguments(bench)
     bench.add_argument("--no-plots", action="store_true", help="skip outcomes_xy.png, outcomes_yaw.png, plan_times.png")
     bench.set_defaults(run=_cmd_bench)
@@ -352,7 +435,11 @@ def build_parser() -> argparse.ArgumentParser:
     rob = sub.add_parser("robustness", help="Monte Carlo over what goes wrong on a real cell: success against "
                                             "perception noise, grasp offset, friction, late release, box mass")
     rob.add_argument("--problems", default="random100", help="problem set (default: random100)")
-    rob.add_argument("--planners", default="ik,ruckig,opt", help="comma-separated planner names")
+    rob.add_argument("--planners", default="ik,ruckig,opt", help="comma-separated planner names (default: "
+                     "ik,ruckig,opt)")
+    rob.add_argument("--flip", default=None,
+                     help="the flip for every pose instead of the set's own: quarter, half, three-quarter or a "
+                     "rotation to upright [rad]")
     rob.add_argument("--poses", type=int, default=20, help="the set's first N poses (default 20)")
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
     _add_executor_arguments(rob)
@@ -362,11 +449,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--results", default="docs/results", help="where the runs are (default: docs/results)")
     rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
     rep.add_argument("--run", action="store_true", dest="make_runs", help="make every run of the suite first (long: see docs/benchmark.md)")
-    rep.add_argument("--workers", type=int, default=2, help="with --run: worker processes (default 2)")
+    rep.add_argument("--workers", type=int, default=None, help="with --run: worker processes (default 2)")
     rep.add_argument("--only", default=None,
                      help="with --run: make only these runs of the suite (comma-separated names, e.g. envelope,"
                      "random200-sim-half); the page is written from every run found")
-    rep.add_argument("--drake", choices=("auto", "yes", "no"), default="auto",
+    rep.add_argument("--drake", choices=("auto", "yes", "no"), default=None,
                      help="with --run: also run the Drake comparator (auto: if the drake extra is installed)")
     rep.set_defaults(run=_cmd_report)
 
@@ -380,19 +467,45 @@ def build_parser() -> argparse.ArgumentParser:
     feas.set_defaults(run=_cmd_feasibility)
 
     robot = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
-    robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/")
+    robot.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/ (default: iiwa14_wsg50)")
     robot.set_defaults(run=_cmd_robot)
     return parser
 
 
+_NUMBER = re.compile(r"-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?|-inf(inity)?|-nan", re.IGNORECASE)
+"""A negative number as float() reads it (argparse alone takes only ``-1`` and ``-1.5`` for one)."""
+
+
+def _join_negative_numbers(argv: list[str]) -> list[str]:
+    """``--opt -1e3`` as ``--opt=-1e3``, so that argparse does not take a negative number argparse
+    cannot recognise (``-inf``, ``-1e3``) for an option."""
+    joined: list[str] = []
+    for token in argv:
+        previous = joined[-1] if joined else ""
+        if (_NUMBER.fullmatch(token) and previous.startswith("--") and "=" not in previous
+                and previous != "--"):
+            joined[-1] = f"{previous}={token}"
+        else:
+            joined.append(token)
+    return joined
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flipopt`` console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    from flipopt.interrupts import interrupts_noted
+
+    command = "flipopt"
     try:
-        return args.run(args)
+        with interrupts_noted():
+            args = build_parser().parse_args(_join_negative_numbers(sys.argv[1:] if argv is None else list(argv)))
+            command = f"flipopt {args.command}"
+            return args.run(args)
     except FlipoptError as exc:
-        print(f"flipopt {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted", file=sys.stderr)
+        return INTERRUPTED_STATUS
 
 
 def console() -> None:

@@ -217,9 +217,12 @@ def check_within_limits(trajectory: "Trajectory", limits: JointLimits, gripper_s
     if violation is None:
         return
     v = violation
+    advice = ("re-plan it or slow it down" if v.unit in ("rad/s", "rad/s^2")
+              else "keep the gripper gap within its stroke" if v.column == "gripper"
+              else "keep the joint within its range")
     raise TrajectoryLimitError(
-        f"{source}: line {v.row + 2}, column {v.column}: {v}; the robot cannot play it (limits: the robot "
-        "description's URDF and limits.toml); re-plan or slow the trajectory down",
+        f"{source}: line {v.row + 2}, column {v.column}: {v} (the robot description's limits); the robot "
+        f"cannot play it: {advice}",
         column=v.column, row=v.row, value=v.value, limit=v.limit, unit=v.unit)
 
 
