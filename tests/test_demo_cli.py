@@ -57,7 +57,7 @@ def record_release(path):
 
 def test_flip_command_refuses_what_cannot_be_done(tmp_path, capsys):
     assert main(["flip", "--x", "1.3", "--y", "0", "--out", str(tmp_path)]) == 2
-    assert "cannot be picked" in capsys.readouterr().err
+    assert "x=1.3 m" in capsys.readouterr().err
     assert main(["flip", "--x", "0.55", "--y", "0", "--flip", "three-quarter", "--out", str(tmp_path)]) == 2
     assert "largest rotation" in capsys.readouterr().err
     assert not (tmp_path / "flip.csv").exists()
