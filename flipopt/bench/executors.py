@@ -141,6 +141,9 @@ def make_executor(name: str | None = None, workers: int = 1, address: str | None
     if address is not None and name != "dask":
         raise InvalidValueError(f"a scheduler address is for the dask executor, not {name!r}")
     if name == "serial":
+        if workers != 1:
+            raise InvalidValueError(f"--workers {workers} does nothing with the serial executor (one process); "
+                                    "drop --executor serial, or --workers")
         return SerialExecutor()
     if name == "process":
         return ProcessExecutor(workers)

@@ -65,3 +65,6 @@ def test_executor_choice_and_errors():
         make_executor("ray")
     with pytest.raises(InvalidValueError, match="scheduler address is for the dask executor"):
         make_executor("process", workers=2, address="tcp://127.0.0.1:8786")
+    with pytest.raises(InvalidValueError) as info:  # an option that would do nothing
+        make_executor("serial", workers=2)
+    assert "--workers 2" in str(info.value)
