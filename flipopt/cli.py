@@ -371,6 +371,7 @@ def _finite_float(text: str) -> float:
 
 
 def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = "A negative number may follow its option (--yaw -1.5, --y -1e-1) or be joined to it (--yaw=-1.5)."
     parser.add_argument("--x", type=_finite_float, required=True, help="box centre x [m], world frame")
     parser.add_argument("--y", type=_finite_float, required=True, help="box centre y [m], world frame")
     parser.add_argument("--yaw", type=_finite_float, default=0.0, help="box yaw about world z [rad] (default 0)")
@@ -378,9 +379,7 @@ def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flipopt`` command."""
-    parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0],
-                                     epilog="A negative number may follow its option (--yaw -1.5, --x -inf) or "
-                                     "be joined to it (--yaw=-1.5).")
+    parser = argparse.ArgumentParser(prog="flipopt", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="the main job on the built-in default scenario (or a scenario file)")
