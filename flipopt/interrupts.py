@@ -12,11 +12,12 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
+from types import FrameType
 
 _requested = threading.Event()
 
 
-def _on_sigint(signum, frame) -> None:
+def _on_sigint(signum: int, frame: FrameType | None) -> None:
     _requested.set()
     raise KeyboardInterrupt
 

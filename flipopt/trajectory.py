@@ -174,7 +174,7 @@ class LimitViolation:
                 f"beyond its limit {self.limit:.6g} {self.unit}")
 
 
-def first_limit_violation(trajectory: "Trajectory", limits: JointLimits, gripper_stroke: float,
+def first_limit_violation(trajectory: Trajectory, limits: JointLimits, gripper_stroke: float,
                           tol: float = 1e-6) -> LimitViolation | None:
     """The earliest sample (and in it the first column) beyond the joint position, velocity or
     acceleration limits or the gripper's stroke [m], each with a relative tolerance ``tol``; None
@@ -209,7 +209,7 @@ def first_limit_violation(trajectory: "Trajectory", limits: JointLimits, gripper
     raise AssertionError("unreachable: a flagged column lies in one of the groups")
 
 
-def check_within_limits(trajectory: "Trajectory", limits: JointLimits, gripper_stroke: float,
+def check_within_limits(trajectory: Trajectory, limits: JointLimits, gripper_stroke: float,
                         source: str = "the trajectory") -> None:
     """Raise :class:`flipopt.errors.TrajectoryLimitError` naming ``source`` and the first violation of
     :func:`first_limit_violation` (for a CSV, the line is the sample index + 2)."""

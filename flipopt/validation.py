@@ -23,7 +23,7 @@ def finite_array(values, name: str, shape: tuple[int, ...], unit: str = "") -> n
     return arr
 
 
-def random_seed(seed, name: str = "seed") -> int:
+def random_seed(seed: object, name: str = "seed") -> int:
     """``seed`` of ``np.random.default_rng`` as an int; InvalidValueError naming ``name`` unless it is a
     non-negative integer (numpy refuses negative seeds)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -100,8 +100,7 @@ def argvs(draw) -> list[str]:
         elif draw(st.booleans()):
             argv.append(f"{flag}={draw(VALUES)}")
         else:
-            argv += [flag, *draw(st.lists(VALUES, min_size=1 if action.nargs == "+" else 1,
-                                          max_size=3 if action.nargs == "+" else 1))]
+            argv += [flag, *draw(st.lists(VALUES, min_size=1, max_size=3 if action.nargs == "+" else 1))]
     if draw(st.integers(0, 9)) == 0:
         argv.insert(draw(st.integers(0, len(argv))), draw(VALUES))
     return argv
@@ -248,7 +247,7 @@ def paths_in(doc, prefix=()) -> list[tuple]:
 @FUZZ
 @given(data=st.data())
 def test_a_flip_json_reads_and_writes_back_the_same_or_is_a_format_error(data, tmp_path):
-    csv_path, json_path = write_flip(tmp_path / "in", good_trajectory(), good_record())
+    _, json_path = write_flip(tmp_path / "in", good_trajectory(), good_record())
     doc = json.loads(json_path.read_text())
     for _ in range(data.draw(st.integers(1, 3))):
         where = data.draw(st.sampled_from(paths_in(doc)))
@@ -322,7 +321,7 @@ def test_an_accepted_pose_plans_and_its_files_read_back(radius, azimuth, yaw, tm
     err = stderr.getvalue()
     assert "Traceback" not in err
     if status == 0:
-        trajectory, record = read_flip(out)
+        _, record = read_flip(out)
         assert record.box_pose == BoxPose(radius * math.cos(azimuth), radius * math.sin(azimuth), yaw)
     else:
         assert status == 2 and len(err.strip().splitlines()) == 1, err

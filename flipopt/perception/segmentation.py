@@ -60,7 +60,7 @@ class SegmentationConfig:
             raise InvalidValueError(f"SegmentationConfig.min_pixels must be at least 1, got {self.min_pixels!r}")
 
     @classmethod
-    def for_noise(cls, noise_sigma: float, name: str = "noise_sigma", **overrides) -> "SegmentationConfig":
+    def for_noise(cls, noise_sigma: float, name: str = "noise_sigma", **overrides: float) -> SegmentationConfig:
         """Thresholds widened for Gaussian depth noise of ``noise_sigma`` [m]: the table tolerance to
         at least TABLE_SIGMAS sigma, the top band to at least TOP_SIGMAS sigma.
 

@@ -15,11 +15,16 @@ the pose.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import UnreachableError
+
+if TYPE_CHECKING:
+    from flipopt.robot.model import RobotModel
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,7 @@ class ArmGeometry:
     elbow_limit: float
 
     @classmethod
-    def of(cls, robot) -> "ArmGeometry":
+    def of(cls, robot: RobotModel) -> ArmGeometry:
         """The geometry of ``robot`` (a :class:`flipopt.robot.model.RobotModel`) at its zero posture."""
         q0 = np.zeros(robot.dof)
         joints = robot.description.arm_joints
@@ -65,14 +70,15 @@ class ArmGeometry:
             return math.nan, math.nan
         return math.sqrt(max(0.0, d_min * d_min - dz * dz)), math.sqrt(d_max * d_max - dz * dz)
 
-    def pick_range(self, tcp_heights) -> tuple[float, float]:
+    def pick_range(self, tcp_heights: Iterable[float]) -> tuple[float, float]:
         """(least, largest) horizontal distance [m] at which the tcp can point down at every height in
         ``tcp_heights`` [m] (the pick and the pose above it)."""
         ranges = [self.horizontal_range(float(z)) for z in tcp_heights]
         return max(r[0] for r in ranges), min(r[1] for r in ranges)
 
 
-def check_top_down_reach(robot, x: float, y: float, tcp_heights, what: str = "box") -> None:
+def check_top_down_reach(robot: RobotModel, x: float, y: float, tcp_heights: Iterable[float],
+                         what: str = "box") -> None:
     """Raise :class:`UnreachableError` when a tcp pointing down at (``x``, ``y``) [m], world frame,
     cannot be at every height in ``tcp_heights`` [m]: outside :meth:`ArmGeometry.pick_range`."""
     geometry = ArmGeometry.of(robot)

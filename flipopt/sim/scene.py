@@ -16,6 +16,7 @@ import os
 import sys
 import tomllib
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
@@ -93,7 +94,7 @@ class CameraImage:
     camera: CameraConfig
 
 
-def import_pybullet():
+def import_pybullet() -> ModuleType:
     """The ``pybullet`` module, imported with the C library's ``pybullet build time`` banner (written to
     the process's stderr on the first import) silenced; later imports are the cached module."""
     if "pybullet" in sys.modules:
