@@ -336,3 +336,11 @@ def test_importing_pybullet_prints_no_banner():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                             env={**os.environ, "PYTHONPATH": str(PROJECT)})
     assert result.stderr == "" and result.stdout == ""
+
+
+@pytest.mark.parametrize("out", ["new_dir", "new_dir/deeper", "a_dir", "a_dir/flip.csv", "new_dir/x.json"])
+def test_a_usable_out_reaches_planning(out, capsys, monkeypatch, tmp_path):
+    stub_work(monkeypatch, "flipopt.planning.plan_flip")
+    (tmp_path / "a_dir").mkdir()
+    with pytest.raises(ReachedWork):
+        cli.main(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path / out)])
