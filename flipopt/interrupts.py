@@ -10,30 +10,67 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from types import FrameType
+from typing import Any, TextIO
 
 _requested = threading.Event()
 
 
+class _WithoutSolverInterruptWarnings:
+    """A text stream passing everything to ``stream`` but CasADi's warning that it caught the interrupt
+    (the CLI reports an interrupt in one line of its own)."""
+
+    def __init__(self, stream: TextIO):
+        self.stream = stream
+        self._line = ""  # CasADi writes a warning in pieces: lines are judged whole
+
+    def write(self, text: str) -> int:
+        *lines, self._line = (self._line + text).split("\n")
+        for line in lines:
+            if SOLVER_INTERRUPT_WARNING not in line:
+                self.stream.write(line + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        if self._line and SOLVER_INTERRUPT_WARNING not in self._line:
+            self.stream.write(self._line)
+        self._line = ""
+        self.stream.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+SOLVER_INTERRUPT_WARNING = 'WARNING("KeyboardInterruptException")'
+"""What CasADi writes to Python's stderr when a KeyboardInterrupt lands inside a solve."""
+
+
 def _on_sigint(signum: int, frame: FrameType | None) -> None:
     _requested.set()
+    if not isinstance(sys.stderr, _WithoutSolverInterruptWarnings):
+        sys.stderr = _WithoutSolverInterruptWarnings(sys.stderr)  # type: ignore[assignment]
     raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
 def interrupts_noted() -> Iterator[None]:
-    """Within the block (on the main thread), SIGINT raises KeyboardInterrupt as usual and is noted."""
+    """Within the block (on the main thread), SIGINT raises KeyboardInterrupt as usual and is noted;
+    after one, CasADi's warning that it caught it is kept off stderr."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     _requested.clear()
-    previous = signal.signal(signal.SIGINT, _on_sigint)
+    previous, stderr = signal.signal(signal.SIGINT, _on_sigint), sys.stderr
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        if isinstance(sys.stderr, _WithoutSolverInterruptWarnings):
+            sys.stderr.flush()
+        sys.stderr = stderr
 
 
 def raise_if_interrupted() -> None:

@@ -273,6 +273,19 @@ def test_ctrl_c_is_one_line_and_status_130(capsys, monkeypatch, tmp_path):
     assert err.strip() == "flipopt flip: interrupted"
 
 
+def test_the_solvers_interrupt_warning_is_kept_off_stderr():
+    import io
+
+    from flipopt.interrupts import SOLVER_INTERRUPT_WARNING, _WithoutSolverInterruptWarnings
+
+    stream = io.StringIO()
+    filtered = _WithoutSolverInterruptWarnings(stream)
+    for piece in ["CasADi - 2026 ", SOLVER_INTERRUPT_WARNING, " [ipopt_nlp.cpp:95]\n", "kept\n", "partial"]:
+        filtered.write(piece)
+    filtered.flush()
+    assert stream.getvalue() == "kept\npartial"
+
+
 def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
     def chunks():
         yield "half a file\n"
@@ -283,18 +296,19 @@ def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_ctrl_c_during_a_simulated_flip_exits_130_without_a_traceback_or_temporary_file(tmp_path):
+@pytest.mark.parametrize("after_s", [2.0, 6.0])  # starting up; inside the planner's solves (IPOPT catches it)
+def test_ctrl_c_during_a_simulated_flip_exits_130_without_a_traceback_or_temporary_file(after_s, tmp_path):
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(PROJECT)}
     process = subprocess.Popen(
         [sys.executable, "-m", "flipopt.cli", "flip", "--x", "0.55", "--y", "0.1", "--sim", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # a background job's SIGINT is ignored
-    time.sleep(2.0)  # inside planning or simulating
+    time.sleep(after_s)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err
-    assert "Traceback" not in err and err.strip().splitlines()[-1] == "flipopt flip: interrupted"
+    assert err.strip() == "flipopt flip: interrupted"  # no traceback, no solver's warning
     assert not out.exists() or not [p for p in out.iterdir() if p.suffix == ".tmp"]
 
 
