@@ -85,9 +85,14 @@ def check_top_down_reach(robot: RobotModel, x: float, y: float, tcp_heights: Ite
     inner, outer = geometry.pick_range(tcp_heights)
     distance = math.hypot(x - geometry.shoulder_xyz[0], y - geometry.shoulder_xyz[1])
     if math.isnan(inner) or not inner <= distance <= outer:
-        where = "beyond the arm's reach" if not distance < outer else "inside the arm's folded reach"
+        where = "beyond the arm's reach" if not distance < outer else "closer than the folded arm can reach"
         raise UnreachableError(
-            f"{what} at x={x:.6g} m, y={y:.6g} m lies {distance:.6g} m from the base axis, {where}: top-down picks "
+            f"{what} at x={x:.6g} m, y={y:.6g} m lies {_metres(distance)} m from the base axis, {where}: top-down picks "
             f"are possible only {inner:.3f}-{outer:.3f} m from it (from the arm's link lengths and joint 4's "
             "limit); move the box within that range",
             status="out_of_reach", binding="reach")
+
+
+def _metres(value: float) -> str:
+    """A distance [m] to the millimetre, or in three figures when it is too large for that to read."""
+    return f"{value:.3f}" if value < 1e6 else f"{value:.3g}"

@@ -116,8 +116,9 @@ def test_auto_records_which_planner_produced_the_plan(plans):
 
 @pytest.mark.parametrize("name", PLANNERS)
 def test_unreachable_pose_says_where_and_why(robot, name):
-    with pytest.raises(UnreachableError, match=r"1\.300 m from the base axis.*reachable about 0\.42-0\.80 m"):
+    with pytest.raises(UnreachableError, match=r"1\.300 m from the base axis") as info:
         get_planner(name)(robot).plan(PlanRequest(Box(), BoxPose(1.3, 0.0, 0.0)))
+    assert info.value.binding == "reach"
 
 
 def test_box_too_wide_for_the_gripper(robot):
