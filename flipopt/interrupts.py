@@ -3,7 +3,9 @@
 CasADi's IPOPT interface turns a ``KeyboardInterrupt`` raised inside a solve into a failed solve
 (status ``NonIpopt_Exception_Thrown``), so a planner would go on with its next start or fallback. Under
 :func:`interrupts_noted` (the CLI runs every command in it) a SIGINT is also noted, and the solve sites
-call :func:`raise_if_interrupted` after a failed solve to turn it back into the interrupt it was.
+call :func:`raise_if_interrupted` after a failed solve to turn it back into the interrupt it was; the
+warning CasADi prints when it catches the interrupt is kept off stderr, so the CLI's own line is the
+only one.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ def interrupts_noted() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        _requested.clear()  # noted for this block only: a later failed solve is a failure
         if isinstance(sys.stderr, _WithoutSolverInterruptWarnings):
             sys.stderr.flush()
         sys.stderr = stderr
