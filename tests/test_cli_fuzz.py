@@ -320,8 +320,6 @@ def test_an_accepted_pose_plans_and_its_files_read_back(radius, azimuth, yaw, tm
         status = cli.main(argv)
     err = stderr.getvalue()
     assert "Traceback" not in err
-    if status == 0:
-        _, record = read_flip(out)
-        assert record.box_pose == BoxPose(radius * math.cos(azimuth), radius * math.sin(azimuth), yaw)
-    else:
-        assert status == 2 and len(err.strip().splitlines()) == 1, err
+    assert status == 0, err  # inside the band where the IK finds picks (docs/problem-sets.md), every pose plans
+    _, record = read_flip(out)
+    assert record.box_pose == BoxPose(radius * math.cos(azimuth), radius * math.sin(azimuth), yaw)
