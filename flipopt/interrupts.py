@@ -53,7 +53,7 @@ SOLVER_INTERRUPT_WARNING = 'WARNING("KeyboardInterruptException")'
 def _on_sigint(signum: int, frame: FrameType | None) -> None:
     _requested.set()
     if not isinstance(sys.stderr, _WithoutSolverInterruptWarnings):
-        sys.stderr = _WithoutSolverInterruptWarnings(sys.stderr)  # type: ignore[assignment]
+        sys.stderr = _WithoutSolverInterruptWarnings(sys.stderr)
     raise KeyboardInterrupt
 
 

@@ -87,9 +87,9 @@ def check_top_down_reach(robot: RobotModel, x: float, y: float, tcp_heights: Ite
     if math.isnan(inner) or not inner <= distance <= outer:
         where = "beyond the arm's reach" if not distance < outer else "closer than the folded arm can reach"
         raise UnreachableError(
-            f"{what} at x={x:.6g} m, y={y:.6g} m lies {_metres(distance)} m from the base axis, {where}: top-down picks "
-            f"are possible only {inner:.3f}-{outer:.3f} m from it (from the arm's link lengths and joint 4's "
-            "limit); move the box within that range",
+            f"{what} at x={x:.6g} m, y={y:.6g} m lies {_metres(distance)} m from the base axis, {where}: "
+            f"top-down picks are possible only {inner:.3f}-{outer:.3f} m from it (from the arm's link lengths and "
+            "joint 4's limit); move the box within that range",
             status="out_of_reach", binding="reach")
 
 
