@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.errors import InvalidValueError
+from flipopt.validation import random_seed
 
 if TYPE_CHECKING:
     from flipopt.sim.scene import CameraImage
@@ -123,11 +124,12 @@ def unproject(image: CameraImage, *, noise_sigma: float = 0.0, seed: int = 0) ->
         The :class:`PointCloud` [m, world frame], with the image's colours.
 
     Raises:
-        InvalidValueError: a negative or non-finite ``noise_sigma``, or a depth buffer whose shape is
-            not the camera's.
+        InvalidValueError: a negative or non-finite ``noise_sigma``, a negative ``seed``, or a depth buffer
+            whose shape is not the camera's.
     """
     if not (np.isfinite(noise_sigma) and noise_sigma >= 0):
         raise InvalidValueError(f"noise_sigma must be a non-negative depth noise [m], got {noise_sigma!r}")
+    seed = random_seed(seed)
     cam = image.camera
     depth = np.asarray(image.depth_buffer, dtype=float)
     if depth.shape != (cam.height, cam.width):

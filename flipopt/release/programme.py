@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError
+from flipopt.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
 
@@ -296,6 +297,7 @@ class ReleaseProgramme:
         try:
             sol = opti.solve()
         except RuntimeError:
+            raise_if_interrupted()  # IPOPT reports Ctrl-C as a failed solve
             return str(opti.stats()["return_status"])
         return self._target(sol, end)
 

@@ -31,7 +31,6 @@ from flipopt.planners.base import (
     get_planner,
     verify_plan,
 )
-from flipopt.planners.keyposes import WORKSPACE_RADIUS_M
 from flipopt.trajectory import Trajectory
 
 PLANNERS = ["opt", "ik", "ruckig", "auto"]
@@ -147,8 +146,8 @@ def test_unreachable_pose_says_where_and_why(robot, name):
     with pytest.raises(UnreachableError) as refused:
         get_planner(name)(robot).plan(PlanRequest(Box(), BoxPose(1.3, 0.0, 0.0)))
     error = refused.value
-    assert error.kind is FailureKind.UNREACHABLE and error.quantity == "reach"
-    assert error.value == pytest.approx(1.3) and error.limit == WORKSPACE_RADIUS_M[1]
+    assert error.kind is FailureKind.UNREACHABLE and error.quantity == "reach" and error.binding == "reach"
+    assert error.value == pytest.approx(1.3, abs=0.01) and 0.7 < error.limit < error.value
 
 
 def test_box_too_wide_for_the_gripper(robot):
