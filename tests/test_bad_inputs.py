@@ -299,7 +299,8 @@ def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
 @pytest.mark.parametrize("after_s", [2.0, 6.0])  # starting up; inside the planner's solves (IPOPT catches it)
 def test_ctrl_c_during_a_simulated_flip_exits_130_without_a_traceback_or_temporary_file(after_s, tmp_path):
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(PROJECT)}
+    # without the release-target store the release programme is solved: the signal lands inside IPOPT
+    env = {**os.environ, "PYTHONPATH": str(PROJECT), "FLIPOPT_CACHE_DIR": "off"}
     process = subprocess.Popen(
         [sys.executable, "-m", "flipopt.cli", "flip", "--x", "0.55", "--y", "0.1", "--sim", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
