@@ -115,9 +115,12 @@ def _benchmark_figures() -> list[tuple[str, str]]:
                     "axis-aligned-sim, hard-sim"))
     planning = _by_planner(_rows("random200-planning"))
     n = len(planning["ik"])
-    everyone = "every planner" if all(_solved(planning[p]) == n for p in planning) else "?"
+    if all(_solved(planning[p]) == n for p in planning):
+        solved = f"{n}/{n} with every planner"
+    else:
+        solved = ", ".join(f"`{p}` {_solved(planning[p])}/{n}" for p in ("ik", "ruckig", "opt"))
     times = {p: np.array([r.plan_time_s for r in rows if r.solved]) for p, rows in planning.items()}
-    figures.append((f"quarter: {n}/{n} with {everyone}, median `ruckig` {_ms(np.median(times['ruckig']))}, "
+    figures.append((f"quarter: {solved}, median `ruckig` {_ms(np.median(times['ruckig']))}, "
                     f"`ik` {_ms(np.median(times['ik']))}, `opt` {np.median(times['opt']):.2f} s "
                     f"(p95 {np.percentile(times['opt'], 95):.0f} s)", "random200-planning"))
     planning_half = _by_planner(_rows("random200-planning-half"))
