@@ -5,8 +5,11 @@ use it; :mod:`flipopt.physics` keeps the forward models (flight, landing) it is 
 Modules, imported one way:
 
 * :mod:`~flipopt.release.condition`: the launch condition as CasADi constraints, on either landing end;
+* :mod:`~flipopt.release.brake`: the motion after the release and the hand clear of the flying box, as
+  constraints shared by the release programme and ``opt``;
 * :mod:`~flipopt.release.programme`: the release-state programme (q, qd at release) and its targets;
 * :mod:`~flipopt.release.envelope`: the largest in-air rotation per margin, flip verdicts, refusals;
+* :mod:`~flipopt.release.store`: release targets kept on disk between processes;
 * :mod:`~flipopt.release.targets`: the cached release for a request, turned towards the box.
 """
 

@@ -166,7 +166,8 @@ def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0
 @dataclass(frozen=True, eq=False)
 class SymbolicBrake:
     """A :class:`Brake` as CasADi expressions after a symbolic release state ``(q, qd)``: its decision
-    variables are ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :func:`add_brake`."""
+    variables are ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :meth:`of`, constrained by
+    :func:`add_brake`."""
 
     opti: ca.Opti
     q: ca.MX
