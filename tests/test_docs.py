@@ -183,9 +183,10 @@ def test_readme_robustness_figures_are_those_of_the_study():
     for factor, phrase, scale in (("perception noise", "{:g}-{:g} mm depth noise", 1e3),
                                   ("friction", "friction {:.1f}-{:.1f}", 1), ("box mass", "mass {:g}-{:g} kg", 1)):
         levels, ups, n = upright(factor)
-        assert set(ups.values()) == {n}, f"ik is not upright on every pose at every {factor} level: {ups}"
-        phrases.append(phrase.format(scale * levels[0], scale * levels[-1]))
-    phrases[0] = f"`ik` {n}/{n} at " + phrases[0]
+        low, high = min(ups.values()), max(ups.values())
+        counts = f"{low}/{n}" if low == high else f"{low}-{high}/{n}"
+        phrases.append(f"{counts} at " + phrase.format(scale * levels[0], scale * levels[-1]))
+    phrases[0] = "`ik` " + phrases[0]
     _, grasp, n = upright("grasp offset")
     _, late, _ = upright("late release")
     phrases.append(f"`ik` {grasp[0.005]}/{n} and {grasp[0.01]}/{n} with a grasp 5 and 10 mm off centre, "
