@@ -52,6 +52,19 @@ class TrajectoryFormatError(FlipoptError):
     """A trajectory file or value is malformed; the message names the file, line, row or column."""
 
 
+class TrajectoryLimitError(FlipoptError):
+    """A trajectory goes beyond the robot's limits; carries the first violation's ``column`` (``q3``,
+    ``qd1``, ``qdd7``, ``gripper``), ``row`` (0-based sample index), ``value`` and ``limit`` (in ``unit``)."""
+
+    def __init__(self, message: str, *, column: str, row: int, value: float, limit: float, unit: str):
+        self.column = column
+        self.row = row
+        self.value = value
+        self.limit = limit
+        self.unit = unit
+        super().__init__(message)
+
+
 class InvalidSampleError(InvalidValueError, TrajectoryFormatError):
     """One sample of a trajectory is invalid (not finite, time not increasing, negative gripper gap,
     bad phase label). Carries ``column`` (e.g. ``"qd3"``) and ``row`` (0-based sample index)."""
@@ -256,19 +269,3 @@ class MissingExtraError(FlipoptError):
 
 class ResultsFileError(FlipoptError):
     """A benchmark results file is unreadable or malformed; the message names the file and line."""
-
-
-# ----- added for issue #12 (bad inputs) -------------------------------------------------------------
-
-
-class TrajectoryLimitError(FlipoptError):
-    """A trajectory goes beyond the robot's limits; carries the first violation's ``column`` (``q3``,
-    ``qd1``, ``qdd7``, ``gripper``), ``row`` (0-based sample index), ``value`` and ``limit`` (in ``unit``)."""
-
-    def __init__(self, message: str, *, column: str, row: int, value: float, limit: float, unit: str):
-        self.column = column
-        self.row = row
-        self.value = value
-        self.limit = limit
-        self.unit = unit
-        super().__init__(message)

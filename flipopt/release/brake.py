@@ -238,7 +238,7 @@ class BrakeLimits:
 
 
 def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
-              in_flight_clearance: bool = True) -> SymbolicBrake:
+              in_flight_clearance: bool = True) -> None:
     """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
     limits and above the table along it, at rest at its end, and (``in_flight_clearance``) the hand clear
     of the box in flight (``launch``: the launch condition's expressions,
@@ -260,7 +260,6 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
         _palm_clearance(opti, kin, brake, launch, box)
         _late_flight_clearance(opti, kin, brake, launch, box)
         _finger_clearance(opti, kin, brake, launch, box, spin_axis)
-    return brake
 
 
 def _centre_at(launch, t):
