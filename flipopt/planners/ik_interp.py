@@ -9,20 +9,23 @@ Phases and their joint-space paths (all configurations [rad], (7,)):
   (:func:`flipopt.planners.keyposes.key_configurations`), a cubic spline through them, rest to rest.
 * ``grasp``: at rest at the pick for ``request.grasp_dwell_s``.
 * ``lift``: the descent path reversed, rest to rest.
-* ``throw``: above -> run-up start ``q_b = q_r - 0.5 * run_up_time * qd_r`` (straight lines, rest to
+* ``throw``: above -> run-up start ``q_b = q_in - 0.5 * run_up_time * qd_in`` (straight lines, rest to
   rest, through lifted waypoints where a single line would bring the box within 2 cm of the table:
   :func:`flipopt.planners.clearance.clear_waypoints`),
-  then the straight line ``q(s) = q_b + s * u`` with ``u = qd_r / |qd_r|`` (so ``s`` is arc length in
-  joint space [rad] and a path speed ``sd = |qd_r|`` [rad/s] maps exactly to ``qd_r``) from rest to
-  ``(q_r, qd_r)``.
-* ``brake``: the release programme's brake (:class:`flipopt.release.programme.Brake`), sampled exactly:
-  the joints slow along ``qd_r`` for 40 ms while the fingers open, then a cubic Hermite brings them to rest
-  at a configuration the programme chose clear of the flying and falling box. The release is the
-  first sample of this phase.
+  then the straight line ``q(s) = q_b + s * u`` with ``u = qd_in / |qd_in|`` (so ``s`` is arc length in
+  joint space [rad] and a path speed ``sd = |qd_in|`` [rad/s] maps exactly to ``qd_in``) from rest to
+  the release window's start ``(q_in, qd_in)``, then the window up to the release.
+* ``brake``: the rest of the release window (:class:`flipopt.release.window.ReleaseWindow`: one
+  constant joint acceleration that carries the box as close to its free flight as the limits allow,
+  10 ms before the release to 15 ms after it), then the release programme's brake
+  (:class:`flipopt.release.programme.Brake`), sampled exactly: the joints slow along the window's end
+  velocity for 40 ms while the fingers open, then a cubic Hermite brings them to rest at a configuration
+  the programme chose clear of the flying and falling box. The release is the first sample of this
+  phase.
 
-On the run-up line the path speed is capped at ``|qd_r|``: the joints reach the release velocity and
-hold it into the release and past it (the paper's follow-through: the release velocity is held near its
-peak instead of being passed through while slowing down).
+On the run-up line the path speed is capped at ``|qd_in|``: the joints reach the window's start
+velocity and hold it there (the paper's follow-through: the release velocity is held near its peak
+instead of being passed through while slowing down).
 
 Timing: TOPP-RA (seidel solver) with ``JointVelocityConstraint`` and ``JointAccelerationConstraint``
 at ``robot.limits`` scaled by ``request.velocity_margin`` / ``request.acceleration_margin`` and shrunk
@@ -212,16 +215,17 @@ class IKInterpolationPlanner(Planner):
             timings.append(timing)
             return [segment]
 
-        q_r, qd_r = np.asarray(target.q, dtype=float), np.asarray(target.qd, dtype=float)
-        speed = float(np.linalg.norm(qd_r))
+        assert target.window is not None and target.brake is not None  # the release programme gives both
+        q_in, qd_in = target.window.start
+        speed = float(np.linalg.norm(qd_in))
         if not speed > 0:
-            raise PlanningError("ik: the release target has zero joint velocity: nothing to throw",
+            raise PlanningError("ik: the release window starts at zero joint velocity: nothing to throw",
                                 kind=FailureKind.SOLVER_FAILURE, status=target.status, binding="release target")
-        run_up = 0.5 * target.run_up_time * qd_r
-        q_b = q_r - run_up
-        # on the throw line and the follow-through the path speed is capped at |qd_r|
-        moving = np.abs(qd_r) > 1e-12
-        cap = np.where(moving, np.abs(qd_r), limits.velocity)
+        run_up = 0.5 * target.run_up_time * qd_in
+        q_b = q_in - run_up
+        # on the run-up line the path speed is capped at |qd_in|
+        moving = np.abs(qd_in) > 1e-12
+        cap = np.where(moving, np.abs(qd_in), limits.velocity)
 
         descent = _spline(keys.descent)
         ascent = _spline(keys.descent[::-1])
@@ -235,12 +239,12 @@ class IKInterpolationPlanner(Planner):
                                    table_height=request.table_height)
         for a, b in pairwise(transfer):
             segments += timed("throw", _line(a, b))
-        run_up_line = _LinePath(q_b, qd_r / speed, float(np.linalg.norm(run_up)))
+        run_up_line = _LinePath(q_b, qd_in / speed, float(np.linalg.norm(run_up)))
         throw = timed("throw", run_up_line, sd_end=speed, velocity_cap=cap)
-        segments += [_snap_end(throw[0], q_r, qd_r)]
-        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
-        # clear of the box)
-        assert target.brake is not None  # the release programme gives every target its brake
+        segments += [_snap_end(throw[0], q_in, qd_in)]
+        # the release window (the release at its inner join), then the release programme's brake (along the
+        # window's end velocity, then a cubic Hermite to rest clear of the box)
+        segments += target.window.segments()
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
 
         trajectory = assemble(segments, grasp)
@@ -248,7 +252,7 @@ class IKInterpolationPlanner(Planner):
         shrink = max(t.shrink for t in timings) if timings else 1.0
         smallest = min(t.shrink for t in timings) if timings else 1.0
         notes = (
-            f"release: |qd_r| {speed:.4f} rad/s, run-up {target.run_up_time:.4f} s, velocity ratio "
+            f"release: |qd_r| {float(np.linalg.norm(target.qd)):.4f} rad/s, run-up {target.run_up_time:.4f} s, velocity ratio "
             f"{target.velocity_ratio:.4f} of the published limits",
             f"TOPP-RA (seidel, constant path acceleration) on {len(timings)} paths, limit shrink "
             f"{smallest:.3f}-{shrink:.3f}",

@@ -12,10 +12,13 @@ the lift on the vertical line through the pick with the pick orientation; the la
 :mod:`flipopt.release.condition` at the release, so the programme chooses the release height,
 orientation and speeds itself; after it the release programme's brake (:mod:`flipopt.release.brake`:
 a line brake along the release velocity, then a cubic Hermite to rest at a configuration the programme
-chooses, with the hand clear of the flying box); the held box above the table from the lift to the
+chooses, with the hand clear of the flying box), entered through the release window
+(:mod:`flipopt.release.window`: 10 ms before the release to 15 ms after it the joints keep one
+acceleration, chosen with the rest, that carries the box as near its free flight as the limits allow);
+the held box above the table from the lift to the
 release; joint position, velocity (scaled by the planning margin) and acceleration limits at every knot
-and along the brake. Costs: total duration, smoothness (acceleration changes), impact speed, spin and
-the box's horizontal speed (landing margin).
+and along the brake. Costs: total duration, smoothness (acceleration changes), impact speed, spin, the
+box's horizontal speed (landing margin) and the window's free-flight mismatch (release-time margin).
 
 Building the programme (:class:`FlipProgramme`) is separate from solving it: it is built once per box,
 flip and margins, with the start configuration, the key poses and the grasp frame as parameters, and
@@ -40,6 +43,7 @@ from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
+from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, add_release_window
 from flipopt.release.brake import (
     BRAKE_TIME_S,
     COAST_S,
@@ -56,11 +60,8 @@ if TYPE_CHECKING:
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1}
 """Constant-acceleration intervals per phase of the programme up to the release (the grasp dwell is a
 fixed hold; the brake after the release is :class:`flipopt.release.brake.Brake`). ``hold_in`` is the
-paper's follow-through: the joints keep the release velocity (zero acceleration) for RELEASE_HOLD_S
-before the release; it is labelled ``throw`` in the trajectory."""
-
-RELEASE_HOLD_S = 0.015
-"""How long the joints keep the release velocity before the release [s] (docs/experiments.md)."""
+release window's part before the release (:data:`flipopt.release.window.BEFORE_S` at the window's one
+acceleration); it is labelled ``throw`` in the trajectory."""
 
 TRAJECTORY_PHASE = {"hold_in": "throw"}
 
@@ -95,12 +96,13 @@ IPOPT_OPTIONS: dict[str, str | int] = {"mu_strategy": "adaptive", "mumps_pivot_o
 """IPOPT's algorithm options: the adaptive barrier update, and MUMPS with the approximate minimum degree
 ordering (AMD; 14 % less time per iteration than its default ordering here, docs/planners.md)."""
 
-COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3}
-"""Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2].
+COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin": 1.5, "horizontal_speed": 1e3,
+                "free_flight_mismatch": 30.0 * MISMATCH_WEIGHT}
+"""Weights of the cost terms: [1/s], [s^4/rad^2 per knot], [s^2/m^2], [s^2/rad^2], [s^2/m^2], [s^3].
 
-The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2) and outweigh the
-duration; the horizontal speed of the box centre gets its own weight (how they were chosen:
-docs/experiments.md)."""
+The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2 +
+MISMATCH_WEIGHT mismatch^2) and outweigh the duration; the horizontal speed of the box centre gets its
+own weight (how they were chosen: docs/experiments.md)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,8 +172,7 @@ class FlipProgramme:
             ph = phases[name]
             h = ph.T / ph.K
             if name in TRAJECTORY_PHASE:
-                opti.subject_to(ph.T == RELEASE_HOLD_S)
-                opti.subject_to(ph.A == 0)
+                opti.subject_to(ph.T == BEFORE_S)
             else:
                 opti.subject_to(opti.bounded(DURATION_BOUNDS_S[0], ph.T, DURATION_BOUNDS_S[1]))
             for k in range(ph.K):
@@ -206,6 +207,10 @@ class FlipProgramme:
         launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
                                         T_link7_box=self.p_T_link7_box, end=self.p_end)
         self.launch = launch
+        # the release window: hold_in is its part before the release, at its one acceleration
+        self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.p_T_link7_box, lo, hi, vmax,
+                                         amax * (1.0 - 1e-6), lim.jerk)
+        opti.subject_to(t.A[:, 0] == self.window.qdd)
         # the held box and the wrist above the table from the lift to the release (a straight low swing
         # dragged half flips' boxes across the table)
         for ph in (t_throw, t):
@@ -215,16 +220,17 @@ class FlipProgramme:
                 for qk in (middle, ph.Q[:, k + 1]):
                     add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
         # after the release: the release programme's brake, to rest clear of the flying box
-        self.brake = SymbolicBrake.of(opti, t.Q[:, t.K], t.V[:, t.K])
+        self.brake = SymbolicBrake.of(opti, *self.window.end, start_s=AFTER_S)
         add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
                   BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
                               table_height))
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
-        duration = sum(ph.T for ph in phases.values()) + self.brake.total
+        duration = sum(ph.T for ph in phases.values()) + AFTER_S + self.brake.total
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
-                      + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2)
+                      + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
+                      + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
         opti.solver("ipopt", dict(NLPSOL_OPTIONS),
                     {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration
@@ -250,6 +256,8 @@ class FlipProgramme:
             self.opti.set_initial(ph.V, V.T)
             h = T / ph.K
             self.opti.set_initial(ph.A, (np.diff(V, axis=0) / h).T)
+            if name == "hold_in":
+                self.opti.set_initial(self.window.qdd, (V[-1] - V[0]) / T)
         self.opti.set_initial(self.launch.flight_time, flight_time)
         if brake is not None:
             self.brake.set_initial(brake.q_rest, brake.duration_s, brake.line_ratio)
@@ -281,9 +289,8 @@ class FlipProgramme:
             if name == "descend":
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
-        q_release = np.asarray(sol.value(self.brake.q)).ravel()
-        qd_release = np.asarray(sol.value(self.brake.qd)).ravel()
-        out.append(brake_segment(self.brake.value(sol, q_release, qd_release)))
+        out.append(self.window.value(sol).segments()[1])  # the window after the release
+        out.append(brake_segment(self.brake.value(sol)))
         return out
 
 
@@ -349,19 +356,21 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
         "approach": (float(trajectory.t[0]), last["approach"]),
         "descend": (last["approach"], last["descend"]),
         "lift": (last["grasp"], last["lift"]),
-        "throw": (last["lift"], release - RELEASE_HOLD_S),
-        "hold_in": (release - RELEASE_HOLD_S, release),
+        "throw": (last["lift"], release - BEFORE_S),
+        "hold_in": (release - BEFORE_S, release),
     }
     guess = {}
     for name, K in intervals.items():
         t0, t1 = bounds[name]
         samples = trajectory.at_times(np.linspace(t0, t1, K + 1))
         guess[name] = (t1 - t0, np.asarray(samples.q), np.asarray(samples.qd))
-    # the brake: at rest at the trajectory's end; the line brake's end velocity along the release velocity
-    at = trajectory.at_times(np.array([release, release + COAST_S + LINE_BRAKE_S]))
+    # the brake (from the window's end): at rest at the trajectory's end; the line brake's end velocity along
+    # its start velocity
+    start = release + AFTER_S
+    at = trajectory.at_times(np.array([start, start + COAST_S + LINE_BRAKE_S]))
     qd0, qd1 = np.asarray(at.qd)
     ratio = float(np.clip(np.dot(qd1, qd0) / max(float(np.dot(qd0, qd0)), 1e-12), 0.0, 1.0))
-    duration = float(np.clip(last["brake"] - release - COAST_S - LINE_BRAKE_S, *BRAKE_TIME_S))
+    duration = float(np.clip(last["brake"] - start - COAST_S - LINE_BRAKE_S, *BRAKE_TIME_S))
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 

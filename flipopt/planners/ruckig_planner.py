@@ -9,13 +9,17 @@ Pipeline (one Ruckig problem per motion, all joint space, all 7 joints synchroni
   line in joint space), so the tcp stays close to the vertical line;
 - ``grasp``: still at the pick for ``request.grasp_dwell_s``;
 - ``lift``: pick -> above, the descent's legs in reverse;
-- ``throw``: above (at rest) -> the release state (q_r [rad], qd_r [rad/s], zero acceleration) of
-  :func:`flipopt.release.targets.find_release_target`, time-optimal;
+- ``throw``: above (at rest) -> the start of the release window of
+  :func:`flipopt.release.targets.find_release_target` (its position [rad], velocity [rad/s] and its
+  constant acceleration [rad/s^2], so the jerk stays bounded into it), time-optimal, then the window up
+  to the release (:mod:`flipopt.release.window`);
   Where the straight line from above to the release programme's run-up start would bring the held box
   within 2 cm of the table, the motion first passes rest to rest through lifted waypoints
-  (:func:`flipopt.planners.clearance.clear_waypoints`);
-- ``brake``: the release programme's brake (40 ms of deceleration along the release velocity, then a cubic Hermite
-  to rest clear of the box in flight), sampled exactly; not jerk-limited. Ruckig's own per-joint brake
+  (:func:`flipopt.planners.clearance.clear_waypoints`); where the time-optimal motion would leave the
+  position limits or bring the box within 2 cm of the table, it stops at the run-up start first;
+- ``brake``: the rest of the release window, then the release programme's brake (40 ms of deceleration
+  along the window's end velocity, then a cubic Hermite to rest clear of the box in flight), sampled
+  exactly; not jerk-limited. Ruckig's own per-joint brake
   (each joint stopping as fast as its limits allow) let the hand strike the flying box.
 
 Limits given to Ruckig: velocity ``request.velocity_margin`` x published [rad/s], acceleration
@@ -42,7 +46,7 @@ import ruckig
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
-from flipopt.planners.clearance import clear_waypoints
+from flipopt.planners.clearance import clear_waypoints, table_clearance
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
@@ -130,7 +134,10 @@ class RuckigPlanner(Planner):
         """The flip's joint trajectory for ``request`` and its ``grasp`` (world frame, joint space [rad])."""
         keys = key_configurations(self.robot, self.ik, grasp, request.start)
         target = find_release_target(self.robot, grasp, request, keys.pick)
-        limits = ruckig_limits(self.robot, request, target.qd)
+        assert target.window is not None and target.brake is not None  # the release programme gives both
+        window = target.window
+        q_in, qd_in = window.start
+        limits = ruckig_limits(self.robot, request, qd_in)
         zero = np.zeros(self.robot.dof)
         start = np.asarray(request.start, dtype=float)
 
@@ -140,24 +147,29 @@ class RuckigPlanner(Planner):
         segments.append(self._chain("lift", limits, keys.descent[::-1]))
         # above -> the release state, through the waypoints that keep the box off the table on the way to
         # the run-up start (rest to rest between them, phase-synchronised: straight lines)
-        q_b = target.q - 0.5 * target.run_up_time * target.qd
+        q_b = q_in - 0.5 * target.run_up_time * qd_in
         vias = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
                                table_height=request.table_height)[:-1]
         if len(vias) > 1:
             segments.append(self._chain("throw", limits, np.array(vias)))
         try:
-            segments.append(self.motion("throw", limits, vias[-1], zero, target.q, target.qd))
+            direct = self.motion("throw", limits, vias[-1], zero, q_in, qd_in, qdd1=window.qdd)
+            low = min(table_clearance(self.robot, q, grasp.T_link7_box, request.box, request.table_height)
+                      for q in direct.q)
+            if low < 0.0:
+                raise PlanningError(f"the direct 'throw' motion brings the box {-low * 1e3:.1f} mm too near the table",
+                                    kind=FailureKind.LIMIT_EXCEEDED, binding="table clearance")
+            segments.append(direct)
         except PlanningError:
-            # the time-optimal motion left the position limits: go to the run-up start at rest, then
-            # along the run-up (phase-synchronised from rest: the straight line)
+            # the time-optimal motion left the position limits or came too near the table: go to the run-up
+            # start at rest, then along the run-up
             segments.append(self.motion("throw", limits, vias[-1], zero, q_b, zero,
                                         synchronization=ruckig.Synchronization.Phase))
-            segments.append(self.motion("throw", limits, q_b, zero, target.q, target.qd,
-                                        synchronization=ruckig.Synchronization.Phase))
-        # after the release: the release programme's brake (along the release line, then a cubic Hermite to rest
-        # clear of the box);
+            segments.append(self.motion("throw", limits, q_b, zero, q_in, qd_in, qdd1=window.qdd))
+        # the release window (the release at its inner join), then the release programme's brake (along the
+        # window's end velocity, then a cubic Hermite to rest clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
-        assert target.brake is not None  # the release programme gives every target its brake
+        segments += window.segments()
         segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
         trajectory = assemble(segments, grasp)
 
@@ -192,12 +204,12 @@ class RuckigPlanner(Planner):
         return Segment(phase, np.concatenate(t), np.vstack(q), np.vstack(qd), np.vstack(qdd))
 
     def motion(self, phase: str, limits: RuckigLimits, q0: np.ndarray, qd0: np.ndarray,
-                q1: np.ndarray | None, qd1: np.ndarray, *,
+                q1: np.ndarray | None, qd1: np.ndarray, *, qdd1: np.ndarray | None = None,
                 synchronization: ruckig.Synchronization = ruckig.Synchronization.Time) -> Segment:
         """One time-optimal Ruckig motion, as a :class:`Segment` labelled ``phase``.
 
-        From (q0 [rad], qd0 [rad/s], zero acceleration) to (q1 [rad], qd1 [rad/s], zero acceleration)
-        within ``limits``, all joints finishing together (``synchronization``: Ruckig's Time, or Phase
+        From (q0 [rad], qd0 [rad/s], zero acceleration) to (q1 [rad], qd1 [rad/s], acceleration qdd1
+        [rad/s^2], default zero) within ``limits``, all joints finishing together (``synchronization``: Ruckig's Time, or Phase
         for a straight joint-space line between rest states). ``q1=None`` uses Ruckig's velocity control
         interface instead: reach qd1 wherever that happens, each joint as fast as it can. Samples: at
         most :data:`SAMPLE_DT_S` apart plus every profile switching time; the first and last samples
@@ -211,12 +223,13 @@ class RuckigPlanner(Planner):
         """
         dof = self.robot.dof
         q0, qd0, qd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, qd1))
+        qdd1 = np.zeros(dof) if qdd1 is None else np.asarray(qdd1, dtype=float)
         inp = ruckig.InputParameter(dof)
         inp.current_position = list(map(float, q0))
         inp.current_velocity = list(map(float, qd0))
         inp.current_acceleration = [0.0] * dof
         inp.target_velocity = list(map(float, qd1))
-        inp.target_acceleration = [0.0] * dof
+        inp.target_acceleration = list(map(float, qdd1))
         if q1 is None:
             inp.control_interface = ruckig.ControlInterface.Velocity
             inp.synchronization = ruckig.Synchronization.No
@@ -244,11 +257,11 @@ class RuckigPlanner(Planner):
         qd = np.array([s[1] for s in states])
         qdd = np.array([s[2] for s in states])
         final = q[-1] if q1 is None else np.asarray(q1, dtype=float)
-        miss = max(np.abs(q[-1] - final).max(), np.abs(qd[-1] - qd1).max(), np.abs(qdd[-1]).max())
+        miss = max(np.abs(q[-1] - final).max(), np.abs(qd[-1] - qd1).max(), np.abs(qdd[-1] - qdd1).max())
         if miss > TARGET_TOL:
             raise PlanningError(f"ruckig's {phase!r} motion ends {miss:.2e} away from its target",
                                 kind=FailureKind.SOLVER_FAILURE, status=result.name, binding=phase)
-        q[-1], qd[-1], qdd[-1] = final, qd1, 0.0
+        q[-1], qd[-1], qdd[-1] = final, qd1, qdd1
         q[0], qd[0], qdd[0] = q0, qd0, 0.0
         self._check_positions(phase, t, q, result.name)
         return Segment(phase, t, q, qd, qdd)

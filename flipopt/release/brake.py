@@ -2,8 +2,9 @@
 
 Both programmes that choose a release (the release-state programme of :mod:`flipopt.release.programme`
 and ``opt``'s whole-trajectory programme) end the same way: :func:`add_brake` gives them the brake
-(:class:`Brake`: a short coast at the release velocity, a straight-line deceleration while the fingers
-open, then a cubic Hermite to rest at a configuration the programme chooses) as CasADi variables and
+(:class:`Brake`: from the end of the release window (:mod:`flipopt.release.window`), a short coast at its
+velocity, a straight-line deceleration while the fingers open, then a cubic Hermite to rest at a
+configuration the programme chooses) as CasADi variables and
 constraints, with the table clearance along it and the in-flight clearances (palm plane, finger slab,
 the box's bounding sphere late in the flight, the fall column at rest). Joints [rad], times after the
 release [s], world frame.
@@ -43,8 +44,13 @@ BRAKE_VELOCITY_SAMPLES = 41
 """Points of the brake's Hermite at which the velocity limits are imposed: the velocity is quadratic in
 time, so between points 1/40 apart it can exceed them by at most a few 1e-4 of its range."""
 
-BRAKE_TIME_S = (0.1, 2.0)
-"""Bounds of the brake's duration after the coast [s]."""
+BRAKE_TIME_S = (1.0, 2.0)
+"""Bounds of the Hermite's duration [s]. Until issue 10 these were passed to ``opti.bounded`` in the
+wrong order, which CasADi read as ``duration >= 1``: every brake took 1.0 s. Imposed as meant, with
+0.1 s as the lower bound, the brakes shrank to 0.1-0.3 s and the returning hand struck the flying box
+between the clearance checks' samples (pose r029 of random200: the fingers touched it 0.06-0.12 s after
+the release and it landed lying; 5 of 40 poses fell), so 1.0 s, the duration every flip so far was
+measured with, is now the stated lower bound; a shorter brake needs denser clearance checks first."""
 
 PALM_CLEARANCE_M = 0.01
 """Least distance of the flying, spinning box from the palm plane while it leaves the hand [m]; it grows
@@ -94,41 +100,44 @@ def hermite_basis(tau):
 
 @dataclass(frozen=True, eq=False)
 class Brake:
-    """The motion after the release, in three pieces (times from the release [s], joints [rad]):
-    ``coast_s`` at the release velocity; ``line_s`` decelerating uniformly along it to
-    ``line_ratio * qd_release`` (a straight joint-space line); then a cubic Hermite from there to rest at
-    ``q_rest`` over ``duration_s``.
+    """The motion from the end of the release window to rest, in three pieces (times from the brake's
+    start [s], joints [rad]): ``coast_s`` at the start velocity; ``line_s`` decelerating uniformly along
+    it to ``line_ratio * qd_start`` (a straight joint-space line); then a cubic Hermite from there to
+    rest at ``q_rest`` over ``duration_s``.
 
     Attributes:
-        q_release, qd_release: the release state (7,); q_rest: where the arm stops (7,).
+        q_start, qd_start: where the brake starts (7,): the release window's end
+            (:class:`flipopt.release.window.ReleaseWindow`); q_rest: where the arm stops (7,).
         coast_s, line_s, line_ratio, duration_s: as above ([s], [s], [-], [s]).
+        start_s: how long after the release the brake starts [s] (the window's ``after_s``).
     """
 
-    q_release: np.ndarray
-    qd_release: np.ndarray
+    q_start: np.ndarray
+    qd_start: np.ndarray
     q_rest: np.ndarray
     coast_s: float
     line_s: float
     line_ratio: float
     duration_s: float
+    start_s: float = 0.0
 
     @property
     def total_s(self) -> float:
-        """Release to rest [s]."""
+        """The brake's start to rest [s]."""
         return self.coast_s + self.line_s + self.duration_s
 
     def turned(self, delta: float) -> Brake:
         """The same brake with joint 1 turned by ``delta`` [rad]."""
-        q_r, q_f = self.q_release.copy(), self.q_rest.copy()
-        q_r[0] += delta
+        q_s, q_f = self.q_start.copy(), self.q_rest.copy()
+        q_s[0] += delta
         q_f[0] += delta
-        return replace(self, q_release=q_r, q_rest=q_f)
+        return replace(self, q_start=q_s, q_rest=q_f)
 
     def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q, qd, qdd) at times ``t`` (N,) after the release, each (N, 7); at rest after the end."""
+        """(q, qd, qdd) at times ``t`` (N,) after the brake's start, each (N, 7); at rest after the end."""
         t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
-        qd0, L, r = self.qd_release, self.line_s, self.line_ratio
-        q_c = self.q_release + self.coast_s * qd0
+        qd0, L, r = self.qd_start, self.line_s, self.line_ratio
+        q_c = self.q_start + self.coast_s * qd0
         decel = (1.0 - r) / L  # of qd0 [1/s]
         u = np.clip(t - self.coast_s, 0.0, L)
         q_line = q_c + qd0 * (u - 0.5 * decel * u**2)
@@ -141,7 +150,7 @@ class Brake:
         qd_h = (d00 * q1 + d10 * m0 + d01 * self.q_rest) / T
         qdd_h = (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2
         coasting, on_line = t < self.coast_s, t < self.coast_s + L
-        q = np.where(coasting, self.q_release + t * qd0, np.where(on_line, q_line, q_h))
+        q = np.where(coasting, self.q_start + t * qd0, np.where(on_line, q_line, q_h))
         qd = np.where(coasting, qd0, np.where(on_line, qd0 * (1.0 - decel * u), qd_h))
         # at the end the Hermite's deceleration steps to zero: the end sample carries its left value
         qdd = np.where(coasting, 0.0, np.where(on_line, -decel * qd0, np.where(t > self.total_s, 0.0, qdd_h)))
@@ -165,9 +174,9 @@ def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0
 
 @dataclass(frozen=True, eq=False)
 class SymbolicBrake:
-    """A :class:`Brake` as CasADi expressions after a symbolic release state ``(q, qd)``: its decision
-    variables are ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :meth:`of`, constrained by
-    :func:`add_brake`."""
+    """A :class:`Brake` as CasADi expressions from a symbolic start state ``(q, qd)`` (the release
+    window's end, ``start_s`` after the release): its decision variables are ``q_rest`` (7), ``duration``
+    [s] and ``line_ratio`` [-]; made by :meth:`of`, constrained by :func:`add_brake`."""
 
     opti: ca.Opti
     q: ca.MX
@@ -175,15 +184,17 @@ class SymbolicBrake:
     q_rest: ca.MX
     duration: ca.MX
     line_ratio: ca.MX
+    start_s: float = 0.0
 
     @classmethod
-    def of(cls, opti, q, qd) -> SymbolicBrake:
-        """New brake variables in ``opti`` after the release state ``(q, qd)``; constrain with :func:`add_brake`."""
-        return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable())
+    def of(cls, opti, q, qd, start_s: float = 0.0) -> SymbolicBrake:
+        """New brake variables in ``opti`` from the state ``(q, qd)`` ``start_s`` [s] after the release;
+        constrain with :func:`add_brake`."""
+        return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable(), start_s)
 
     @property
     def total(self):
-        """Release to rest [s] (symbolic)."""
+        """The brake's start to rest [s] (symbolic)."""
         return COAST_S + LINE_BRAKE_S + self.duration
 
     def line_start(self):
@@ -199,10 +210,14 @@ class SymbolicBrake:
                 (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2)
 
     def arm_at(self, t):
-        """Configuration ``t`` [s] after the release (coast, line brake, Hermite, then at rest); ``t`` a
-        number, or symbolic once past the line brake."""
+        """Configuration ``t`` [s] after the release (coast, line brake, Hermite, then at rest), for ``t`` at
+        or after the brake's start; ``t`` a number, or symbolic once past the line brake."""
         import casadi as ca
 
+        if isinstance(t, (int, float)):
+            if t < self.start_s - 1e-12:
+                raise ValueError(f"arm_at({t}) is inside the release window (the brake starts at {self.start_s} s)")
+        t = t - self.start_s
         q, qd, r = self.q, self.qd, self.line_ratio
         if isinstance(t, (int, float)) and t <= COAST_S:
             return q + t * qd
@@ -219,10 +234,13 @@ class SymbolicBrake:
         self.opti.set_initial(self.duration, duration_s)
         self.opti.set_initial(self.line_ratio, line_ratio)
 
-    def value(self, sol, q_release: np.ndarray, qd_release: np.ndarray) -> Brake:
-        """The solved brake after the (solved) release state."""
-        return Brake(q_release, qd_release, np.asarray(sol.value(self.q_rest)).ravel(), COAST_S, LINE_BRAKE_S,
-                     float(sol.value(self.line_ratio)), float(sol.value(self.duration)))
+    def value(self, sol) -> Brake:
+        """The solved brake."""
+        def vec(x) -> np.ndarray:
+            return np.asarray(sol.value(x), dtype=float).ravel()
+
+        return Brake(vec(self.q), vec(self.qd), vec(self.q_rest), COAST_S, LINE_BRAKE_S,
+                     float(sol.value(self.line_ratio)), float(sol.value(self.duration)), self.start_s)
 
 
 @dataclass(frozen=True)
@@ -245,7 +263,7 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     :func:`flipopt.release.condition.add_launch_constraints`). ``spin_axis``: the box axis it spins
     about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter)."""
     lo, hi, vmax, amax = limits.lower, limits.upper, limits.velocity, limits.acceleration
-    opti.subject_to(opti.bounded(*BRAKE_TIME_S, brake.duration))
+    opti.subject_to(opti.bounded(BRAKE_TIME_S[0], brake.duration, BRAKE_TIME_S[1]))
     opti.subject_to(opti.bounded(0.0, brake.line_ratio, 1.0))
     opti.subject_to(opti.bounded(-amax, (1 - brake.line_ratio) / LINE_BRAKE_S * brake.qd, amax))
     for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):

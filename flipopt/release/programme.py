@@ -2,14 +2,17 @@
 the held box a release state landing in the window, on either end.
 
 A small CasADi/IPOPT programme over the release state alone (q, qd, flight time) with the launch
-condition of :mod:`flipopt.release.condition`, velocity limits scaled by the planning margin, and room
-around q for a straight joint-space run-up and follow-through at the acceleration limits (the paper's
-"follow-through" before the release), along which the box stays above the table, and a brake after it
+condition of :mod:`flipopt.release.condition`, velocity limits scaled by the planning margin, a release
+window about it (:mod:`flipopt.release.window`: one constant joint acceleration that carries the box as
+close to its free flight as the limits allow, so that an early or late opening changes little), room
+before the window for a straight joint-space run-up from rest at the acceleration limits, along which
+the box stays above the table, and a brake after it
 (:class:`Brake`: a short coast at the release velocity, a straight-line deceleration while the fingers
 open, then a cubic Hermite to rest at a configuration the programme chooses) that keeps the hand clear of the
 box in flight. Costs:
 impact speed (the landing tolerates more tilt error at low impact speed), the horizontal speed (it
-topples landings), then spin (a slower spin tolerates more timing error); or, for the envelope
+topples landings), then spin (a slower spin tolerates more timing error), and the window's free-flight
+mismatch; or, for the envelope
 (:mod:`flipopt.release.envelope`), the largest
 rotation in the air.
 
@@ -33,6 +36,7 @@ from flipopt.errors import InfeasibleFlipError
 from flipopt.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
+from flipopt.release.window import ReleaseWindow, add_release_window
 
 RUN_UP_SLACK = 1.15
 """Run-up and follow-through are this much longer than uniform acceleration at the limit needs."""
@@ -65,8 +69,9 @@ RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""
 
 VELOCITY_ROUND_OFF = 1e-6
-"""The release velocity stays this fraction inside the scaled velocity limits, so that a retiming that
-holds it exactly (TOPP-RA, Ruckig) does not step over a limit by round-off."""
+"""The release velocity (and the release window's acceleration) stays this fraction inside the scaled
+limits, so that a retiming that holds it exactly (TOPP-RA, Ruckig) does not step over a limit by
+round-off."""
 
 @dataclass(frozen=True, eq=False)
 class ReleaseTarget:
@@ -75,8 +80,8 @@ class ReleaseTarget:
     Attributes:
         q, qd: release configuration [rad] and joint velocity [rad/s], (7,).
         rotation: the box's rotation in the air, release to contact [rad].
-        run_up_time: time to reach qd from rest (and to stop from it) at the scaled acceleration limits
-            along a straight joint-space line [s].
+        run_up_time: time to reach the release window's start velocity from rest at the scaled
+            acceleration limits along a straight joint-space line [s].
         centre, centre_velocity, omega: the box at release (world frame) [m, m/s, rad/s].
         flight_time: release to the aimed contact [s]; impact_speed [m/s]; spin [rad/s].
         velocity_ratio: largest |qd_i| / published limit_i [-].
@@ -85,7 +90,8 @@ class ReleaseTarget:
         cost: the programme's objective at the solution [-].
         half_turns: k of the programme that found it (upright at ``phi = k pi``); with ``end`` it names the
             end that lands (programmes of k and k + 1 land the same end with opposite ``end``).
-        brake: the motion after the release, to rest (:class:`Brake`).
+        brake: the motion after the release window, to rest (:class:`Brake`).
+        window: the release window about the release (:class:`flipopt.release.window.ReleaseWindow`).
     """
 
     q: np.ndarray
@@ -105,6 +111,7 @@ class ReleaseTarget:
     cost: float = math.nan
     half_turns: int = 1
     brake: Brake | None = None
+    window: ReleaseWindow | None = None
 
     def turned(self, delta: float) -> ReleaseTarget:
         """The same release turned by ``delta`` [rad] about the base axis (joint 1 moves by delta)."""
@@ -113,8 +120,9 @@ class ReleaseTarget:
         q = self.q.copy()
         q[0] += delta
         brake = None if self.brake is None else self.brake.turned(delta)
+        window = None if self.window is None else self.window.turned(delta)
         return replace(self, q=q, centre=Rz @ self.centre, centre_velocity=Rz @ self.centre_velocity,
-                       omega=Rz @ self.omega, brake=brake)
+                       omega=Rz @ self.omega, brake=brake, window=window)
 
 
 class ReleaseProgramme:
@@ -149,7 +157,6 @@ class ReleaseProgramme:
         self.geometry = LaunchGeometry.of(box, spec, T_link7_box, spin_axis, table_height)
         opti = ca.Opti()
         q, qd, t_run = opti.variable(7), opti.variable(7), opti.variable()
-        brake = SymbolicBrake.of(opti, q, qd)
         end = opti.parameter()
         # maximising the rotation: any release angle about the spin axis (k = 1, phi0 = 0, wide band)
         band = math.pi - 0.05 if maximise_rotation else None
@@ -159,20 +166,24 @@ class ReleaseProgramme:
         amax = lim.acceleration * acceleration_margin
         lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
         opti.subject_to(opti.bounded(-vmax, qd, vmax))
-        # the straight run-up from rest, before the release
-        opti.subject_to(t_run * amax >= qd)
-        opti.subject_to(t_run * amax >= -qd)
-        run_up = 0.5 * RUN_UP_SLACK * t_run * qd
-        for position in (q, q - run_up):
-            opti.subject_to(opti.bounded(lo, position, hi))
+        opti.subject_to(opti.bounded(lo, q, hi))
+        # the release window about the release, then the straight run-up from rest to its start
+        window = add_release_window(opti, kin, q, qd, T_link7_box, lo, hi, vmax, amax * (1.0 - VELOCITY_ROUND_OFF),
+                                    lim.jerk)
+        q_in, qd_in = window.start
+        opti.subject_to(t_run * amax >= qd_in)
+        opti.subject_to(t_run * amax >= -qd_in)
+        run_up = 0.5 * RUN_UP_SLACK * t_run * qd_in
+        opti.subject_to(opti.bounded(lo, q_in - run_up, hi))
         for f in RUN_UP_SAMPLES:
-            self._table_clearance(opti, kin, q - f * run_up, table_height)
-        # the brake after it: a line brake, then a Hermite to rest, within the limits, above the table and clear
-        # of the box
+            self._table_clearance(opti, kin, q_in - f * run_up, table_height)
+        # the brake after the window: a line brake, then a Hermite to rest, within the limits, above the table
+        # and clear of the box
+        brake = SymbolicBrake.of(opti, *window.end, start_s=window.after_s)
         limits = BrakeLimits(lo, hi, vmax, amax, table_height)
         add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits,
                   in_flight_clearance=in_flight_clearance)
-        self._brake = brake
+        self._brake, self._window = brake, window
         # joint 1 is turned towards the box afterwards: keep the release near its middle
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
@@ -184,7 +195,8 @@ class ReleaseProgramme:
         if maximise_rotation:
             opti.minimize(-launch.spin * launch.flight_time + regulariser)
         else:
-            opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + regulariser)
+            opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + window.cost
+                          + regulariser)
         opti.solver("ipopt", {"print_time": False, "expand": True}, {"print_level": 0, "sb": "yes", "max_iter": 400})
         self._opti, self._q, self._qd, self._t_run, self._launch, self._end = opti, q, qd, t_run, launch, end
         self._lim = lim
@@ -308,9 +320,8 @@ class ReleaseProgramme:
         impact = math.hypot(float(sol.value(L.impact_vz)), math.hypot(vc[0], vc[1]))
         stats = self._opti.stats()
         q = np.asarray(sol.value(self._q)).ravel()
-        brake = self._brake.value(sol, q, qd)
         return ReleaseTarget(
-            q=q, qd=qd, brake=brake,
+            q=q, qd=qd, brake=self._brake.value(sol), window=self._window.value(sol),
             rotation=float(sol.value(L.spin * L.flight_time)), run_up_time=RUN_UP_SLACK * float(sol.value(self._t_run)),
             centre=np.asarray(sol.value(L.centre)).ravel(), centre_velocity=vc,
             omega=np.asarray(sol.value(L.omega)).ravel(), flight_time=float(sol.value(L.flight_time)),

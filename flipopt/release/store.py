@@ -28,6 +28,7 @@ import numpy as np
 
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
+from flipopt.release.window import ReleaseWindow
 
 if TYPE_CHECKING:
     from flipopt.box import Box
@@ -36,8 +37,8 @@ if TYPE_CHECKING:
 CACHE_ENV = "FLIPOPT_CACHE_DIR"
 """Environment variable naming the cache directory (``off`` or empty turns the store off)."""
 
-FORMAT_VERSION = 1
-"""Version of an entry's layout; part of the key."""
+FORMAT_VERSION = 2
+"""Version of an entry's layout; part of the key (2: the release window)."""
 
 _SOURCE_PACKAGES = ("release", "physics", "robot")
 """Packages of flipopt whose source decides a target (their files' contents enter the key)."""
@@ -97,6 +98,8 @@ def _encode(value: Any) -> Any:
         return {"array": value.tolist()}
     if isinstance(value, Brake):
         return {"brake": {f.name: _encode(getattr(value, f.name)) for f in fields(Brake)}}
+    if isinstance(value, ReleaseWindow):
+        return {"window": {f.name: _encode(getattr(value, f.name)) for f in fields(ReleaseWindow)}}
     return value
 
 
@@ -105,6 +108,8 @@ def _decode(value: Any) -> Any:
         return np.asarray(value["array"], dtype=float)
     if isinstance(value, dict) and "brake" in value:
         return Brake(**{name: _decode(v) for name, v in value["brake"].items()})
+    if isinstance(value, dict) and "window" in value:
+        return ReleaseWindow(**{name: _decode(v) for name, v in value["window"].items()})
     return value
 
 

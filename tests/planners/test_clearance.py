@@ -20,16 +20,20 @@ BOX = Box()
 
 @pytest.fixture(scope="module")
 def half_flip_transfer(robot):
-    """Above the pick -> the half flip's run-up start: a straight joint line that drags the box on the table."""
+    """Above the pick -> the half flip's run-up start: a straight joint line that drags the box on the table
+    (the first such pose of random200; r001 was one before the release window moved the run-up)."""
     from flipopt.scenario import load_problem_set
 
-    pose = dict(load_problem_set("random200").poses)["r001"]  # one whose straight transfer dragged the box
-    grasp = plan_grasp(BOX, pose, robot)
-    request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
-    keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
-    target = find_release_target(robot, grasp, request, keys.pick)
-    q_b = target.q - 0.5 * target.run_up_time * target.qd
-    return grasp, keys.above, q_b
+    for _, pose in load_problem_set("random200").poses[:40]:
+        grasp = plan_grasp(BOX, pose, robot)
+        request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
+        keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
+        target = find_release_target(robot, grasp, request, keys.pick)
+        q_in, qd_in = target.window.start
+        q_b = q_in - 0.5 * target.run_up_time * qd_in
+        if line_minimum(robot, keys.above, q_b, grasp) < 0:
+            return grasp, keys.above, q_b
+    pytest.fail("no pose of random200's first 40 has a straight half-flip transfer that dips")
 
 
 def line_minimum(robot, a, b, grasp):

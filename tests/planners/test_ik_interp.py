@@ -98,33 +98,44 @@ def test_dense_sampling_and_rest_at_the_ends(plans):
         assert np.abs(traj.qd[_indices(traj, "grasp")]).max() == 0.0
 
 
-def test_throw_ends_at_speed_and_follow_through_holds_it(robot, plans):
+def test_the_run_up_reaches_the_release_window_which_keeps_one_acceleration_then_the_brake(robot, plans):
     for request, plan in plans:
         traj = plan.trajectory
         target = _target(robot, request, plan)
-        speed = np.linalg.norm(target.qd)
+        window = target.window
+        q_in, qd_in = window.start
+        speed = np.linalg.norm(qd_in)
         k = traj.release_index
         assert traj.phase[k - 1] == "throw"
-        np.testing.assert_allclose(traj.qd[k - 1], target.qd, rtol=0, atol=1e-6 * speed)
+        np.testing.assert_allclose(traj.q[k], target.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(traj.qd[k], target.qd, rtol=0, atol=1e-9)
+        # the window: one acceleration from BEFORE_S before the release to AFTER_S after it
+        t_rel = traj.release_time
+        inside = (traj.t >= t_rel - window.before_s - 1e-9) & (traj.t <= t_rel + window.after_s + 1e-9)
+        dt = traj.t[inside] - t_rel
+        np.testing.assert_allclose(traj.qd[inside], target.qd + np.outer(dt, window.qdd), rtol=0, atol=1e-9)
         # the brake is the release programme's: it ends at rest where the programme chose
         np.testing.assert_allclose(traj.q[-1], target.brake.q_rest, rtol=0, atol=1e-9)
         np.testing.assert_allclose(traj.qd[-1], 0.0, atol=1e-9)
-        # on the straight run-up the joint speed peaks at the release
+        # on the straight run-up to the window the joint speed peaks at its end
+        first = int(np.flatnonzero(inside)[0])
+        np.testing.assert_allclose(traj.q[first], q_in, rtol=0, atol=1e-9)
         speeds = np.linalg.norm(traj.qd, axis=1)
-        rel = traj.q - target.q
-        off_line = np.linalg.norm(rel - np.outer(rel @ (target.qd / speed), target.qd / speed), axis=1)
+        rel = traj.q - q_in
+        off_line = np.linalg.norm(rel - np.outer(rel @ (qd_in / speed), qd_in / speed), axis=1)
         on_line = off_line < 1e-9
-        start = k
+        start = first
         while start > 0 and on_line[start - 1]:
             start -= 1
-        assert traj.t[k] - traj.t[start] > 0.05  # a run-up, not just the release sample
-        assert speeds[start:].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
-        # held into the release, then slowed along the release velocity's line for the line brake
-        t_rel = traj.release_time
-        held = np.abs(speeds - speed) <= 1e-6 * speed
-        assert np.all(held[(traj.t >= t_rel - 0.005) & (traj.t <= t_rel)])
-        line = (traj.t >= t_rel) & (traj.t <= t_rel + target.brake.coast_s + target.brake.line_s)
-        assert np.all(on_line[line]) and np.all(np.diff(speeds[line]) <= 1e-12)
+        assert traj.t[first] - traj.t[start] > 0.05  # a run-up, not just the window's first sample
+        assert speeds[start:first + 1].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
+        # after the window, slowed along its end velocity's line for the line brake
+        q_out, qd_out = window.end
+        t_out = t_rel + window.after_s
+        line = (traj.t >= t_out - 1e-9) & (traj.t <= t_out + target.brake.coast_s + target.brake.line_s)
+        unit = qd_out / np.linalg.norm(qd_out)
+        np.testing.assert_allclose(traj.qd[line] - np.outer(traj.qd[line] @ unit, unit), 0.0, atol=1e-9)
+        assert np.all(np.diff(speeds[line]) <= 1e-12)
 
 
 def test_descent_follows_the_vertical_line(robot, plans):

@@ -13,7 +13,8 @@ from flipopt.box import Box, BoxPose
 from flipopt.grasp import SQUEEZE_M, GripperGeometry
 from flipopt.physics import FlipSpec, simulate_flight
 from flipopt.planners.base import FlipPlan, PlanRequest, get_planner
-from flipopt.planners.optimization import DURATION_BOUNDS_S, RELEASE_HOLD_S
+from flipopt.planners.optimization import DURATION_BOUNDS_S
+from flipopt.release.window import AFTER_S, BEFORE_S
 from flipopt.release.brake import LINE_BRAKE_S
 
 POSES = (BoxPose(0.55, 0.0, 0.0), BoxPose(0.5, 0.3, 2.2), BoxPose(0.62, -0.2, -0.9))
@@ -27,19 +28,23 @@ def plans(robot) -> dict[str, list[FlipPlan]]:
             for name in ("opt", "ik")}
 
 
-def test_opt_holds_the_release_velocity_then_brakes_along_it(plans):
+def test_opt_keeps_one_acceleration_through_the_release_window_then_brakes_along_it(plans):
     for plan in plans["opt"]:
         traj = plan.trajectory
         k, t_rel = traj.release_index, traj.release_time
-        qd0 = traj.qd[k]
+        qd0, qdd = traj.qd[k], traj.qdd[k]
         speed = float(np.linalg.norm(qd0))
-        held = (traj.t >= t_rel - RELEASE_HOLD_S) & (traj.t <= t_rel)
-        np.testing.assert_allclose(traj.qd[held], np.broadcast_to(qd0, traj.qd[held].shape), atol=1e-6 * speed)
-        line = (traj.t >= t_rel) & (traj.t <= t_rel + LINE_BRAKE_S)
+        window = (traj.t >= t_rel - BEFORE_S - 1e-9) & (traj.t <= t_rel + AFTER_S + 1e-9)
+        assert window.sum() >= 4
+        dt = traj.t[window] - t_rel
+        np.testing.assert_allclose(traj.qd[window], qd0 + np.outer(dt, qdd), atol=1e-6 * speed)
+        start = int(np.flatnonzero(window)[-1])
+        qd1 = traj.qd[start]
+        line = (traj.t >= traj.t[start]) & (traj.t <= traj.t[start] + LINE_BRAKE_S)
         qd_line = traj.qd[line]
-        # parallel to the release velocity and slowing
-        along = qd_line @ (qd0 / speed)
-        np.testing.assert_allclose(qd_line, np.outer(along, qd0 / speed), atol=1e-7 * speed)
+        # parallel to the window's end velocity and slowing
+        along = qd_line @ (qd1 / np.linalg.norm(qd1))
+        np.testing.assert_allclose(qd_line, np.outer(along, qd1 / np.linalg.norm(qd1)), atol=1e-7 * speed)
         assert np.all(np.diff(along) <= 1e-9)
         assert traj.phase[-1] == "brake"
         np.testing.assert_allclose(traj.qd[-1], 0.0, atol=1e-9)

@@ -73,7 +73,7 @@ def test_release_sample_is_the_release_target(planner, plans):
         sample = plan.trajectory.release_sample
         np.testing.assert_allclose(sample.q, target.q, atol=1e-6, rtol=0)
         np.testing.assert_allclose(sample.qd, target.qd, atol=1e-6, rtol=0)
-        np.testing.assert_allclose(sample.qdd, 0.0, atol=1e-6)
+        np.testing.assert_allclose(sample.qdd, target.window.qdd, atol=1e-6)  # the release window's
         assert plan.trajectory.phase[plan.trajectory.release_index] == "brake"
 
 

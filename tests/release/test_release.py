@@ -73,8 +73,9 @@ def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, gr
 
 def test_run_up_and_brake_keep_the_box_above_the_table(robot, grasp):
     target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
-    run_up = 0.5 * target.run_up_time * target.qd
-    run_up_line = [target.q - f * run_up for f in np.linspace(0.0, 1.0, 21)]
+    q_in, qd_in = target.window.start
+    run_up = 0.5 * target.run_up_time * qd_in
+    run_up_line = [q_in - f * run_up for f in np.linspace(0.0, 1.0, 21)]
     brake = target.brake.state(np.linspace(0.0, target.brake.total_s, 81))[0]
     for q in [*run_up_line, *brake]:
         # imposed at samples; between them the box may dip a few millimetres below the 2 cm clearance
@@ -86,17 +87,19 @@ def test_the_brake_is_continuous_consistent_within_the_limits_and_ends_at_rest(r
     brake = target.brake
     t = np.linspace(0.0, brake.total_s + 0.1, 4001)
     q, qd, qdd = brake.state(t)
-    assert np.allclose(q[0], target.q) and np.allclose(qd[0], target.qd)
+    q_out, qd_out = target.window.end  # the brake starts where the release window ends
+    assert brake.start_s == target.window.after_s
+    assert np.allclose(q[0], q_out) and np.allclose(qd[0], qd_out)
     assert np.allclose(q[-1], brake.q_rest) and np.allclose(qd[-1], 0.0) and np.allclose(qdd[-1], 0.0)
     # positions continuous, velocities their derivative (central differences), accelerations theirs
     dt = t[1] - t[0]
     assert np.abs(np.diff(q, axis=0)).max() < 0.9 * robot.limits.velocity.max() * dt * 1.01
     assert np.allclose(np.gradient(q, dt, axis=0)[1:-1], qd[1:-1], atol=2e-3)
-    # the coast holds the release velocity; the line brake slows along it
+    # the coast holds the window's end velocity; the line brake slows along it
     coast = t < brake.coast_s
-    assert np.allclose(qd[coast], target.qd)
+    assert np.allclose(qd[coast], qd_out)
     line = (t > brake.coast_s) & (t < brake.coast_s + brake.line_s)
-    unit = target.qd / np.linalg.norm(target.qd)
+    unit = qd_out / np.linalg.norm(qd_out)
     assert np.allclose(qd[line] - np.outer(qd[line] @ unit, unit), 0.0, atol=1e-9)
     lim = robot.limits
     assert np.all(np.abs(qd) <= 0.9 * lim.velocity * (1 + 1e-3))

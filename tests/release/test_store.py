@@ -32,7 +32,7 @@ def _same(a, b) -> None:
     for name in ("rotation", "run_up_time", "flight_time", "impact_speed", "spin", "velocity_ratio", "iterations",
                  "status", "end", "cost", "half_turns"):
         assert getattr(a, name) == getattr(b, name), name
-    for name in ("q_release", "qd_release", "q_rest"):
+    for name in ("q_start", "qd_start", "q_rest"):
         np.testing.assert_array_equal(getattr(a.brake, name), getattr(b.brake, name))
     assert (a.brake.line_ratio, a.brake.duration_s) == (b.brake.line_ratio, b.brake.duration_s)
 

@@ -1,0 +1,209 @@
+"""The release window: around the release the joints keep one constant acceleration, chosen so that the
+held box moves as close to its own free flight as the limits allow.
+
+Why: the fingers never open at exactly the planned instant. A box let go ``dt`` early leaves with the
+hand's state at that instant and then flies freely, so what it carries into the landing, compared
+with the planned release, is ``dt`` times the difference between the hand's acceleration and free
+flight's (``-g`` for the centre, zero angular acceleration for a box spinning about a principal
+axis). With the joints at a constant velocity (the old hold), the hand accelerated the box *upwards*
+at 1.5-3.5 m/s^2 just before the release, 11-13 m/s^2 away from free fall: 5 ms early took 0.06-0.07
+m/s of vertical speed off the box and landed it about 2 deg steeper (docs/simulation.md). Over the
+window ``[-before_s, +after_s]`` about the release the joints follow
+
+    q(tau) = q_r + qd_r tau + qdd tau^2 / 2
+
+with ``qdd`` a decision variable of the release programmes; its cost is the squared mismatch of the box
+frame's acceleration from free flight (:func:`mismatch_function`), within the velocity and acceleration
+limits over the whole window. The arm cannot always fall with the box (joint 2's 8.6 rad/s^2 is short
+of what a 9.81 m/s^2 drop at 0.7 m needs), so the mismatch is minimised, not zeroed, and reported.
+
+The window is the run-up's end and the brake's start (:mod:`flipopt.release.brake`): the planners time
+their run-up to ``(q_in, qd_in)`` at ``-before_s`` and start the brake at ``(q_out, qd_out)`` at
+``+after_s``. Joints [rad], times from the release [s], world frame.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from flipopt.release.brake import GRAVITY
+
+if TYPE_CHECKING:
+    import casadi as ca
+
+    from flipopt.planners.assembly import Segment
+
+BEFORE_S = 0.010
+"""How long before the release the joints keep the window's acceleration [s]: a release up to this early
+leaves from the window (the issue's target is 5 ms; 10 ms is reported)."""
+
+AFTER_S = 0.015
+"""How long after the release the window lasts [s]: a release up to 10 ms late, plus the 5 ms the pads
+take to clear the box once the fingers start to open (docs/simulation.md)."""
+
+MISMATCH_WEIGHT = 0.05
+"""Weight of the squared free-flight mismatch (m/s^2 and rad/s^2 alike) in the release programmes'
+costs [s^4]: a landing's tilt moves about as much per m/s of vertical speed as per rad/s of spin (both
+through the flight time, about 0.5 s), so the two parts are weighed alike."""
+
+
+def _twist(kin, q, qd, T_link7_box):
+    """The box centre's velocity and the box's angular velocity (6x1), world frame, at ``(q, qd)``."""
+    import casadi as ca
+
+    link7 = kin.robot.description.link7_frame
+    p7, R7 = kin.frame_pose(q, link7)
+    v7, w7 = kin.frame_velocity(q, qd, link7)
+    offset = R7 @ T_link7_box[:3, 3]
+    return ca.vertcat(v7 + ca.cross(w7, offset), w7)
+
+
+@functools.lru_cache(maxsize=8)
+def _mismatch_function_cached(kin) -> ca.Function:
+    import casadi as ca
+
+    q, qd, qdd = ca.SX.sym("q", 7), ca.SX.sym("qd", 7), ca.SX.sym("qdd", 7)
+    T = ca.SX.sym("T", 4, 4)
+    twist = _twist(kin, q, qd, T)
+    acceleration = ca.jtimes(twist, q, qd) + ca.jtimes(twist, qd, qdd)
+    free = ca.vertcat(ca.DM(GRAVITY), ca.DM.zeros(3))
+    return ca.Function("free_flight_mismatch", [q, qd, qdd, T], [acceleration - free],
+                       ["q", "qd", "qdd", "T_link7_box"], ["mismatch"])
+
+
+def mismatch_function(kin) -> ca.Function:
+    """``free_flight_mismatch(q, qd, qdd, T_link7_box) -> (6,)``: the held box's acceleration minus free
+    flight's, world frame: the centre's [m/s^2] (gravity added back) and the angular [rad/s^2]. ``kin``: a
+    :class:`flipopt.robot.symbolic.SymbolicKinematics` (built once per kinematics)."""
+    return _mismatch_function_cached(kin)
+
+
+@dataclass(frozen=True, eq=False)
+class ReleaseWindow:
+    """The solved window: release state ``q, qd`` [rad, rad/s], the constant joint acceleration ``qdd``
+    [rad/s^2] (7,), and its extent ``before_s``, ``after_s`` [s] about the release; ``mismatch``: the box's
+    acceleration minus free flight's at the release (linear [m/s^2]; angular [rad/s^2]) (6,)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    before_s: float = BEFORE_S
+    after_s: float = AFTER_S
+    mismatch: np.ndarray | None = None
+
+    def state(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd), each (N, 7), at times ``tau`` (N,) from the release [s]."""
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))[:, None]
+        return (self.q + self.qd * tau + 0.5 * self.qdd * tau**2, self.qd + self.qdd * tau,
+                np.tile(self.qdd, (tau.shape[0], 1)))
+
+    @property
+    def start(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) where the window begins, ``before_s`` before the release: the run-up's end."""
+        q, qd, _ = self.state(np.array([-self.before_s]))
+        return q[0], qd[0]
+
+    @property
+    def end(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, qd) where the window ends, ``after_s`` after the release: the brake's start."""
+        q, qd, _ = self.state(np.array([self.after_s]))
+        return q[0], qd[0]
+
+    def turned(self, delta: float) -> ReleaseWindow:
+        """The same window with joint 1 turned by ``delta`` [rad] (the mismatch turns with it about z)."""
+        q = self.q.copy()
+        q[0] += delta
+        mismatch = self.mismatch
+        if mismatch is not None:
+            c, s = np.cos(delta), np.sin(delta)
+            Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            mismatch = np.concatenate([Rz @ mismatch[:3], Rz @ mismatch[3:]])
+        return replace(self, q=q, mismatch=mismatch)
+
+    def segments(self, dt: float = 0.005) -> tuple[Segment, Segment]:
+        """The window as two segments sampled exactly, every ``dt`` [s] or finer, at its ends and at the
+        release: ``throw`` (held, up to the release) and ``brake`` (the fingers open from its first sample,
+        the release, on)."""
+        from flipopt.planners.assembly import Segment
+
+        before = np.linspace(-self.before_s, 0.0, max(2, int(np.ceil(self.before_s / dt)) + 1))
+        after = np.linspace(0.0, self.after_s, max(2, int(np.ceil(self.after_s / dt)) + 1))
+        return (Segment("throw", before + self.before_s, *self.state(before)),
+                Segment("brake", after, *self.state(after)))
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicWindow:
+    """A :class:`ReleaseWindow` as CasADi expressions after a symbolic release state ``(q, qd)``; its one
+    decision variable is ``qdd`` (7); made and constrained by :func:`add_release_window`."""
+
+    q: ca.MX
+    qd: ca.MX
+    qdd: ca.MX
+    mismatch: ca.MX
+    before_s: float = BEFORE_S
+    after_s: float = AFTER_S
+
+    def at(self, tau: float):
+        """(q, qd) at ``tau`` [s] from the release (symbolic)."""
+        return self.q + self.qd * tau + 0.5 * self.qdd * tau**2, self.qd + self.qdd * tau
+
+    @property
+    def start(self):
+        """(q, qd) at the window's start (the run-up's end)."""
+        return self.at(-self.before_s)
+
+    @property
+    def end(self):
+        """(q, qd) at the window's end (the brake's start)."""
+        return self.at(self.after_s)
+
+    @property
+    def cost(self):
+        """The mismatch term of the programmes' costs (:data:`MISMATCH_WEIGHT` times its square)."""
+        import casadi as ca
+
+        return MISMATCH_WEIGHT * ca.sumsqr(self.mismatch)
+
+    def value(self, sol) -> ReleaseWindow:
+        """The solved window."""
+        def vec(x) -> np.ndarray:
+            return np.asarray(sol.value(x), dtype=float).ravel()
+
+        return ReleaseWindow(vec(self.q), vec(self.qd), vec(self.qdd), self.before_s, self.after_s,
+                             vec(self.mismatch))
+
+
+def add_release_window(opti, kin, q, qd, T_link7_box, lower, upper, velocity, acceleration, jerk,
+                       before_s: float = BEFORE_S, after_s: float = AFTER_S) -> SymbolicWindow:
+    """A release window after the symbolic release state ``(q, qd)`` in ``opti``: its acceleration
+    within ``acceleration`` [rad/s^2], its velocity within ``velocity`` [rad/s] and its positions within
+    ``[lower, upper]`` [rad] at both ends (the velocity is linear in time and the positions' extreme lies
+    at an end or at a velocity zero, where the window is too short to matter: 25 ms at 9 rad/s^2 moves a
+    joint 3e-3 rad). ``T_link7_box``: the held box (4x4, numeric or an Opti parameter).
+
+    ``jerk`` [rad/s^3]: a jerk-limited run-up (``ruckig``) reaches an acceleration ``a`` that slows a joint
+    only after passing through a velocity ``a^2 / (2 jerk)`` faster than the window's start; that peak,
+    ``qd_in - a |a| / (2 jerk)``, is kept within ``velocity`` too."""
+    import casadi as ca
+
+    qdd = opti.variable(7)
+    opti.set_initial(qdd, 0.0)
+    T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
+    mismatch = mismatch_function(kin)(q, qd, qdd, T)
+    window = SymbolicWindow(q, qd, qdd, mismatch, before_s, after_s)
+    opti.subject_to(opti.bounded(-acceleration, qdd, acceleration))
+    for qk, qdk in (window.start, window.end):
+        opti.subject_to(opti.bounded(-velocity, qdk, velocity))
+        opti.subject_to(opti.bounded(lower, qk, upper))
+    qd_in = window.start[1]
+    opti.subject_to(opti.bounded(-velocity, qd_in - qdd * ca.sqrt(qdd**2 + 1e-6) / (2 * jerk), velocity))
+    return window
+
+
+__all__ = ["AFTER_S", "BEFORE_S", "MISMATCH_WEIGHT", "ReleaseWindow", "SymbolicWindow", "add_release_window",
+           "mismatch_function"]
