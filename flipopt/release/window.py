@@ -45,7 +45,7 @@ AFTER_S = 0.015
 """How long after the release the window lasts [s]: a release up to 10 ms late, plus the 5 ms the pads
 take to clear the box once the fingers start to open (docs/simulation.md)."""
 
-MISMATCH_WEIGHT = 0.05
+MISMATCH_WEIGHT = 0.01
 """Weight of the squared free-flight mismatch (m/s^2 and rad/s^2 alike) in the release programmes'
 costs [s^4]: a landing's tilt moves about as much per m/s of vertical speed as per rad/s of spin (both
 through the flight time, about 0.5 s), so the two parts are weighed alike."""
