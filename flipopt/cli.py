@@ -299,7 +299,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sim:
         run_info += " " + _cell_errors_text(delay, offset, tracking)
         cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking}
-    summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info, first_plans=firsts)
+    summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info, first_plans=firsts,
+                        release_delay_s=delay if args.sim else 0.0, grasp_offset_m=offset if args.sim else 0.0)
     if args.sim and (delay, offset, tracking) != (0.0, 0.0, "ideal"):  # a perturbed cell says so under its title
         title, rest = summary.split("\n", 1)
         summary = f"{title}\n\n{_cell_errors_text(delay, offset, tracking)}\n{rest}"

@@ -180,7 +180,9 @@ def write_page(results: Path, page: Path) -> Path:
         problems = load_problem_set(info["problems"])
         rows = read_results(folder / "results.csv")
         lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True),
-                                         first_plans=first_plans_of(info))))
+                                         first_plans=first_plans_of(info),
+                                         release_delay_s=info.get("release_delay_s", 0.0),
+                                         grasp_offset_m=info.get("grasp_offset_m", 0.0))))
         if run.problems == "paper_table1":
             lines += _paper_table(rows, problems)
         lines += [f"![outcomes over x-y]({rel}/outcomes_xy.png)", "", f"![outcomes over yaw]({rel}/outcomes_yaw.png)",

@@ -107,10 +107,13 @@ COMPARATOR = "drake-kto"
 
 
 def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True, run_info: str = "",
-              first_plans: dict[str, FirstPlan] | None = None) -> str:
+              first_plans: dict[str, FirstPlan] | None = None, release_delay_s: float = 0.0,
+              grasp_offset_m: float = 0.0) -> str:
     """``summary.md``'s text: a table per planner (with its first plan in a fresh process, from
     ``first_plans``: "n/a" where it was not measured, as in runs made before it was), the ratios to
-    :data:`COMPARATOR` when it ran, the failures, the machine and ``run_info`` (how the run was made)."""
+    :data:`COMPARATOR` when it ran, the predicted tolerances (and, for a cell with one release delay
+    [s] or one grasp offset [m], how the predictions fared in it), the failures, the machine and
+    ``run_info`` (how the run was made)."""
     firsts = first_plans or {}
     lines = [f"# Benchmark: {problems.name} ({len(problems.poses)} poses, {problems.base.turn} flip)", "",
              "| planner | solved | median plan time [s] | p95 plan time [s] | first plan, fresh process [s] | "
@@ -134,6 +137,7 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
                   "to exit, then (in brackets) its \"planned in\", the plan time `flipopt flip` prints."]
     lines += comparator_lines(rows, firsts)
     lines += tolerance_lines(rows)
+    lines += prediction_lines(rows, release_delay_s, grasp_offset_m)
     simulated = [r for r in rows if r.sim_success]
     if simulated:
         how = ("perception in the loop, 1 mm depth noise" if perceive else "planned for the true pose")
@@ -227,6 +231,40 @@ def tolerance_lines(rows: list[BenchRow]) -> list[str]:
         med = {c: float(np.median([getattr(r, c) for r in mine])) for c in TOLERANCE_COLUMNS}
         lines.append(f"| {name} | {med['tolerance_early_ms']:.1f} | {med['tolerance_late_ms']:.1f} | "
                      f"{med['tolerance_offset_mm']:.1f} | {med['tolerance_spin_pct']:.1f} |")
+    return lines
+
+
+def prediction_lines(rows: list[BenchRow], release_delay_s: float = 0.0, grasp_offset_m: float = 0.0) -> list[str]:
+    """``summary.md``'s check of the predicted tolerances against the cell, for a simulated run with one
+    error: a release ``release_delay_s`` [s] late (negative: early) or a grasp ``grasp_offset_m`` [m]
+    off centre, not both. Per planner, the flips predicted to survive that error and how many stood,
+    and the same for those predicted not to (none for other runs)."""
+    if (release_delay_s == 0.0) == (grasp_offset_m == 0.0):
+        return []
+    if release_delay_s:
+        column = "tolerance_early_ms" if release_delay_s < 0 else "tolerance_late_ms"
+        need = 1e3 * abs(release_delay_s)
+        what = f"the release {need:g} ms {'early' if release_delay_s < 0 else 'late'}"
+    else:
+        column, need = "tolerance_offset_mm", 1e3 * abs(grasp_offset_m)
+        what = f"the grasp {need:g} mm off centre"
+    judged = [r for r in rows if r.sim_success in ("true", "false") and math.isfinite(getattr(r, column))]
+    if not judged:
+        return []
+    lines = ["", "## Predicted tolerances against the cell", "",
+             f"The cell's error: {what}. A plan is predicted to survive it when its predicted tolerance "
+             f"(`{column}`) is at least that large.", "",
+             "| planner | predicted to survive | upright of those | predicted not to | upright of those |",
+             "|---|---|---|---|---|"]
+    for name in dict.fromkeys(r.planner for r in judged):
+        mine = [r for r in judged if r.planner == name]
+        yes = [r for r in mine if getattr(r, column) >= need]
+        no = [r for r in mine if getattr(r, column) < need]
+
+        def share(group: list[BenchRow]) -> str:
+            up = sum(r.sim_success == "true" for r in group)
+            return f"{up}/{len(group)} ({100 * up / len(group):.1f} %)" if group else "n/a"
+        lines.append(f"| {name} | {len(yes)} | {share(yes)} | {len(no)} | {share(no)} |")
     return lines
 
 

@@ -289,7 +289,7 @@ class FlipProgramme:
             if name == "descend":
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
-        out.append(self.window.value(sol).segments()[1])  # the window after the release
+        out += [seg for seg in self.window.value(sol).segments() if seg.phase == "brake"]  # after the release
         out.append(brake_segment(self.brake.value(sol)))
         return out
 

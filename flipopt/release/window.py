@@ -41,7 +41,7 @@ BEFORE_S = 0.010
 """How long before the release the joints keep the window's acceleration [s]: a release up to this early
 leaves from the window (the issue's target is 5 ms; 10 ms is reported)."""
 
-AFTER_S = 0.015
+AFTER_S = 0.0
 """How long after the release the window lasts [s]: a release up to 10 ms late, plus the 5 ms the pads
 take to clear the box once the fingers start to open (docs/simulation.md)."""
 
@@ -124,16 +124,19 @@ class ReleaseWindow:
             mismatch = np.concatenate([Rz @ mismatch[:3], Rz @ mismatch[3:]])
         return replace(self, q=q, mismatch=mismatch)
 
-    def segments(self, dt: float = 0.005) -> tuple[Segment, Segment]:
-        """The window as two segments sampled exactly, every ``dt`` [s] or finer, at its ends and at the
-        release: ``throw`` (held, up to the release) and ``brake`` (the fingers open from its first sample,
-        the release, on)."""
+    def segments(self, dt: float = 0.005) -> list[Segment]:
+        """The window as segments sampled exactly, every ``dt`` [s] or finer, at its ends and at the
+        release: ``throw`` (held, up to the release) and, if the window lasts past the release, ``brake``
+        (the fingers open from its first sample, the release, on)."""
         from flipopt.planners.assembly import Segment
 
-        before = np.linspace(-self.before_s, 0.0, max(2, int(np.ceil(self.before_s / dt)) + 1))
-        after = np.linspace(0.0, self.after_s, max(2, int(np.ceil(self.after_s / dt)) + 1))
-        return (Segment("throw", before + self.before_s, *self.state(before)),
-                Segment("brake", after, *self.state(after)))
+        out = []
+        for phase, lo, hi in (("throw", -self.before_s, 0.0), ("brake", 0.0, self.after_s)):
+            if hi - lo <= 0.0:
+                continue
+            tau = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / dt)) + 1))
+            out.append(Segment(phase, tau - lo, *self.state(tau)))
+        return out
 
 
 @dataclass(frozen=True, eq=False)

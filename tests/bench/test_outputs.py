@@ -82,3 +82,20 @@ def test_plots_are_written_as_png(paper, tmp_path):
     assert [p.name for p in paths] == ["outcomes_xy.png", "outcomes_yaw.png", "plan_times.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_the_summary_checks_the_predicted_tolerance_against_the_cell(paper):
+    """A run with the release 5 ms early: plans predicted to survive it (tolerance_early_ms >= 5) against
+    those predicted not to, with how many of each stood; no such section for a nominal run."""
+    rows = [replace(ROWS[0], tolerance_early_ms=8.0), replace(ROWS[1], tolerance_early_ms=12.0),
+            replace(ROWS[3], tolerance_early_ms=3.0), replace(ROWS[3], problem_id="paper03", tolerance_early_ms=4.0,
+                                                          sim_success="false")]
+    text = summarise(rows, paper, release_delay_s=-0.005)
+    assert "## Predicted tolerances against the cell" in text and "the release 5 ms early" in text
+    assert "| ik | 2 | 1/2 (50.0 %) | 0 | n/a |" in text
+    assert "| opt | 0 | n/a | 2 | 1/2 (50.0 %) |" in text
+    late = summarise([replace(r, tolerance_late_ms=50.0) for r in rows], paper, release_delay_s=0.005)
+    assert "| ik | 2 | 1/2 (50.0 %) |" in late and "the release 5 ms late" in late
+    offset = summarise([replace(r, tolerance_offset_mm=30.0) for r in rows], paper, grasp_offset_m=0.005)
+    assert "the grasp 5 mm off centre" in offset
+    assert "against the cell" not in summarise(rows, paper)
