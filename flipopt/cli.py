@@ -73,9 +73,11 @@ def _cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
     return delay, offset, args.tracking or "ideal"
 
 
-def _cell_errors_text(delay: float, offset: float, tracking: str) -> str:
+def _cell_errors_text(delay: float, offset: float, tracking: str, jitter: float = 0.0) -> str:
     """The cell's errors in words, for summaries."""
     when = ("on time" if delay == 0 else f"{abs(delay) * 1e3:g} ms {'late' if delay > 0 else 'early'}")
+    if jitter:
+        when += f" +- up to {jitter * 1e3:g} ms (uniform per pose)"
     return (f"Cell: release {when}, grasp {'centred' if offset == 0 else f'{offset * 1e3:g} mm off centre'}, "
             f"{tracking} tracking (docs/simulation.md).")
 
@@ -263,10 +265,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from flipopt.bench import Perturbation
 
     if not args.sim:
-        _refuse_unused(args, "--sim", {"no_perception": "--no-perception", "engine": "--engine", **CELL_ERROR_OPTIONS})
+        _refuse_unused(args, "--sim", {"no_perception": "--no-perception", "engine": "--engine",
+                                       "release_jitter": "--release-jitter", **CELL_ERROR_OPTIONS})
     args.no_perception = bool(args.no_perception)
     delay, offset, tracking = _cell_errors(args)
-    perturbation = Perturbation(release_delay_s=delay, grasp_offset_m=offset, tracking=tracking)
+    jitter = 0.0 if args.release_jitter is None else args.release_jitter
+    if not 0.0 <= jitter < 0.05:
+        raise InvalidValueError(f"--release-jitter {jitter:g}: the half-width of the random release delay must lie in "
+                                "[0, 0.05) s, e.g. --release-jitter 0.005")
+    if abs(delay) + jitter >= 0.1:
+        raise InvalidValueError(f"--release-delay {delay:g} with --release-jitter {jitter:g}: together they must stay "
+                                "under 0.1 s")
+    perturbation = Perturbation(release_delay_s=delay, grasp_offset_m=offset, tracking=tracking,
+                                release_jitter_s=jitter)
     from flipopt.bench.tasks import ENGINES
 
     engine = args.engine or "pybullet"
@@ -292,18 +303,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                        + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
                        + [f"{flag}={getattr(args, dest)}" for dest, flag in CELL_ERROR_OPTIONS.items()
                           if getattr(args, dest) is not None]
+                       + ([f"--release-jitter={args.release_jitter}"] if args.release_jitter is not None else [])
                        + (["--engine", engine] if engine != "pybullet" else [])
                        + ["--workers", str(args.workers), "--out", str(args.out)])
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     cell = {}
     if args.sim:
-        run_info += " " + _cell_errors_text(delay, offset, tracking)
-        cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking}
+        run_info += " " + _cell_errors_text(delay, offset, tracking, jitter)
+        cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking, "release_jitter_s": jitter}
+    single = args.sim and not jitter  # the predictions are checked against one error at a time
     summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info, first_plans=firsts,
-                        release_delay_s=delay if args.sim else 0.0, grasp_offset_m=offset if args.sim else 0.0)
-    if args.sim and (delay, offset, tracking) != (0.0, 0.0, "ideal"):  # a perturbed cell says so under its title
+                        release_delay_s=delay if single else 0.0, grasp_offset_m=offset if single else 0.0)
+    if args.sim and (delay, offset, tracking, jitter) != (0.0, 0.0, "ideal", 0.0):  # a perturbed cell says so
         title, rest = summary.split("\n", 1)
-        summary = f"{title}\n\n{_cell_errors_text(delay, offset, tracking)}\n{rest}"
+        summary = f"{title}\n\n{_cell_errors_text(delay, offset, tracking, jitter)}\n{rest}"
     (out / "summary.md").write_text(summary)
     write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=args.sim, flip=args.flip,
                    perceive=not args.no_perception, executor=executor.name, workers=args.workers, wall_s=wall,
@@ -535,6 +548,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-perception", action="store_true", default=None,
                        help="with --sim: plan for the true pose")
     _cell_error_arguments(bench)
+    bench.add_argument("--release-jitter", type=_finite_float, default=None, metavar="SECONDS",
+                       help="with --sim: each flip's fingers open a further delay drawn uniformly from [-S, S] (from a "
+                       "stable hash of the pose id), e.g. 0.005; the plan is not told (default 0)")
     bench.add_argument("--engine", default=None,
                        help="with --sim: who judges the landing (default: pybullet): pybullet, mujoco (PyBullet's "
                        "cell still plays the arm; MuJoCo flies and lands the box from the state PyBullet measured "

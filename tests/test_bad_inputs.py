@@ -160,6 +160,10 @@ def test_bad_noise_seed_and_margins_are_named(command, named, capsys, monkeypatc
     (["flip", "--x", "0.55", "--y", "0", "--sim", "--grasp-offset", "0.1"], "--grasp-offset"),
     (["bench", "--problems", "paper_table1", "--sim", "--release-delay", "1"], "--release-delay"),
     (["bench", "--problems", "paper_table1", "--sim", "--grasp-offset=-0.15"], "--grasp-offset"),
+    (["bench", "--problems", "paper_table1", "--sim", "--release-jitter", "0.05"], "--release-jitter"),
+    (["bench", "--problems", "paper_table1", "--sim", "--release-jitter=-0.001"], "--release-jitter"),
+    (["bench", "--problems", "paper_table1", "--sim", "--release-delay=0.06", "--release-jitter=0.045"],
+     "--release-jitter"),
 ])
 def test_cell_errors_out_of_range_are_named_before_any_work(command, named, capsys, monkeypatch, tmp_path):
     stub_work(monkeypatch, "flipopt.sim.scene.Scene", "flipopt.planning.plan_flip", "flipopt.bench.run_benchmark",
@@ -205,6 +209,7 @@ def test_run_flip_refuses_too_much_noise_by_name_before_the_cell(monkeypatch):
     (["bench", "--problems", "paper_table1", "--release-delay", "0.005"], "--release-delay"),
     (["bench", "--problems", "paper_table1", "--grasp-offset", "0.005"], "--grasp-offset"),
     (["bench", "--problems", "paper_table1", "--tracking", "ideal"], "--tracking"),
+    (["bench", "--problems", "paper_table1", "--release-jitter", "0.005"], "--release-jitter"),
     (["bench", "--problems", "paper_table1", "--engine", "mujoco"], "--engine"),
     (["bench", "--problems", "paper_table1", "--sim", "--engine", "bullet"], "--engine bullet"),
     (["report", "--workers", "3"], "--workers"),

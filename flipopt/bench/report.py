@@ -38,6 +38,9 @@ class SuiteRun:
             for every pose (None: the set's own). Runs that only plan use one
             worker: their figures are planning times, and two processes on two cores inflate them
             (docs/experiments.md).
+        release_delay_s, grasp_offset_m, release_jitter_s, tracking: a simulated run's cell errors
+            (``flipopt bench --release-delay/--grasp-offset/--release-jitter/--tracking``; 0 and
+            "ideal": none); engine: who judges the landings (``--engine``).
     """
 
     name: str
@@ -49,6 +52,11 @@ class SuiteRun:
     poses: int = 0
     envelope: bool = False
     flip: str | None = None
+    release_delay_s: float = 0.0
+    grasp_offset_m: float = 0.0
+    release_jitter_s: float = 0.0
+    tracking: str = "ideal"
+    engine: str = "pybullet"
 
 
 ENVELOPE_MARGINS = ("1.0", "0.95", "0.9")
@@ -60,7 +68,17 @@ SUITE = (
     SuiteRun("envelope", "The flip envelope of the iiwa 14", "", (), envelope=True),
     SuiteRun("random200-planning", "Planning: the random set", "random200", ("opt", "ik", "ruckig")),
     SuiteRun("random200-sim-default", "Simulated flips: the default planner on the random set", "random200",
-             ("auto",), simulate=True),
+             ("auto",), simulate=True, engine="both"),
+    SuiteRun("random200-sim-early5", "Simulated flips, the release 5 ms early: the default planner", "random200",
+             ("auto",), simulate=True, release_delay_s=-0.005),
+    SuiteRun("random200-sim-late5", "Simulated flips, the release 5 ms late: the default planner", "random200",
+             ("auto",), simulate=True, release_delay_s=0.005),
+    SuiteRun("random200-sim-early10", "Simulated flips, the release 10 ms early: the default planner", "random200",
+             ("auto",), simulate=True, release_delay_s=-0.010),
+    SuiteRun("random200-sim-offset5", "Simulated flips, the grasp 5 mm off centre: the default planner",
+             "random200", ("auto",), simulate=True, grasp_offset_m=0.005),
+    SuiteRun("random200-sim-jitter-lag", "Simulated flips, the release +-5 ms at random and the arm lagging: the "
+             "default planner", "random200", ("auto",), simulate=True, release_jitter_s=0.005, tracking="lag"),
     SuiteRun("random200-sim", "Simulated flips: every planner on the random set", "random200",
              ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("random200-sim-half", "Simulated half flips: the default planner on the random set", "random200",
@@ -140,6 +158,16 @@ def suite_commands(results: Path, workers: int, drake: bool,
             args += ["--poses", str(run.poses)]
         elif run.simulate:
             args.append("--sim")
+            if run.release_delay_s:
+                args.append(f"--release-delay={run.release_delay_s:g}")
+            if run.grasp_offset_m:
+                args.append(f"--grasp-offset={run.grasp_offset_m:g}")
+            if run.release_jitter_s:
+                args.append(f"--release-jitter={run.release_jitter_s:g}")
+            if run.tracking != "ideal":
+                args += ["--tracking", run.tracking]
+            if run.engine != "pybullet":
+                args += ["--engine", run.engine]
         out.append((run, args))
     return out
 

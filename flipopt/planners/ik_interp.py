@@ -15,9 +15,10 @@ Phases and their joint-space paths (all configurations [rad], (7,)):
   then the straight line ``q(s) = q_b + s * u`` with ``u = qd_in / |qd_in|`` (so ``s`` is arc length in
   joint space [rad] and a path speed ``sd = |qd_in|`` [rad/s] maps exactly to ``qd_in``) from rest to
   the release window's start ``(q_in, qd_in)``, then the window up to the release.
-* ``brake``: the rest of the release window (:class:`flipopt.release.window.ReleaseWindow`: one
-  constant joint acceleration that carries the box as close to its free flight as the limits allow,
-  10 ms before the release to 15 ms after it), then the release programme's brake
+* ``brake``: the rest of the release window, if it lasts past the release
+  (:class:`flipopt.release.window.ReleaseWindow`: one constant joint acceleration that carries the box
+  as close to its free flight as the limits allow, the last 10 ms before the release), then the release
+  programme's brake
   (:class:`flipopt.release.programme.Brake`), sampled exactly: the joints slow along the window's end
   velocity for 40 ms while the fingers open, then a cubic Hermite brings them to rest at a configuration
   the programme chose clear of the flying and falling box. The release is the first sample of this

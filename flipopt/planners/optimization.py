@@ -13,7 +13,7 @@ the lift on the vertical line through the pick with the pick orientation; the la
 orientation and speeds itself; after it the release programme's brake (:mod:`flipopt.release.brake`:
 a line brake along the release velocity, then a cubic Hermite to rest at a configuration the programme
 chooses, with the hand clear of the flying box), entered through the release window
-(:mod:`flipopt.release.window`: 10 ms before the release to 15 ms after it the joints keep one
+(:mod:`flipopt.release.window`: for the last 10 ms before the release the joints keep one
 acceleration, chosen with the rest, that carries the box as near its free flight as the limits allow);
 the held box above the table from the lift to the
 release; joint position, velocity (scaled by the planning margin) and acceleration limits at every knot

@@ -1,5 +1,5 @@
-"""The release window: around the release the joints keep one constant acceleration, chosen so that the
-held box moves as close to its own free flight as the limits allow.
+"""The release window: for the last 10 ms before the release the joints keep one constant
+acceleration, chosen so that the held box moves as close to its own free flight as the limits allow.
 
 Why: the fingers never open at exactly the planned instant. A box let go ``dt`` early leaves with the
 hand's state at that instant and then flies freely, so what it carries into the landing, compared
@@ -15,7 +15,12 @@ window ``[-before_s, +after_s]`` about the release the joints follow
 with ``qdd`` a decision variable of the release programmes; its cost is the squared mismatch of the box
 frame's acceleration from free flight (:func:`mismatch_function`), within the velocity and acceleration
 limits over the whole window. The arm cannot always fall with the box (joint 2's 8.6 rad/s^2 is short
-of what a 9.81 m/s^2 drop at 0.7 m needs), so the mismatch is minimised, not zeroed, and reported.
+of what a 9.81 m/s^2 drop at 0.7 m needs), so the mismatch is weighed against the release's other costs,
+not zeroed, and reported.
+
+After the release the brake starts at once (``after_s`` = 0): it slows the hand along its velocity, so
+the hand falls away from the box and the pads let go cleanly. Carrying the box on for 15 ms more
+(``after_s`` = 0.015) measured worse on random200: 191/200 upright on time against 194 (docs/simulation.md).
 
 The window is the run-up's end and the brake's start (:mod:`flipopt.release.brake`): the planners time
 their run-up to ``(q_in, qd_in)`` at ``-before_s`` and start the brake at ``(q_out, qd_out)`` at
@@ -42,13 +47,14 @@ BEFORE_S = 0.010
 leaves from the window (the issue's target is 5 ms; 10 ms is reported)."""
 
 AFTER_S = 0.0
-"""How long after the release the window lasts [s]: a release up to 10 ms late, plus the 5 ms the pads
-take to clear the box once the fingers start to open (docs/simulation.md)."""
+"""How long after the release the window lasts [s]: 0, the brake starts at the release (see above)."""
 
 MISMATCH_WEIGHT = 0.01
 """Weight of the squared free-flight mismatch (m/s^2 and rad/s^2 alike) in the release programmes'
 costs [s^4]: a landing's tilt moves about as much per m/s of vertical speed as per rad/s of spin (both
-through the flight time, about 0.5 s), so the two parts are weighed alike."""
+through the flight time, about 0.5 s), so the two parts are weighed alike. 0.05 cost too much of the
+release's spin and impact speed (186/200 stood on time on random200, against 191 at 0.01 with a 15 ms
+window after the release)."""
 
 
 def _twist(kin, q, qd, T_link7_box):
