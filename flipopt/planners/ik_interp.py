@@ -253,7 +253,8 @@ class IKInterpolationPlanner(Planner):
         shrink = max(t.shrink for t in timings) if timings else 1.0
         smallest = min(t.shrink for t in timings) if timings else 1.0
         notes = (
-            f"release: |qd_r| {float(np.linalg.norm(target.qd)):.4f} rad/s, run-up {target.run_up_time:.4f} s, velocity ratio "
+            f"release: |qd_r| {float(np.linalg.norm(target.qd)):.4f} rad/s, run-up {target.run_up_time:.4f} s, "
+            "velocity ratio "
             f"{target.velocity_ratio:.4f} of the published limits",
             f"TOPP-RA (seidel, constant path acceleration) on {len(timings)} paths, limit shrink "
             f"{smallest:.3f}-{shrink:.3f}",

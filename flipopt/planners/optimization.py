@@ -220,7 +220,8 @@ class FlipProgramme:
                 for qk in (middle, ph.Q[:, k + 1]):
                     add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
         # after the release: the release programme's brake, to rest clear of the flying box
-        self.brake = SymbolicBrake.of(opti, *self.window.end, start_s=AFTER_S)
+        q_out, qd_out = self.window.end
+        self.brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=AFTER_S)
         add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
                   BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
                               table_height))

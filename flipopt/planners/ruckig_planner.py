@@ -209,10 +209,10 @@ class RuckigPlanner(Planner):
         """One time-optimal Ruckig motion, as a :class:`Segment` labelled ``phase``.
 
         From (q0 [rad], qd0 [rad/s], zero acceleration) to (q1 [rad], qd1 [rad/s], acceleration qdd1
-        [rad/s^2], default zero) within ``limits``, all joints finishing together (``synchronization``: Ruckig's Time, or Phase
-        for a straight joint-space line between rest states). ``q1=None`` uses Ruckig's velocity control
-        interface instead: reach qd1 wherever that happens, each joint as fast as it can. Samples: at
-        most :data:`SAMPLE_DT_S` apart plus every profile switching time; the first and last samples
+        [rad/s^2], default zero) within ``limits``, all joints finishing together (``synchronization``:
+        Ruckig's Time, or Phase for a straight joint-space line between rest states). ``q1=None`` uses
+        Ruckig's velocity control interface instead: reach qd1 wherever that happens, each joint as fast
+        as it can. Samples: at most :data:`SAMPLE_DT_S` apart plus every profile switching time; the first and last samples
         are the start and target states exactly (the last one's position, for the velocity interface, is
         Ruckig's).
 

@@ -179,7 +179,8 @@ class ReleaseProgramme:
             self._table_clearance(opti, kin, q_in - f * run_up, table_height)
         # the brake after the window: a line brake, then a Hermite to rest, within the limits, above the table
         # and clear of the box
-        brake = SymbolicBrake.of(opti, *window.end, start_s=window.after_s)
+        q_out, qd_out = window.end
+        brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=window.after_s)
         limits = BrakeLimits(lo, hi, vmax, amax, table_height)
         add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits,
                   in_flight_clearance=in_flight_clearance)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -57,19 +57,19 @@ release's spin and impact speed (186/200 stood on time on random200, against 191
 window after the release)."""
 
 
-def _twist(kin, q, qd, T_link7_box):
+def _twist(kin: Any, q: Any, qd: Any, T_link7_box: Any) -> Any:
     """The box centre's velocity and the box's angular velocity (6x1), world frame, at ``(q, qd)``."""
     import casadi as ca
 
     link7 = kin.robot.description.link7_frame
-    p7, R7 = kin.frame_pose(q, link7)
+    _, R7 = kin.frame_pose(q, link7)
     v7, w7 = kin.frame_velocity(q, qd, link7)
     offset = R7 @ T_link7_box[:3, 3]
     return ca.vertcat(v7 + ca.cross(w7, offset), w7)
 
 
 @functools.lru_cache(maxsize=8)
-def _mismatch_function_cached(kin) -> ca.Function:
+def _mismatch_function_cached(kin: Any) -> ca.Function:
     import casadi as ca
 
     q, qd, qdd = ca.SX.sym("q", 7), ca.SX.sym("qd", 7), ca.SX.sym("qdd", 7)
@@ -81,7 +81,7 @@ def _mismatch_function_cached(kin) -> ca.Function:
                        ["q", "qd", "qdd", "T_link7_box"], ["mismatch"])
 
 
-def mismatch_function(kin) -> ca.Function:
+def mismatch_function(kin: Any) -> ca.Function:
     """``free_flight_mismatch(q, qd, qdd, T_link7_box) -> (6,)``: the held box's acceleration minus free
     flight's, world frame: the centre's [m/s^2] (gravity added back) and the angular [rad/s^2]. ``kin``: a
     :class:`flipopt.robot.symbolic.SymbolicKinematics` (built once per kinematics)."""
@@ -150,44 +150,45 @@ class SymbolicWindow:
     """A :class:`ReleaseWindow` as CasADi expressions after a symbolic release state ``(q, qd)``; its one
     decision variable is ``qdd`` (7); made and constrained by :func:`add_release_window`."""
 
-    q: ca.MX
-    qd: ca.MX
-    qdd: ca.MX
-    mismatch: ca.MX
+    q: Any
+    qd: Any
+    qdd: Any
+    mismatch: Any
     before_s: float = BEFORE_S
     after_s: float = AFTER_S
 
-    def at(self, tau: float):
+    def at(self, tau: float) -> tuple[Any, Any]:
         """(q, qd) at ``tau`` [s] from the release (symbolic)."""
         return self.q + self.qd * tau + 0.5 * self.qdd * tau**2, self.qd + self.qdd * tau
 
     @property
-    def start(self):
+    def start(self) -> tuple[Any, Any]:
         """(q, qd) at the window's start (the run-up's end)."""
         return self.at(-self.before_s)
 
     @property
-    def end(self):
+    def end(self) -> tuple[Any, Any]:
         """(q, qd) at the window's end (the brake's start)."""
         return self.at(self.after_s)
 
     @property
-    def cost(self):
+    def cost(self) -> Any:
         """The mismatch term of the programmes' costs (:data:`MISMATCH_WEIGHT` times its square)."""
         import casadi as ca
 
         return MISMATCH_WEIGHT * ca.sumsqr(self.mismatch)
 
-    def value(self, sol) -> ReleaseWindow:
+    def value(self, sol: Any) -> ReleaseWindow:
         """The solved window."""
-        def vec(x) -> np.ndarray:
+        def vec(x: Any) -> np.ndarray:
             return np.asarray(sol.value(x), dtype=float).ravel()
 
         return ReleaseWindow(vec(self.q), vec(self.qd), vec(self.qdd), self.before_s, self.after_s,
                              vec(self.mismatch))
 
 
-def add_release_window(opti, kin, q, qd, T_link7_box, lower, upper, velocity, acceleration, jerk,
+def add_release_window(opti: Any, kin: Any, q: Any, qd: Any, T_link7_box: Any, lower: np.ndarray, upper: np.ndarray,
+                       velocity: np.ndarray, acceleration: np.ndarray, jerk: np.ndarray,
                        before_s: float = BEFORE_S, after_s: float = AFTER_S) -> SymbolicWindow:
     """A release window after the symbolic release state ``(q, qd)`` in ``opti``: its acceleration
     within ``acceleration`` [rad/s^2], its velocity within ``velocity`` [rad/s] and its positions within

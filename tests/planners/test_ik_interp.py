@@ -130,7 +130,7 @@ def test_the_run_up_reaches_the_release_window_which_keeps_one_acceleration_then
         assert traj.t[first] - traj.t[start] > 0.05  # a run-up, not just the window's first sample
         assert speeds[start:first + 1].max() <= speed * (1 + 1e-7)  # TOPP-RA round-off
         # after the window, slowed along its end velocity's line for the line brake
-        q_out, qd_out = window.end
+        _, qd_out = window.end
         t_out = t_rel + window.after_s
         line = (traj.t >= t_out - 1e-9) & (traj.t <= t_out + target.brake.coast_s + target.brake.line_s)
         unit = qd_out / np.linalg.norm(qd_out)
