@@ -212,9 +212,9 @@ class RuckigPlanner(Planner):
         [rad/s^2], default zero) within ``limits``, all joints finishing together (``synchronization``:
         Ruckig's Time, or Phase for a straight joint-space line between rest states). ``q1=None`` uses
         Ruckig's velocity control interface instead: reach qd1 wherever that happens, each joint as fast
-        as it can. Samples: at most :data:`SAMPLE_DT_S` apart plus every profile switching time; the first and last samples
-        are the start and target states exactly (the last one's position, for the velocity interface, is
-        Ruckig's).
+        as it can. Samples: at most :data:`SAMPLE_DT_S` apart plus every profile switching time; the
+        first and last samples are the start and target states exactly (the last one's position, for the
+        velocity interface, is Ruckig's).
 
         Raises:
             PlanningError: Ruckig rejects the input or fails (``status``: the result code's name), its
