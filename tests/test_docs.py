@@ -2,6 +2,7 @@
 what the commands print and what the results files hold."""
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,6 +101,17 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     figures = []
     default = _rows("random200-sim-default")
     figures.append((f"{_upright(default)} (95 % interval {_wilson(default)})", "random200-sim-default"))
+    robust = {name: _upright(_rows(f"random200-sim-{name}")) for name in ("early5", "late5", "early10", "offset5",
+                                                                          "jitter-lag")}
+    figures.append((f"release 5 ms early **{robust['early5']}**, 5 ms late **{robust['late5']}**, 10 ms early "
+                    f"**{robust['early10']}**; grasp 5 mm off centre **{robust['offset5']}**; release +-5 ms at random "
+                    f"with the arm lagging **{robust['jitter-lag']}**", "random200-sim-early5 ... -jitter-lag"))
+    engines = [r for r in default if r.mujoco_success]
+    agree = sum(r.mujoco_success == r.sim_success for r in engines)
+    figures.append((f"MuJoCo stands {_upright([replace(r, sim_success=r.mujoco_success) for r in engines])} from the "
+                    f"releases PyBullet measured ({sum(r.mujoco_ideal_success == 'true' for r in engines)}/"
+                    f"{len(engines)} from the planned ones) and agrees with PyBullet on {agree}/{len(engines)}",
+                    "random200-sim-default"))
     half = _rows("random200-sim-half")
     figures.append((f"{_upright(half)} (95 % interval {_wilson(half)})", "random200-sim-half"))
     every = _by_planner(_rows("random200-sim"))

@@ -4,7 +4,8 @@ Each plan is flown in the cell as planned (the ``ideal`` tracking model, the rel
 each error (the ``lag`` tracking model, an early or a late release); the table compares the arm's lag
 behind the plan at the planned release and the box's state when it leaves the fingers with the
 planned release and with the ideal run's. Regenerate the table of ``docs/simulation.md`` with
-``python -m flipopt.sim.measure``.
+``python -m flipopt.sim.measure``; ``--sweep`` gives the release-timing sweep of one plan instead (the
+first contact's tilt in the cell and in the flight model when the fingers open early or late).
 """
 
 from __future__ import annotations
@@ -123,11 +124,69 @@ def table(rows: list[ReleaseError]) -> str:
     return "\n".join(lines)
 
 
+SWEEP_DELAYS_S = (-0.010, -0.007, -0.005, -0.003, 0.0, 0.005, 0.010)
+"""The fingers' opening delays of the timing sweep [s] (negative: early)."""
+
+
+@dataclass(frozen=True)
+class TimingPoint:
+    """One opening delay of the timing sweep: ``delay_s`` [s], the first contact's tilt in the cell and in
+    the flight model (the box leaving with the planned hand's state at the planned release + delay)
+    [deg], and the judge's verdict."""
+
+    delay_s: float
+    cell_contact_deg: float
+    model_contact_deg: float
+    upright: bool
+
+
+def timing_sweep(planner: str = "ik", pose: BoxPose = POSES[0],
+                 delays: tuple[float, ...] = SWEEP_DELAYS_S) -> list[TimingPoint]:
+    """``planner``'s plan for ``pose`` (planned for the true pose) flown in the cell with the fingers
+    opening each of ``delays`` [s] after the planned release."""
+    from flipopt.physics import evaluate_landing, simulate_flight
+    from flipopt.planners.base import box_state_at
+    from flipopt.planning import plan_flip
+    from flipopt.robot.model import RobotModel
+    from flipopt.sim.executor import ExecutionConfig, execute
+    from flipopt.sim.judge import judge
+    from flipopt.sim.scene import Scene
+
+    robot, box = RobotModel(), Box()
+    plan = plan_flip(pose, planner=planner)
+    out = []
+    with Scene(box) as scene:
+        for delay in delays:
+            ex = execute(scene, plan.trajectory, pose, ExecutionConfig(release_delay_s=delay))
+            verdict = judge(box, ex, math.degrees(plan.landing.window_top))
+            state = box_state_at(robot, plan.trajectory, plan.T_link7_box, plan.release_time + delay)
+            contact = simulate_flight(box, state, table_height=0.0).contact_state
+            model = math.degrees(evaluate_landing(box, contact).tilt)
+            out.append(TimingPoint(delay, verdict.first_contact_tilt_deg, model, bool(verdict.upright)))
+    return out
+
+
+def sweep_table(points: list[TimingPoint]) -> str:
+    """The timing sweep as a markdown table, one column per delay."""
+    head = " | ".join(f"{1e3 * p.delay_s:+g} ms" for p in points)
+    return "\n".join([f"| fingers open | {head} |", "|---|" + "---|" * len(points),
+                      "| first contact, cell [deg] | " + " | ".join(f"{p.cell_contact_deg:.2f}" for p in points) + " |",
+                      "| first contact, flight model [deg] | "
+                      + " | ".join(f"{p.model_contact_deg:.2f}" for p in points) + " |",
+                      "| upright | " + " | ".join("yes" if p.upright else "no" for p in points) + " |"])
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--planners", default="ik,ruckig,opt", help="comma-separated planners (default ik,ruckig,opt)")
+    parser.add_argument("--sweep", action="store_true",
+                        help="the release-timing sweep of the first planner's plan for the first pose instead")
     args = parser.parse_args(argv)
-    print(table(measure(tuple(n.strip() for n in args.planners.split(",") if n.strip()))))
+    planners = tuple(n.strip() for n in args.planners.split(",") if n.strip())
+    if args.sweep:
+        print(sweep_table(timing_sweep(planners[0])))
+        return
+    print(table(measure(planners)))
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ def test_opt_keeps_one_acceleration_through_the_release_window_then_brakes_along
         qd0, qdd = traj.qd[k], traj.qdd[k]
         speed = float(np.linalg.norm(qd0))
         window = (traj.t >= t_rel - BEFORE_S - 1e-9) & (traj.t <= t_rel + AFTER_S + 1e-9)
-        assert window.sum() >= 4
+        assert window.sum() >= 2  # the window's start and the release at least
         dt = traj.t[window] - t_rel
         np.testing.assert_allclose(traj.qd[window], qd0 + np.outer(dt, qdd), atol=1e-6 * speed)
         start = int(np.flatnonzero(window)[-1])

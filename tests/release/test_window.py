@@ -93,20 +93,15 @@ def test_a_release_5_ms_early_or_late_lands_within_half_a_degree_in_the_flight_m
             assert abs(_contact_tilt(robot, plan, t + dt) - on_time) < 0.5, (name, dt)
 
 
-def test_in_the_cell_an_early_or_late_opening_lands_within_a_degree_of_the_on_time_one(plans):
+def test_in_the_cell_an_early_or_late_opening_lands_within_a_degree_of_the_on_time_one():
     """PyBullet, true pose: the fingers opened 5 ms early, on time and 5 ms late (with the joint-velocity
     hold the early one landed 1.9 deg steeper, docs/simulation.md). Whether each then stands is the
     benchmark's to count: a landing well inside the band still tips now and then in the cell."""
-    from flipopt.sim.executor import ExecutionConfig, execute
-    from flipopt.sim.judge import judge
-    from flipopt.sim.scene import Scene
+    from flipopt.sim.measure import timing_sweep
 
-    plan = plans["ik"]
-    tilts = {}
-    with Scene(BOX) as scene:
-        for delay in (-0.005, 0.0, 0.005):
-            ex = execute(scene, plan.trajectory, POSE, ExecutionConfig(release_delay_s=delay))
-            verdict = judge(BOX, ex, math.degrees(plan.landing.window_top))
-            assert verdict.first_contact_time_s is not None, delay
-            tilts[delay] = verdict.first_contact_tilt_deg
-    assert abs(tilts[-0.005] - tilts[0.0]) < 1.0 and abs(tilts[0.005] - tilts[0.0]) < 1.0, tilts
+    early, on_time, late = timing_sweep("ik", POSE, (-0.005, 0.0, 0.005))
+    assert abs(early.cell_contact_deg - on_time.cell_contact_deg) < 1.0, (early, on_time)
+    assert abs(late.cell_contact_deg - on_time.cell_contact_deg) < 1.0, (late, on_time)
+    # the flight model sees the same: within a degree of the cell's landing each time
+    for point in (early, on_time, late):
+        assert abs(point.cell_contact_deg - point.model_contact_deg) < 1.0, point
