@@ -103,9 +103,9 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     figures.append((f"{_upright(default)} (95 % interval {_wilson(default)})", "random200-sim-default"))
     robust = {name: _upright(_rows(f"random200-sim-{name}")) for name in ("early5", "late5", "early10", "offset5",
                                                                           "jitter-lag")}
-    figures.append((f"release 5 ms early **{robust['early5']}**, 5 ms late **{robust['late5']}**, 10 ms early "
-                    f"**{robust['early10']}**; grasp 5 mm off centre **{robust['offset5']}**; release +-5 ms at random "
-                    f"with the arm lagging **{robust['jitter-lag']}**", "random200-sim-early5 ... -jitter-lag"))
+    figures.append((f"release 5 ms early {robust['early5']}, 5 ms late {robust['late5']}, 10 ms early "
+                    f"{robust['early10']}; grasp 5 mm off centre {robust['offset5']}; release +-5 ms at random "
+                    f"with the arm lagging {robust['jitter-lag']}", "random200-sim-early5 ... -jitter-lag"))
     engines = [r for r in default if r.mujoco_success]
     agree = sum(r.mujoco_success == r.sim_success for r in engines)
     figures.append((f"MuJoCo stands {_upright([replace(r, sim_success=r.mujoco_success) for r in engines])} from the "

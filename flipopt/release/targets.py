@@ -85,8 +85,10 @@ def find_release_target(robot, grasp, request, q_pick: np.ndarray) -> ReleaseTar
                               table_height=request.table_height, velocity_margin=request.velocity_margin,
                               acceleration_margin=request.acceleration_margin)
     lo, hi = robot.limits.lower[0] + POSITION_MARGIN_RAD, robot.limits.upper[0] - POSITION_MARGIN_RAD
-    # joint 1's excursion from the release: back along the run-up, and over the brake
-    below, above = -0.5 * target.run_up_time * target.qd[0], 0.0
+    # joint 1's excursion from the release: back along the release window and the run-up, and over the brake
+    qd_in = target.qd if target.window is None else target.window.start[1]
+    q_in = target.q if target.window is None else target.window.start[0]
+    below, above = q_in[0] - target.q[0] - 0.5 * target.run_up_time * qd_in[0], 0.0
     below, above = min(below, 0.0), max(below, 0.0)
     if target.brake is not None:
         q_brake = target.brake.state(np.linspace(0.0, target.brake.total_s, 60))[0][:, 0] - target.q[0]
