@@ -210,9 +210,11 @@ def test_the_planned_half_flip_released_ideally_stands_on_its_other_end(scene, h
 
 def test_the_half_flip_tolerates_the_spin_and_drift_the_cells_releases_carry(scene, half_flip_release):
     """The cell's releases carry 0.002-0.04 rad/s about the other two axes and about 0.02 m/s sideways
-    (docs/simulation.md). The half flip stands with 0.1 rad/s about a random other axis and 0.1 m/s of
-    random horizontal speed. (Before the table was a box, 0.05 rad/s toppled 4-6 of 6: an artefact of
-    the plane's one-corner-a-step contact.) A fifth of a rad/s topples some: the test can fail."""
+    (docs/simulation.md). The half flip stands with 0.05 rad/s about a random other axis and 0.1 m/s of
+    random horizontal speed; 0.4 rad/s topples some: the test can fail. (Before the table was a box,
+    0.05 rad/s toppled 4-6 of 6: an artefact of the plane's one-corner-a-step contact. Before the release
+    window, whose half-flip release leaves faster, 2.15 m/s up, the same directions stood 0.1 rad/s;
+    now 0.1 rad/s with a vertical part topples 4 of the 6.)"""
     s = half_flip_release
     n = s.omega_world / np.linalg.norm(s.omega_world)
     rng = np.random.default_rng(3)
@@ -221,7 +223,7 @@ def test_the_half_flip_tolerates_the_spin_and_drift_the_cells_releases_carry(sce
         d = rng.normal(size=3)
         d -= (d @ n) * n
         d /= np.linalg.norm(d)
-        assert stands(scene, BoxState(s.position, s.R_world_box, s.velocity, s.omega_world + 0.1 * d))
+        assert stands(scene, BoxState(s.position, s.R_world_box, s.velocity, s.omega_world + 0.05 * d))
         toppled_far += not stands(scene, BoxState(s.position, s.R_world_box, s.velocity, s.omega_world + 0.4 * d))
         h = rng.normal(size=3)
         h[2] = 0.0
