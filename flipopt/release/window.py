@@ -69,7 +69,10 @@ def _twist(kin: Any, q: Any, qd: Any, T_link7_box: Any) -> Any:
 
 
 @functools.lru_cache(maxsize=8)
-def _mismatch_function_cached(kin: Any) -> ca.Function:
+def mismatch_function(kin: Any) -> ca.Function:
+    """``free_flight_mismatch(q, qd, qdd, T_link7_box) -> (6,)``: the held box's acceleration minus free
+    flight's, world frame: the centre's [m/s^2] (gravity added back) and the angular [rad/s^2]. ``kin``: a
+    :class:`flipopt.robot.symbolic.SymbolicKinematics` (built once per kinematics)."""
     import casadi as ca
 
     q, qd, qdd = ca.SX.sym("q", 7), ca.SX.sym("qd", 7), ca.SX.sym("qdd", 7)
@@ -79,13 +82,6 @@ def _mismatch_function_cached(kin: Any) -> ca.Function:
     free = ca.vertcat(ca.DM(GRAVITY), ca.DM.zeros(3))
     return ca.Function("free_flight_mismatch", [q, qd, qdd, T], [acceleration - free],
                        ["q", "qd", "qdd", "T_link7_box"], ["mismatch"])
-
-
-def mismatch_function(kin: Any) -> ca.Function:
-    """``free_flight_mismatch(q, qd, qdd, T_link7_box) -> (6,)``: the held box's acceleration minus free
-    flight's, world frame: the centre's [m/s^2] (gravity added back) and the angular [rad/s^2]. ``kin``: a
-    :class:`flipopt.robot.symbolic.SymbolicKinematics` (built once per kinematics)."""
-    return _mismatch_function_cached(kin)
 
 
 @dataclass(frozen=True, eq=False)
