@@ -133,6 +133,14 @@ class Brake:
         q_f[0] += delta
         return replace(self, q_start=q_s, q_rest=q_f)
 
+    def mirrored(self, q_start: np.ndarray, q_rest: np.ndarray) -> Brake:
+        """The same brake in the other shoulder posture, turned half a turn about the base: ``q_start``
+        and ``q_rest`` mirrored with one shift of joint 3 (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`)."""
+        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
+
+        return replace(self, q_start=np.asarray(q_start, dtype=float), qd_start=self.qd_start * SHOULDER_MIRROR_SIGNS,
+                       q_rest=np.asarray(q_rest, dtype=float))
+
     def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) at times ``t`` (N,) after the brake's start, each (N, 7); at rest after the end."""
         t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]

@@ -125,6 +125,49 @@ class ReleaseTarget:
                        omega=Rz @ self.omega, brake=brake, window=window)
 
 
+    def mirrored(self, robot) -> ReleaseTarget | None:
+        """The same release in the other shoulder posture (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`),
+        turned half a turn about the base, with its window, brake and cost (the posture term changes);
+        None where joint 3 would leave its limits (less :data:`POSITION_MARGIN_RAD`) along the run-up, the
+        window or the brake. The programme's constraints hold for it as for this one: nothing in them
+        but the posture term depends on the azimuth or on the shoulder's posture."""
+        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
+
+        rows = [self.q]
+        if self.window is not None:
+            q_in, qd_in = self.window.start
+            rows += [q_in, q_in - 0.5 * self.run_up_time * qd_in, self.window.end[0]]
+        if self.brake is not None:
+            rows += [self.brake.q_start, self.brake.q_rest,
+                     *self.brake.state(np.linspace(0.0, self.brake.total_s, 60))[0]]
+        mirror = robot.shoulder_mirror(np.stack(rows), margin=POSITION_MARGIN_RAD)
+        if mirror is None:
+            return None
+        q = mirror[0]
+        window = None if self.window is None else self.window.mirrored(q)
+        brake = None
+        if self.brake is not None:
+            k = 4 if self.window is not None else 1
+            brake = self.brake.mirrored(mirror[k], mirror[k + 1])
+        half_turn = np.array([-1.0, -1.0, 1.0])
+        return replace(self, q=q, qd=self.qd * SHOULDER_MIRROR_SIGNS, centre=self.centre * half_turn,
+                       centre_velocity=self.centre_velocity * half_turn, omega=self.omega * half_turn,
+                       brake=brake, window=window, cost=self.cost - posture_cost(self.q) + posture_cost(q))
+
+
+def posture_cost(q: Any) -> Any:
+    """The objective's posture term: :data:`POSTURE_WEIGHT` x the squared distance of joints 2-7 from
+    home [-]; ``q`` (7,) numeric or symbolic (CasADi)."""
+    import casadi as ca
+
+    from flipopt.robot.model import HOME_Q
+
+    if isinstance(q, (ca.MX, ca.SX)):
+        return POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:]))
+    d = np.asarray(q, dtype=float)[1:] - np.asarray(HOME_Q[1:])
+    return POSTURE_WEIGHT * float(d @ d)
+
+
 class ReleaseProgramme:
     """The release-state programme for one box, flip, grasp frame and set of margins (built once).
 
@@ -189,10 +232,7 @@ class ReleaseProgramme:
         opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         impact_speed2 = launch.impact_vz**2 + horizontal2
-        from flipopt.robot.model import HOME_Q
-
-        regulariser = (1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + brake.duration)
-                       + POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:])))
+        regulariser = 1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + brake.duration) + posture_cost(q)
         if maximise_rotation:
             opti.minimize(-launch.spin * launch.flight_time + regulariser)
         else:
@@ -237,13 +277,13 @@ class ReleaseProgramme:
                                               start.flight_time, start.brake.q_rest, start.brake.duration_s)
                     if isinstance(target, str):
                         statuses.append(target)
-                    elif best is None or target.cost < best.cost:
-                        best = target
+                    else:
+                        best = self._better(best, target)
         if best is None and relaxed_feasible:  # the core is a relaxation: where it has no optimum, neither has this
             for end in ends:
                 found = self._seeded(end, n_starts, seed, statuses)
-                if found and (best is None or found[0].cost < best.cost):
-                    best = found[0]
+                if found:
+                    best = self._better(best, found[0])
         if best is None:
             raise InfeasibleFlipError(
                 f"no release within the limits lands the {self.spec.turn} flip on either end (solver: "
@@ -251,6 +291,15 @@ class ReleaseProgramme:
                 velocity_margin=self.velocity_margin,
                 status=max(sorted(set(statuses)), key=statuses.count) if statuses else "",
             )
+        return best
+
+    def _better(self, best: ReleaseTarget | None, target: ReleaseTarget) -> ReleaseTarget:
+        """The cheapest of ``best``, ``target`` and ``target``'s other shoulder posture
+        (:meth:`ReleaseTarget.mirrored`, which no local descent from ``target`` reaches)."""
+        for candidate in (target, target.mirrored(self.robot)):
+            if candidate is not None and (best is None or candidate.cost < best.cost):
+                best = candidate
+        assert best is not None
         return best
 
     def _core_programme(self) -> ReleaseProgramme:

@@ -126,6 +126,16 @@ class ReleaseWindow:
             mismatch = np.concatenate([Rz @ mismatch[:3], Rz @ mismatch[3:]])
         return replace(self, q=q, mismatch=mismatch)
 
+    def mirrored(self, q: np.ndarray) -> ReleaseWindow:
+        """The same window in the other shoulder posture, turned half a turn about the base: ``q`` the
+        release configuration mirrored (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`)."""
+        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
+
+        half_turn = np.array([-1.0, -1.0, 1.0, -1.0, -1.0, 1.0])
+        mismatch = None if self.mismatch is None else self.mismatch * half_turn
+        return replace(self, q=np.asarray(q, dtype=float), qd=self.qd * SHOULDER_MIRROR_SIGNS,
+                       qdd=self.qdd * SHOULDER_MIRROR_SIGNS, mismatch=mismatch)
+
     def segments(self, dt: float = 0.005) -> list[Segment]:
         """The window as segments sampled exactly, every ``dt`` [s] or finer, at its ends and at the
         release: ``throw`` (held, up to the release) and, if the window lasts past the release, ``brake``

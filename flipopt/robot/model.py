@@ -28,6 +28,8 @@ ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
 HOME_Q = (0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0)
 """The home configuration [rad]: the tcp pointing down 0.44 m above the table, 0.49 m in front. The
 planners start there by default; the release programme prefers release postures near it."""
+SHOULDER_MIRROR_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+"""How joint velocities and accelerations map to the other shoulder posture (:meth:`RobotModel.shoulder_mirror`)."""
 FINGER_JOINTS = ("wsg_finger_left_joint", "wsg_finger_right_joint")
 
 
@@ -153,6 +155,34 @@ class RobotModel:
         """Whether every joint of q lies within its position limits (widened by ``tol`` [rad])."""
         q = self.check_configuration(q)
         return bool(np.all(q >= self.limits.lower - tol) and np.all(q <= self.limits.upper + tol))
+
+    def shoulder_mirror(self, q: ArrayLike, margin: float = 0.0) -> np.ndarray | None:
+        """The other shoulder posture of the same arm pose, turned half a turn about the base axis.
+
+        The iiwa's joints 1-3 turn about z, y, z axes through one point, and
+        Rz(q1) Ry(q2) Rz(q3) = Rz(q1 + pi) Ry(-q2) Rz(q3 + pi), so ``(q1, -q2, q3 +- pi, q4..q7)`` puts
+        every link beyond the shoulder where ``q`` puts it, turned by pi about the base's z axis; joint
+        velocities and accelerations map by :data:`SHOULDER_MIRROR_SIGNS`. A local solver cannot pass from
+        one posture to the other (joint 2 would cross zero); this gives a start in the other.
+
+        Args:
+            q: configurations, (7,) or (N, 7) [rad] (a motion's samples: one shift of joint 3 for all).
+            margin: joint 3 stays this far inside its limits [rad].
+
+        Returns:
+            The mirrored configurations (same shape), or None when joint 3 would leave its limits either way.
+        """
+        q = np.array(q, dtype=float)
+        if q.shape[-1] != self.dof or not np.all(np.isfinite(q)):
+            raise InvalidValueError(f"shoulder_mirror takes finite configurations of {self.dof} joints, got {q.shape}")
+        lo, hi = self.limits.lower[2] + margin, self.limits.upper[2] - margin
+        for shift in (np.pi, -np.pi):
+            q3 = q[..., 2] + shift
+            if np.all((q3 >= lo) & (q3 <= hi)):
+                out = q * SHOULDER_MIRROR_SIGNS
+                out[..., 2] = q3
+                return out
+        return None
 
     # --- kinematics ------------------------------------------------------------------------------
     def frame_pose(self, q: ArrayLike, frame: str) -> np.ndarray:

@@ -186,3 +186,35 @@ def test_the_envelope_boundary_against_fixed_rotation_solves(robot, grasp):
     assert error.largest_rotation_rad == pytest.approx(limit.rotation) and error.velocity_margin == 0.9
     assert error.asked_rotation_rad > error.largest_rotation_rad and error.binding_limits == limit.binding
     assert error.largest_turn_rad == pytest.approx(edge)
+
+
+def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, grasp):
+    from flipopt.release.programme import POSITION_MARGIN_RAD, posture_cost
+
+    target = release_for_flip(robot, BOX, FlipSpec(), grasp.T_link7_box, grasp.grip_axis)
+    mirror = target.mirrored(robot)
+    assert mirror is not None
+    half_turn = np.diag([-1.0, -1.0, 1.0])
+    state, state_m = box_state(robot, grasp, target), box_state(robot, grasp, mirror)
+    assert np.allclose(state_m.position, half_turn @ state.position, atol=1e-12)
+    assert np.allclose(state_m.velocity, half_turn @ state.velocity, atol=1e-12)
+    assert np.allclose(state_m.omega_world, half_turn @ state.omega_world, atol=1e-12)
+    assert np.allclose(mirror.centre, half_turn @ target.centre) and np.allclose(mirror.omega, half_turn @ target.omega)
+    # the same landing, the same window and brake turned: every sample of the brake's hand turned
+    assert landing_of(robot, grasp, mirror).tilt == pytest.approx(landing_of(robot, grasp, target).tilt, abs=1e-9)
+    t = np.linspace(0.0, target.brake.total_s, 50)
+    tcp = robot.description.tcp_frame
+    for qa, qb in zip(target.brake.state(t)[0], mirror.brake.state(t)[0], strict=True):
+        assert np.allclose(robot.frame_pose(qb, tcp)[:3, 3], half_turn @ robot.frame_pose(qa, tcp)[:3, 3], atol=1e-9)
+    window_q, _, _ = mirror.window.state(np.array([-mirror.window.before_s, 0.0, mirror.window.after_s]))
+    lim = robot.limits
+    assert np.all((window_q >= lim.lower + POSITION_MARGIN_RAD) & (window_q <= lim.upper - POSITION_MARGIN_RAD))
+    assert mirror.cost - target.cost == pytest.approx(posture_cost(mirror.q) - posture_cost(target.q))
+
+
+def test_the_programme_keeps_the_better_shoulder_posture(robot, grasp):
+    """Its release is at least as cheap as its own mirror: the search sees both postures."""
+    for spec in (FlipSpec(), FlipSpec("half")):
+        target = release_for_flip(robot, BOX, spec, grasp.T_link7_box, grasp.grip_axis)
+        mirror = target.mirrored(robot)
+        assert mirror is None or target.cost <= mirror.cost + 1e-12

@@ -94,3 +94,33 @@ def test_limits_file_missing_a_joint_says_which(tmp_path, robot):
     bad.write_text("[joints.iiwa_joint_1]\nacceleration = 1.0\njerk = 10.0\n")
     with pytest.raises(RobotDescriptionError, match="iiwa_joint_2"):
         JointLimits.from_files(robot.description.urdf_path, bad, robot.description.arm_joints)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), frame=st.sampled_from(["iiwa_link_4", "iiwa_link_7", "tcp"]))
+def test_the_shoulder_mirror_is_the_same_motion_turned_half_a_turn_about_the_base(robot, seed, frame):
+    from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
+
+    rng = np.random.default_rng(seed)
+    q, qd = robot.random_configuration(rng), rng.uniform(-1, 1, 7) * robot.limits.velocity
+    mirror = robot.shoulder_mirror(q)
+    if mirror is None:  # joint 3 within pi - 170 deg of zero has no room either way
+        assert abs(q[2]) < np.pi - robot.limits.upper[2] + 1e-12
+        return
+    half_turn = np.diag([-1.0, -1.0, 1.0, 1.0])
+    assert np.allclose(robot.frame_pose(mirror, frame), half_turn @ robot.frame_pose(q, frame), atol=1e-12)
+    v, w = robot.frame_velocity(q, qd, frame)
+    vm, wm = robot.frame_velocity(mirror, qd * SHOULDER_MIRROR_SIGNS, frame)
+    assert np.allclose(vm, half_turn[:3, :3] @ v, atol=1e-12) and np.allclose(wm, half_turn[:3, :3] @ w, atol=1e-12)
+    assert np.sign(mirror[1]) == -np.sign(q[1]) and robot.within_position_limits(mirror)
+
+
+def test_the_shoulder_mirror_shifts_joint_3_one_way_for_a_whole_motion(robot):
+    motion = np.zeros((3, 7))
+    motion[:, 2] = (-0.5, 0.0, 0.3)  # +pi leaves the limits at 0.3, -pi at -0.5: no single shift fits
+    assert robot.shoulder_mirror(motion) is None
+    motion[:, 2] = (0.3, 0.5, 1.0)
+    mirrored = robot.shoulder_mirror(motion)
+    assert mirrored is not None and np.allclose(mirrored[:, 2], motion[:, 2] - np.pi)
+    with pytest.raises(InvalidValueError, match="7 joints"):
+        robot.shoulder_mirror(np.zeros(6))
