@@ -116,8 +116,10 @@ def _state_at(robot: RobotModel, plan: FlipPlan, t: float, T_link7_box: np.ndarr
     return box_state_at(robot, plan.trajectory, T_link7_box, t)
 
 
-def predict_tolerance(robot: RobotModel, plan: FlipPlan) -> LandingTolerance:
-    """The errors ``plan`` survives, each alone (see the module's docstring)."""
+def error_margins(robot: RobotModel, plan: FlipPlan) -> dict[str, Callable[[float], float]]:
+    """The landing margin [rad] (:func:`landing_margin`) as a function of each error alone, by name:
+    ``spin_low``, ``spin_high`` (a fraction), ``early``, ``late`` [s], ``offset_neg``, ``offset_pos`` [m],
+    ``velocity_down``, ``velocity_up`` [m/s] (see the module's docstring)."""
     s0 = plan.box_state
     release = plan.release_time
     traj = plan.trajectory
@@ -148,24 +150,51 @@ def predict_tolerance(robot: RobotModel, plan: FlipPlan) -> LandingTolerance:
             return landing_margin(plan, _state_at(robot, plan, release, shifted))
         return margin
 
-    planned = first_contact(plan, s0)
+    return {"spin_low": spin(-1.0), "spin_high": spin(+1.0), "early": timing(-1.0), "late": timing(+1.0),
+            "offset_neg": offset(-1.0), "offset_pos": offset(+1.0), "velocity_down": velocity(-1.0),
+            "velocity_up": velocity(+1.0)}
+
+
+def predict_tolerance(robot: RobotModel, plan: FlipPlan) -> LandingTolerance:
+    """The errors ``plan`` survives, each alone (see the module's docstring)."""
+    planned = first_contact(plan, plan.box_state)
     assert planned is not None  # a plan passed the contract: it is released above the table
     landing, band = planned
     nominal = band.distance(landing.tilt) if landing.turning_to_upright else -math.inf
+    margins = error_margins(robot, plan)
 
-    def both(make: Callable[[float], Callable[[float], float]], kind: str) -> tuple[float, float]:
-        return (largest_error(make(-1.0), SEARCH_LIMITS[kind], RESOLUTION[kind], nominal),
-                largest_error(make(+1.0), SEARCH_LIMITS[kind], RESOLUTION[kind], nominal))
+    def largest(name: str, kind: str) -> float:
+        return largest_error(margins[name], SEARCH_LIMITS[kind], RESOLUTION[kind], nominal)
 
-    spin_low, spin_high = both(spin, "spin")
-    early, late = both(timing, "time_s")
-    off_neg, off_pos = both(offset, "offset_m")
-    v_down, v_up = both(velocity, "velocity_m_s")
+    offset = min(largest("offset_neg", "offset_m"), largest("offset_pos", "offset_m"))
+    velocity = min(largest("velocity_down", "velocity_m_s"), largest("velocity_up", "velocity_m_s"))
     return LandingTolerance(
-        spin_low_pct=100 * spin_low, spin_high_pct=100 * spin_high, early_ms=1e3 * early, late_ms=1e3 * late,
-        offset_mm=1e3 * min(off_neg, off_pos), velocity_m_s=min(v_down, v_up),
-        band_deg=(math.degrees(band.lowest), math.degrees(band.highest)),
+        spin_low_pct=100 * largest("spin_low", "spin"), spin_high_pct=100 * largest("spin_high", "spin"),
+        early_ms=1e3 * largest("early", "time_s"), late_ms=1e3 * largest("late", "time_s"), offset_mm=1e3 * offset,
+        velocity_m_s=velocity, band_deg=(math.degrees(band.lowest), math.degrees(band.highest)),
     )
+
+
+CELL_ERRORS = {"early": 0.005, "late": 0.005, "offset_neg": 0.005, "offset_pos": 0.005}
+"""The errors a plan should survive, each alone ([s] for the release time, [m] for the grasp offset): the
+levels the robustness targets name (issue 10: the release 5 ms early or late, the grasp 5 mm off
+centre). ``auto`` takes the first plan that survives all of them (:func:`survives`)."""
+
+
+def survives(robot: RobotModel, plan: FlipPlan, errors: dict[str, float] | None = None) -> bool:
+    """Whether ``plan`` still lands inside the standing band under each of ``errors`` (default
+    :data:`CELL_ERRORS`; names of :func:`error_margins`) alone: one flight each."""
+    margins = error_margins(robot, plan)
+    return all(margins[name](value) >= 0.0 for name, value in (CELL_ERRORS if errors is None else errors).items())
+
+
+def tolerance_ratio(tolerance: LandingTolerance, errors: dict[str, float] | None = None) -> float:
+    """The smallest of ``tolerance``'s release-time and offset tolerances as a multiple of ``errors``
+    (default :data:`CELL_ERRORS`) [-]: at least 1 where the plan survives each of them."""
+    errors = CELL_ERRORS if errors is None else errors
+    have = {"early": tolerance.early_ms * 1e-3, "late": tolerance.late_ms * 1e-3,
+            "offset_neg": tolerance.offset_mm * 1e-3, "offset_pos": tolerance.offset_mm * 1e-3}
+    return min(have[name] / value for name, value in errors.items())
 
 
 def with_tolerance(robot: RobotModel, plan: FlipPlan) -> FlipPlan:

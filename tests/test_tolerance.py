@@ -12,11 +12,14 @@ from flipopt.physics import BoxState, FlipSpec, simulate_flight
 from flipopt.physics.standing import BAND_IMPACTS_M_S, BAND_SPINS_RAD_S, standing_band
 from flipopt.planners.base import PlanRequest, box_state_at, get_planner
 from flipopt.tolerance import (
+    CELL_ERRORS,
     RESOLUTION,
     SEARCH_LIMITS,
     landing_margin,
     largest_error,
     predict_tolerance,
+    survives,
+    tolerance_ratio,
     with_tolerance,
 )
 
@@ -125,3 +128,14 @@ def test_the_band_in_the_code_is_the_measured_one():
                                                                       float(r["highest_tilt_deg"])) for r in rows}
     assert measured == _BAND_DEG
     assert set(measured) == {(s, v) for s in BAND_SPINS_RAD_S for v in BAND_IMPACTS_M_S}
+
+
+def test_survives_agrees_with_the_predicted_tolerances(robot, plan, tolerance):
+    """The one-flight check and the search agree on either side of each tolerance."""
+    assert survives(robot, plan)  # the default quarter flip survives the cell's errors
+    for name, value in (("early", tolerance.early_ms / 1e3), ("offset_pos", tolerance.offset_mm / 1e3)):
+        assert survives(robot, plan, {name: 0.9 * value}), name
+        assert not survives(robot, plan, {name: value + 2 * RESOLUTION["time_s" if name == "early" else "offset_m"]})
+    assert tolerance_ratio(tolerance) == pytest.approx(
+        min(tolerance.early_ms, tolerance.late_ms, tolerance.offset_mm) / 5.0)
+    assert tolerance_ratio(tolerance) >= 1.0 and set(CELL_ERRORS) == {"early", "late", "offset_neg", "offset_pos"}

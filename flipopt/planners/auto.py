@@ -1,10 +1,14 @@
 """``auto``, the default: a fallback over planners, ``ik`` first, then ``ruckig``, then ``opt``: the order
 of their measured simulated success (docs/simulation.md).
 
-:class:`FallbackPlanner` plans no trajectory itself: it asks each planner of its order in turn, and the
-first plan that passes the contract wins; the plan's diagnostics record which planner made it and why
-each earlier one failed. A flip infeasible within the limits, or a pose out of reach, is refused at once
-(the others share the same limits and key poses, so they cannot do better).
+:class:`FallbackPlanner` plans no trajectory itself: it asks each planner of its order in turn. A plan
+that passes the contract and survives the cell's errors (:data:`flipopt.tolerance.CELL_ERRORS`: the
+release 5 ms early or late, the grasp 5 mm off centre, each alone, by the flight model) wins at once;
+one that passes but does not is kept while the next planner tries, and if none survives them all, the
+plan with the widest tolerances wins (the largest :func:`flipopt.tolerance.tolerance_ratio`). The
+plan's diagnostics record which planner made it and why each other one was passed over. A flip
+infeasible within the limits, or a pose out of reach, is refused at once (the others share the same
+limits and key poses, so they cannot do better).
 """
 
 from __future__ import annotations
@@ -53,25 +57,42 @@ class FallbackPlanner(FlipPlanner):
         return self._planners[name]
 
     def plan(self, request: PlanRequest) -> FlipPlan:
-        failures: list[PlanningError] = []
+        from flipopt.tolerance import predict_tolerance, survives, tolerance_ratio
+
+        failures: list[tuple[str, PlanningError]] = []
+        fragile: list[tuple[str, FlipPlan]] = []  # passed the contract, not the cell's errors
         for name in self.order:
             try:
                 plan = self._planner(name).plan(request)
             except (InfeasibleFlipError, UnreachableError):
                 raise
             except PlanningError as exc:
-                failures.append(exc)
+                failures.append((name, exc))
                 continue
-            notes = (f"auto: {name} produced this plan",
-                     # the planners tried before this one, each failed
-                     *(f"{n} failed: {e}" for n, e in zip(self.order, failures, strict=False)), *plan.diagnostics.notes)
-            return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
-        last = failures[-1]
+            if survives(self.robot, plan):
+                return self._annotated(plan, name, failures, fragile, "")
+            fragile.append((name, plan))
+        if fragile:
+            ratios = [tolerance_ratio(predict_tolerance(self.robot, plan)) for _, plan in fragile]
+            k = max(range(len(fragile)), key=ratios.__getitem__)
+            name, plan = fragile.pop(k)
+            return self._annotated(plan, name, failures, fragile,
+                                   f"; no plan survives the cell's errors, this one has the widest tolerances "
+                                   f"({ratios[k]:.2f} of them)")
+        last = failures[-1][1]
         raise PlanningError(
-            "every planner failed: "
-            + " | ".join(f"{n} failed: {e}" for n, e in zip(self.order, failures, strict=True)),
+            "every planner failed: " + " | ".join(f"{n} failed: {e}" for n, e in failures),
             kind=FailureKind.ALL_PLANNERS_FAILED, status=last.status, binding=last.binding, joint=last.joint,
-            quantity=last.quantity, value=last.value, limit=last.limit, causes=tuple(failures))
+            quantity=last.quantity, value=last.value, limit=last.limit, causes=tuple(e for _, e in failures))
+
+    @staticmethod
+    def _annotated(plan: FlipPlan, name: str, failures: list[tuple[str, PlanningError]],
+                   fragile: list[tuple[str, FlipPlan]], why: str) -> FlipPlan:
+        notes = (f"auto: {name} produced this plan{why}",
+                 *(f"{n} failed: {e}" for n, e in failures),
+                 *(f"{n} passed the contract but not the cell's errors" for n, _ in fragile),
+                 *plan.diagnostics.notes)
+        return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
 
 
 __all__ = ["FALLBACK_ORDER", "FallbackPlanner"]

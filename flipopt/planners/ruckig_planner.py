@@ -16,7 +16,10 @@ Pipeline (one Ruckig problem per motion, all joint space, all 7 joints synchroni
   Where the straight line from above to the release programme's run-up start would bring the held box
   within 2 cm of the table, the motion first passes rest to rest through lifted waypoints
   (:func:`flipopt.planners.clearance.clear_waypoints`); where the time-optimal motion would leave the
-  position limits or bring the box within 2 cm of the table, it stops at the run-up start first;
+  position limits or bring the box within 2 cm of the table, it stops at the run-up start first, and
+  where the jerk-limited run-up from there does too (its joints' profiles leave the straight run-up the
+  release programme kept clear) into the table, ruckig refuses the flip (``LIMIT_EXCEEDED``, "table
+  clearance");
 - ``brake``: the rest of the release window, then the release programme's brake (40 ms of deceleration
   along the window's end velocity, then a cubic Hermite to rest clear of the box in flight), sampled
   exactly; not jerk-limited. Ruckig's own per-joint brake
@@ -46,7 +49,7 @@ import ruckig
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
-from flipopt.planners.clearance import clear_waypoints, table_clearance
+from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
@@ -160,12 +163,20 @@ class RuckigPlanner(Planner):
                 raise PlanningError(f"the direct 'throw' motion brings the box {-low * 1e3:.1f} mm too near the table",
                                     kind=FailureKind.LIMIT_EXCEEDED, binding="table clearance")
             segments.append(direct)
-        except PlanningError:
+        except PlanningError as direct_failure:
             # the time-optimal motion left the position limits or came too near the table: go to the run-up
             # start at rest, then along the run-up
             segments.append(self.motion("throw", limits, vias[-1], zero, q_b, zero,
                                         synchronization=ruckig.Synchronization.Phase))
-            segments.append(self.motion("throw", limits, q_b, zero, q_in, qd_in, qdd1=window.qdd))
+            run_up = self.motion("throw", limits, q_b, zero, q_in, qd_in, qdd1=window.qdd)
+            low = min(lowest_box_height(self.robot, q, grasp.T_link7_box, request.box, request.table_height)
+                      for q in run_up.q)
+            if low < 0.0:  # its joints' profiles leave the straight run-up the release programme kept clear
+                raise PlanningError(
+                    f"ruckig: the jerk-limited run-up from rest to the release window drives the box {-low * 1e3:.1f} "
+                    "mm into the table; use ik or opt for this flip", kind=FailureKind.LIMIT_EXCEEDED,
+                    quantity="table clearance", binding="table clearance", value=low, limit=0.0) from direct_failure
+            segments.append(run_up)
         # the release window (the release at its inner join), then the release programme's brake (along the
         # window's end velocity, then a cubic Hermite to rest clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)

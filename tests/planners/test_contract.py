@@ -118,6 +118,23 @@ def test_auto_records_which_planner_produced_the_plan(plans):
             assert plan.diagnostics.planner == name and not any(n.startswith("auto:") for n in notes)
 
 
+def test_auto_takes_the_widest_tolerances_when_no_plan_survives_the_cell_errors(robot, monkeypatch):
+    """With a cell whose errors no plan survives, auto plans with every planner and keeps the plan whose
+    worst tolerance, as a multiple of the errors, is largest."""
+    import flipopt.tolerance as tolerance
+
+    monkeypatch.setattr(tolerance, "survives", lambda robot, plan, errors=None: False)
+    request = PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3))
+    plan = get_planner("auto")(robot).plan(request)
+    plans = {name: get_planner(name)(robot).plan(request) for name in FALLBACK_ORDER}
+    ratios = {name: tolerance.tolerance_ratio(tolerance.predict_tolerance(robot, p)) for name, p in plans.items()}
+    widest = max(ratios, key=ratios.__getitem__)
+    assert plan.diagnostics.planner == widest
+    assert plan.diagnostics.notes[0].startswith(f"auto: {widest} produced this plan; no plan survives the cell's")
+    others = [n for n in FALLBACK_ORDER if n != widest]
+    assert all(f"{n} passed the contract but not the cell's errors" in plan.diagnostics.notes for n in others)
+
+
 def test_auto_falls_back_to_the_next_planner_and_says_why(robot, monkeypatch):
     ik = get_planner("ik")
 
@@ -175,10 +192,12 @@ def test_every_planner_plans_the_half_flip_within_the_limits_and_the_window(robo
         try:
             plan = planner.plan(PlanRequest(Box(), pose, flip=FlipSpec("half")))
         except PlanningError as exc:
-            # Ruckig does not enforce position limits: where its jerk-limited run-up needs more room than
-            # the release programme left, it says which joint and limit (ik and opt must plan every pose)
+            # Ruckig does not enforce position limits or the table: where its jerk-limited run-up needs more
+            # room than the release programme left, or leaves the straight run-up the programme kept above the
+            # table, it says which limit (ik and opt must plan every pose)
             assert name == "ruckig" and exc.kind is FailureKind.LIMIT_EXCEEDED, (name, str(exc))
-            assert exc.quantity == "position" and exc.joint in robot.limits.names
+            assert (exc.quantity == "position" and exc.joint in robot.limits.names) or (
+                exc.quantity == "table clearance" and exc.value < 0 and "use ik or opt" in str(exc)), str(exc)
             continue
         planned += 1
         contract = contract_of(robot, plan)
