@@ -294,13 +294,20 @@ class ReleaseProgramme:
         return best
 
     def _better(self, best: ReleaseTarget | None, target: ReleaseTarget) -> ReleaseTarget:
-        """The cheapest of ``best``, ``target`` and ``target``'s other shoulder posture
-        (:meth:`ReleaseTarget.mirrored`, which no local descent from ``target`` reaches)."""
-        for candidate in (target, target.mirrored(self.robot)):
-            if candidate is not None and (best is None or candidate.cost < best.cost):
-                best = candidate
-        assert best is not None
-        return best
+        """The cheaper of ``best`` and ``target`` in its forward shoulder posture (:meth:`_forward`)."""
+        target = self._forward(target)
+        return target if best is None or target.cost < best.cost else best
+
+    def _forward(self, target: ReleaseTarget) -> ReleaseTarget:
+        """``target`` with the shoulder leaning forward (joint 2 >= 0): where it leans back, its mirror
+        (:meth:`ReleaseTarget.mirrored`, the same release turned half a turn about the base), unless joint 3
+        has no room for it. Joint 1 is turned to the box afterwards, so a forward release throws on the
+        pick's side; one leaning back over the base gave the box off-axis spin as the pads let go (quarter
+        flips) and let the arm touch the flying box (half flips), docs/planners.md."""
+        if target.q[1] >= 0.0:
+            return target
+        mirror = target.mirrored(self.robot)
+        return target if mirror is None else mirror
 
     def _core_programme(self) -> ReleaseProgramme:
         if self._core is None:

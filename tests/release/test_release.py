@@ -212,9 +212,14 @@ def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, gras
     assert mirror.cost - target.cost == pytest.approx(posture_cost(mirror.q) - posture_cost(target.q))
 
 
-def test_the_programme_keeps_the_better_shoulder_posture(robot, grasp):
-    """Its release is at least as cheap as its own mirror: the search sees both postures."""
-    for spec in (FlipSpec(), FlipSpec("half")):
-        target = release_for_flip(robot, BOX, spec, grasp.T_link7_box, grasp.grip_axis)
-        mirror = target.mirrored(robot)
-        assert mirror is None or target.cost <= mirror.cost + 1e-12
+def test_the_release_leans_forward_for_either_grasp_frame(robot, grasp):
+    """Joint 2 >= 0 at the release for both grasp frames (the box's x axis with or against link 7's) and
+    both flips: the search's posture leaning back over the base is replaced by its mirror."""
+    other = plan_grasp(BOX, BoxPose(0.55, 0.0, math.pi), robot)
+    assert np.sign(other.T_link7_box[0, 0]) == -np.sign(grasp.T_link7_box[0, 0])  # the two grasp frames
+    for g in (grasp, other):
+        for spec in (FlipSpec(), FlipSpec("half")):
+            target = release_for_flip(robot, BOX, spec, g.T_link7_box, g.grip_axis)
+            assert target.q[1] >= 0.0, (spec, target.q)
+            mirror = target.mirrored(robot)
+            assert mirror is None or mirror.q[1] <= 0.0
