@@ -171,6 +171,8 @@ def pivot_rate(body: TippingBody, tilt: float, spin: float, impact: float, lean_
         tilt: theta at first contact [rad]. spin: w towards upright [rad/s]. impact: v_z downward [m/s].
         lean_speed: u, the centre's horizontal speed towards the lean [m/s].
     """
+    for name, value in (("tilt", tilt), ("spin", spin), ("impact", impact), ("lean_speed", lean_speed)):
+        _check(f"pivot_rate: {name}", value)
     delta = body.window_top - tilt
     momentum = body.inertia * spin + body.mass * body.half_diagonal * (
         impact * math.sin(delta) - lean_speed * math.cos(delta))
@@ -348,7 +350,49 @@ def moving_standing_band(spin: float, impact: float, lean_speed: float = 0.0, bo
     return MovingBand(band, rigid, shift)
 
 
+
+
+def small_angle_band(body: TippingBody, spin: float, impact: float, lean_speed: float = 0.0,
+                     g: float = GRAVITY) -> StandingBand:
+    """:func:`rigid_standing_band` in closed form, with ``sin x ~ x`` and ``cos x ~ 1 - x^2/2`` in
+    ``delta = theta0 - tilt`` (docs/physics.md, section 9). For the default box at 2-6 rad/s, 1.5-3.5 m/s
+    and -0.3..0.3 m/s of lean speed it is within 0.1 deg of the exact band's highest tilt and 0.5 deg of
+    its lowest (the larger errors where the lowest tilt is under 10 deg). Smooth in its inputs, so an
+    optimiser can hold a landing inside it.
+
+    With ``A = (I_c w - m rho u)/I_E``, ``B = m rho v_z/I_E``, ``Omega_g`` and ``e`` of :class:`TippingBody`:
+
+    * highest tilt (not back over the contact edge): ``theta0 + A / (B + Omega_g/sqrt 2)``;
+    * lowest tilt (not over the far edge): ``theta0 - delta_lo``, ``delta_lo`` the larger root of
+      ``(B^2 - Omega_g^2/2) d^2 + 2 A B d + A^2 - Omega_g^2 C = 0``, ``C = (1 - cos theta0)(1/e^2 - 1)``
+      (0 if it lies beyond upright).
+
+    The lowest edge needs ``B^2 > Omega_g^2/2``, i.e. an impact faster than ``sqrt(g I_E/(m rho))``
+    (1.19 m/s for the default box); slower ones raise InvalidValueError (use :func:`rigid_standing_band`).
+    """
+    for name, value in (("spin", spin), ("impact", impact), ("lean_speed", lean_speed)):
+        _check(f"small_angle_band: {name}", value)
+    _check("small_angle_band: g", g, positive=True)
+    m, rho, inertia = body.mass, body.half_diagonal, body.edge_inertia
+    slowest = math.sqrt(g * inertia / (m * rho))
+    if not impact > slowest:
+        raise InvalidValueError(f"small_angle_band: impact must exceed sqrt(g I_E/(m rho)) = {slowest:.3f} m/s "
+                                f"for the closed form of the lowest tilt, got {impact!r}; use rigid_standing_band")
+    theta0, omega_g, e = body.window_top, body.gravity_rate(g), body.far_edge_ratio
+    a = (body.inertia * spin - m * rho * lean_speed) / inertia
+    b = m * rho * impact / inertia
+    highest = theta0 + a / (b + omega_g / math.sqrt(2.0))
+    c = (1.0 - math.cos(theta0)) * (1.0 / e**2 - 1.0)
+    quad = b**2 - 0.5 * omega_g**2
+    root = (-a * b + math.sqrt(max(0.0, a**2 * b**2 - quad * (a**2 - omega_g**2 * c)))) / quad
+    lowest = max(0.0, theta0 - root)
+    if lowest > highest:
+        return StandingBand(math.nan, math.nan)
+    return StandingBand(lowest, highest)
+
+
 __all__ = [
     "DEFAULT_BODY", "MEASURED_LEAN_SPEEDS_M_S", "EdgeContact", "EdgeImpact", "MovingBand", "TippingBody",
     "edge_contact", "edge_impact", "equivalent_spin", "moving_standing_band", "pivot_rate", "rigid_standing_band",
+    "small_angle_band",
 ]
