@@ -40,11 +40,21 @@ from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics.flight import GRAVITY, BoxState
 from flipopt.physics.landing import resolve_spin_axis, resolve_upright_axis
-from flipopt.physics.standing import StandingBand, standing_band
+from flipopt.physics.standing import StandingBand
 
 MEASURED_LEAN_SPEEDS_M_S = (-0.3, 0.3)
 """The lean speeds over which the model was checked in the cell [m/s] (``python -m flipopt.sim.standing
---horizontal``; docs/physics.md, section 9): beyond them a band is flagged ``extrapolated``."""
+--horizontal``: spins 3-4.5 rad/s at 1.8 m/s; docs/physics.md, section 9): beyond them a band is flagged
+``extrapolated``."""
+
+CHECKED_SPINS_RAD_S = (3.0, 6.0)
+CHECKED_IMPACTS_M_S = (1.5, 3.5)
+"""The spins [rad/s] and impact speeds [m/s] over which the model was checked in the cell (the measured
+band at no horizontal speed, :mod:`flipopt.physics.standing`)."""
+
+MAX_LATERAL_SPEED_M_S = 0.5
+"""The largest speed along the edge at which the cell's band stays within a tilt step of the band without
+it [m/s] (3.7 rad/s, 1.8 m/s; 0.6-0.7 m/s narrow it, from 0.75 the box falls onto its side)."""
 
 _SCAN_STEP_RAD = math.radians(0.05)
 """Tilt step of the scan that brackets the band's edges before Brent's method closes them [rad]."""
@@ -192,6 +202,15 @@ def equivalent_spin(body: TippingBody, tilt: float, spin: float, lean_speed: flo
     return spin - body.mass * body.half_diagonal * lean_speed * math.cos(delta) / body.inertia
 
 
+def rest_offset(body: TippingBody, tilt: float) -> float:
+    """Where the centre comes to rest, standing, from where it was at first contact, along the lean
+    direction [m]: ``rho sin(theta0 - tilt) - W/2`` (the edge does not slip: the centre ends over the end
+    face's middle, W/2 from the contact edge, whatever the horizontal speed; -0.036 m for the quarter flip
+    at 19.6 deg). Checked in the cell to 0.1 mm (95 % of 954 standing landings at -0.3..0.3 m/s)."""
+    _check("rest_offset: tilt", tilt)
+    return body.half_diagonal * math.sin(body.window_top - tilt) - 0.5 * body.width
+
+
 @dataclass(frozen=True)
 class EdgeImpact:
     """What the rigid model says of one landing on the edge (docs/physics.md, section 9).
@@ -304,52 +323,35 @@ def rigid_standing_band(body: TippingBody, spin: float, impact: float, lean_spee
     return StandingBand(float(lowest), float(highest))
 
 
-@dataclass(frozen=True)
-class MovingBand:
-    """The standing band of a landing with horizontal speed (:func:`moving_standing_band`).
+def moving_standing_band(spin: float, impact: float, lean_speed: float = 0.0, lateral_speed: float = 0.0,
+                         body: TippingBody = DEFAULT_BODY, g: float = GRAVITY) -> StandingBand:
+    """The first-contact tilts [rad] that stand at ``spin`` [rad/s] towards upright, ``impact`` [m/s],
+    ``lean_speed`` [m/s] towards the lean and ``lateral_speed`` [m/s] along the edge: the query the planners
+    use for a landing with horizontal speed (docs/physics.md, section 9).
 
-    Attributes:
-        band: the first-contact tilts that stand [rad] (its ``extrapolated`` says whether the spin, the
-            impact or the lean speed lay outside what was measured).
-        rigid: the rigid model's band at the same landing [rad].
-        shift: how far the lean speed moves each edge, (lowest, highest), by the rigid model [rad].
+    It is :func:`rigid_standing_band`, which fits nothing and still agrees with the cell better than the
+    measured grid read at the :func:`equivalent_spin` (which leaves the measured 3-6 rad/s at a few cm/s
+    of lean speed), or the measured band moved by the rigid model's shift (whose bilinear reading between
+    impacts is up to 0.6 deg off at 1.8 m/s): over spins 3-4.5 rad/s and lean speeds -0.3..0.3 m/s at
+    1.8 m/s, 71 of its 78 edges lie within the 0.5 deg tilt step of the measured ones, and at no horizontal
+    speed all 40 edges of the measured grid within 0.7 deg. Speed along the edge up to
+    :data:`MAX_LATERAL_SPEED_M_S` leaves the band within a step; beyond it the band returned is empty (the
+    cell narrows it from 0.6 m/s and stands nothing from 0.75). ``extrapolated``: the spin, impact or
+    lean speed lies outside what was checked in the cell (:data:`CHECKED_SPINS_RAD_S`,
+    :data:`CHECKED_IMPACTS_M_S`, :data:`MEASURED_LEAN_SPEEDS_M_S`).
     """
-
-    band: StandingBand
-    rigid: StandingBand
-    shift: tuple[float, float]
-
-    def contains(self, tilt: float) -> bool:
-        """Whether a first contact at ``tilt`` [rad] stands."""
-        return self.band.contains(tilt)
-
-
-def moving_standing_band(spin: float, impact: float, lean_speed: float = 0.0, body: TippingBody = DEFAULT_BODY,
-                         g: float = GRAVITY) -> MovingBand:
-    """The standing band at ``spin`` [rad/s] towards upright, ``impact`` [m/s] and ``lean_speed`` [m/s]
-    towards the lean: the measured band at no horizontal speed (:func:`flipopt.physics.standing.standing_band`)
-    moved by what the lean speed does to the rigid model's band.
-
-    Each edge is ``measured(w, v_z) + rigid(w, v_z, u) - rigid(w, v_z, 0)``. Reading the measured band at
-    the :func:`equivalent_spin` instead would be the same within the rigid model, but the equivalent spin
-    leaves the measured spins (3-6 rad/s) at a few centimetres per second (28 rad/s per m/s). At
-    ``lean_speed = 0`` this is ``standing_band(spin, impact)``. For another box than the default the
-    measured band is scaled by the window's top, as ``standing_band`` does.
-    """
-    for name, value in (("spin", spin), ("impact", impact), ("lean_speed", lean_speed)):
+    for name, value in (("spin", spin), ("impact", impact), ("lean_speed", lean_speed),
+                        ("lateral_speed", lateral_speed)):
         _check(f"moving_standing_band: {name}", value)
-    measured = standing_band(spin, impact, body.window_top)
-    rigid = rigid_standing_band(body, spin, impact, lean_speed, g)
-    still = rigid if lean_speed == 0.0 else rigid_standing_band(body, spin, impact, 0.0, g)
-    shift = (rigid.lowest - still.lowest, rigid.highest - still.highest)
-    lo, hi = MEASURED_LEAN_SPEEDS_M_S
-    extrapolated = measured.extrapolated or not lo <= lean_speed <= hi
-    if rigid.empty or still.empty or measured.empty:
-        return MovingBand(StandingBand(math.nan, math.nan, extrapolated), rigid, shift)
-    band = StandingBand(max(0.0, measured.lowest + shift[0]), measured.highest + shift[1], extrapolated)
-    return MovingBand(band, rigid, shift)
-
-
+    if impact <= 0.0:
+        raise InvalidValueError(f"moving_standing_band: impact must be positive (falling) [m/s], got {impact!r}")
+    extrapolated = not (CHECKED_SPINS_RAD_S[0] <= spin <= CHECKED_SPINS_RAD_S[1]
+                        and CHECKED_IMPACTS_M_S[0] <= impact <= CHECKED_IMPACTS_M_S[1]
+                        and MEASURED_LEAN_SPEEDS_M_S[0] <= lean_speed <= MEASURED_LEAN_SPEEDS_M_S[1])
+    if abs(lateral_speed) > MAX_LATERAL_SPEED_M_S:
+        return StandingBand(math.nan, math.nan, extrapolated)
+    band = rigid_standing_band(body, spin, impact, lean_speed, g)
+    return StandingBand(band.lowest, band.highest, extrapolated)
 
 
 def small_angle_band(body: TippingBody, spin: float, impact: float, lean_speed: float = 0.0,
@@ -392,7 +394,9 @@ def small_angle_band(body: TippingBody, spin: float, impact: float, lean_speed: 
 
 
 __all__ = [
-    "DEFAULT_BODY", "MEASURED_LEAN_SPEEDS_M_S", "EdgeContact", "EdgeImpact", "MovingBand", "TippingBody",
-    "edge_contact", "edge_impact", "equivalent_spin", "moving_standing_band", "pivot_rate", "rigid_standing_band",
+    "CHECKED_IMPACTS_M_S", "CHECKED_SPINS_RAD_S", "DEFAULT_BODY", "MAX_LATERAL_SPEED_M_S", "MEASURED_LEAN_SPEEDS_M_S",
+    "EdgeContact", "EdgeImpact", "TippingBody",
+    "edge_contact", "edge_impact", "equivalent_spin", "moving_standing_band", "pivot_rate", "rest_offset",
+    "rigid_standing_band",
     "small_angle_band",
 ]

@@ -54,7 +54,7 @@ HORIZONTAL_SPINS_RAD_S = (3.0, 3.7, 4.5)
 HORIZONTAL_IMPACT_M_S = 1.8
 """Impact speed of the horizontal-speed grid [m/s] (the quarter flip's)."""
 
-HORIZONTAL_LEAN_SPEEDS_M_S = tuple(round(float(u), 2) for u in np.arange(-0.3, 0.301, 0.05))
+HORIZONTAL_LEAN_SPEEDS_M_S = tuple(round(float(u), 2) + 0.0 for u in np.arange(-0.3, 0.301, 0.05))  # no -0.0
 """Horizontal speeds of the centre in the tipping plane tried [m/s], positive towards the side the box
 leans to (the contact edge's side)."""
 
@@ -202,12 +202,29 @@ def band_gaps(landings: list[Landing]) -> dict[tuple[float, float, float, float]
     return result
 
 
-def _main_horizontal(out: Path) -> None:
-    from flipopt.physics.edge_impact import TippingBody, moving_standing_band, rigid_standing_band
+def edge_agrees(measured_deg: float, model_deg: float, tilts_deg: tuple[float, ...], lowest: bool) -> bool:
+    """Whether a model's band edge [deg] lies within one tilt step of the measured one (a band's lowest edge
+    if ``lowest``, else its highest). A measured edge at the end of the tilts tried only says the true one
+    lies beyond: the model agrees if its edge lies beyond too (or within a step inside). Nothing standing
+    (nan) agrees only with nothing predicted."""
+    if math.isnan(measured_deg) or math.isnan(model_deg):
+        return math.isnan(measured_deg) and math.isnan(model_deg)
+    step = min(b - a for a, b in itertools.pairwise(tilts_deg))
+    slack = step + 0.02  # the contact tilts come out 0.012 deg under the tilts asked (the box starts 0.1 mm high)
+    if lowest and measured_deg <= tilts_deg[0] + 0.02:
+        return model_deg <= measured_deg + slack
+    if not lowest and measured_deg >= tilts_deg[-1] - 0.02:
+        return model_deg >= measured_deg - slack
+    return abs(model_deg - measured_deg) <= slack
 
-    box = Box()
-    body = TippingBody.from_box(box)
-    landings = measure_horizontal(box, progress=True)
+
+def write_horizontal(landings: list[Landing], out: Path, tilts_deg: tuple[float, ...] = HORIZONTAL_TILTS_DEG) -> None:
+    """``horizontal.csv`` (every landing) and ``horizontal_band.csv`` (per spin, impact, lean and lateral speed:
+    the measured band, the runs of standing tilts beyond the widest, the model's band,
+    :func:`flipopt.physics.edge_impact.moving_standing_band`, and whether each edge agrees, :func:`edge_agrees`)
+    in ``out``."""
+    from flipopt.physics.edge_impact import moving_standing_band
+
     with open(out / "horizontal.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["spin_rad_s", "impact_m_s", "lean_speed_m_s", "lateral_speed_m_s", "tilt_deg", "stood",
@@ -219,16 +236,24 @@ def _main_horizontal(out: Path) -> None:
     with open(out / "horizontal_band.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["spin_rad_s", "impact_m_s", "lean_speed_m_s", "lateral_speed_m_s", "lowest_tilt_deg",
-                    "highest_tilt_deg", "extra_runs", "rigid_lowest_deg", "rigid_highest_deg", "model_lowest_deg",
-                    "model_highest_deg"])
+                    "highest_tilt_deg", "extra_runs", "model_lowest_deg", "model_highest_deg", "model_extrapolated",
+                    "lowest_agrees", "highest_agrees"])
         for key, (lo, hi) in horizontal_band(landings).items():
             spin, impact, lean, lateral = key
-            rigid = rigid_standing_band(body, spin, impact, lean)
-            model = moving_standing_band(spin, impact, lean, body).band
-            predicted = (rigid.lowest, rigid.highest, model.lowest, model.highest)
-            w.writerow([spin, impact, lean, lateral, f"{lo:.2f}", f"{hi:.2f}", gaps[key],
-                        *(f"{math.degrees(x):.2f}" for x in predicted)])
-    print(f"wrote {out / 'horizontal.csv'} and {out / 'horizontal_band.csv'}")
+            model = moving_standing_band(spin, impact, lean, lateral)
+            m_lo, m_hi = math.degrees(model.lowest), math.degrees(model.highest)
+            w.writerow([spin, impact, lean, lateral, f"{lo:.2f}", f"{hi:.2f}", gaps[key], f"{m_lo:.2f}", f"{m_hi:.2f}",
+                        str(model.extrapolated).lower(), str(edge_agrees(lo, m_lo, tilts_deg, True)).lower(),
+                        str(edge_agrees(hi, m_hi, tilts_deg, False)).lower()])
+
+
+def read_horizontal(path: Path) -> list[Landing]:
+    """The landings of a ``horizontal.csv`` written by :func:`write_horizontal`."""
+    with open(path, newline="") as f:
+        return [Landing(float(r["spin_rad_s"]), float(r["impact_m_s"]), float(r["tilt_deg"]), r["stood"] == "true",
+                        float(r["lean_speed_m_s"]) + 0.0, float(r["lateral_speed_m_s"]) + 0.0,
+                        (float(r["rest_dx_m"]), float(r["rest_dy_m"])))
+                for r in csv.DictReader(f)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -238,11 +263,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--horizontal", action="store_true", help="measure the landing with horizontal speed "
                         "(spins 3, 3.7, 4.5 rad/s at 1.8 m/s; -0.3..0.3 m/s towards the lean, 0.05-0.8 m/s along "
                         "the edge; tilts 4-34 deg) into horizontal.csv and horizontal_band.csv")
+    parser.add_argument("--from-csv", metavar="PATH", help="with --horizontal: read the landings from an earlier "
+                        "horizontal.csv instead of simulating them (the band file is written anew)")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.horizontal:
-        _main_horizontal(out)
+        landings = read_horizontal(Path(args.from_csv)) if args.from_csv else measure_horizontal(Box(), progress=True)
+        write_horizontal(landings, out)
+        bands = list(csv.DictReader((out / "horizontal_band.csv").open()))
+        agree = sum((r["lowest_agrees"] == "true") + (r["highest_agrees"] == "true") for r in bands)
+        print(f"wrote {out / 'horizontal.csv'} and {out / 'horizontal_band.csv'}: {agree} of {2 * len(bands)} "
+              "band edges within one tilt step of the model's")
         return 0
     box = Box()
     landings = measure(box, progress=True)

@@ -24,11 +24,12 @@ from flipopt.physics.edge_impact import (
     equivalent_spin,
     moving_standing_band,
     pivot_rate,
+    rest_offset,
     rigid_standing_band,
     small_angle_band,
 )
 from flipopt.physics.flight import GRAVITY
-from flipopt.physics.standing import _BAND_DEG, standing_band
+from flipopt.physics.standing import _BAND_DEG
 
 BOX = Box()
 Y = np.array([0.0, 1.0, 0.0])
@@ -212,16 +213,22 @@ def test_the_closed_form_band_is_the_exact_one_at_small_angles():
         small_angle_band(DEFAULT_BODY, 3.7, 1.0)
 
 
-def test_the_moving_band_is_the_measured_band_at_no_horizontal_speed_and_moves_with_the_rigid_one():
-    for spin, impact in ((3.0, 1.5), (3.7, 1.8), (5.5, 3.2)):
-        still, measured = moving_standing_band(spin, impact).band, standing_band(spin, impact)
-        assert (still.lowest, still.highest) == pytest.approx((measured.lowest, measured.highest), abs=1e-12)
-    moving = moving_standing_band(3.7, 1.8, -0.2)
-    rigid_still = rigid_standing_band(DEFAULT_BODY, 3.7, 1.8)
-    assert moving.band.highest - standing_band(3.7, 1.8).highest == pytest.approx(
-        moving.rigid.highest - rigid_still.highest, abs=1e-12)
-    assert not moving.band.extrapolated and moving_standing_band(3.7, 1.8, 0.5).band.extrapolated
-    assert moving_standing_band(3.7, 1.8, 0.3).band.lowest >= 0.0
+def test_the_moving_band_is_the_rigid_one_flagged_outside_what_the_cell_checked():
+    for spin, impact, lean in ((3.0, 1.5, 0.0), (3.7, 1.8, -0.2), (5.5, 3.2, 0.3)):
+        moving, rigid = moving_standing_band(spin, impact, lean), rigid_standing_band(DEFAULT_BODY, spin, impact, lean)
+        assert (moving.lowest, moving.highest) == (rigid.lowest, rigid.highest)
+        assert not moving.extrapolated
+    assert moving_standing_band(3.7, 1.8, 0.5).extrapolated and moving_standing_band(8.0, 1.8).extrapolated
+    assert moving_standing_band(3.7, 1.8, 0.3).lowest >= 0.0
+    # along the edge: unchanged to 0.5 m/s, nothing beyond (the cell falls onto its side from 0.75)
+    assert moving_standing_band(3.7, 1.8, 0.0, -0.5).highest == moving_standing_band(3.7, 1.8).highest
+    assert moving_standing_band(3.7, 1.8, 0.0, 0.6).empty
+
+
+def test_the_centre_comes_to_rest_over_the_end_faces_middle():
+    assert rest_offset(DEFAULT_BODY, TOP) == pytest.approx(-0.04)
+    assert rest_offset(DEFAULT_BODY, math.radians(19.6)) == pytest.approx(-0.036, abs=5e-4)
+    assert rest_offset(DEFAULT_BODY, 0.0) == pytest.approx(0.0, abs=1e-15)  # landing flat: it is there
 
 
 def test_a_flip_about_another_axis_has_its_own_body():
@@ -242,7 +249,8 @@ def test_a_flip_about_another_axis_has_its_own_body():
     lambda: rigid_standing_band(DEFAULT_BODY, 3.0, 0.0),
     lambda: rigid_standing_band(DEFAULT_BODY, 3.0, 1.8, g=-9.81),
     lambda: moving_standing_band(3.0, 1.8, math.nan),
-    lambda: moving_standing_band(-1.0, 1.8),
+    lambda: moving_standing_band(3.0, -1.8),
+    lambda: rest_offset(DEFAULT_BODY, math.nan),
 ])
 def test_bad_inputs_raise_invalid_value_errors_naming_the_field(call):
     with pytest.raises(InvalidValueError, match=r"must (be|lie)"):
