@@ -206,7 +206,8 @@ def rest_offset(body: TippingBody, tilt: float) -> float:
     """Where the centre comes to rest, standing, from where it was at first contact, along the lean
     direction [m]: ``rho sin(theta0 - tilt) - W/2`` (the edge does not slip: the centre ends over the end
     face's middle, W/2 from the contact edge, whatever the horizontal speed; -0.036 m for the quarter flip
-    at 19.6 deg). Checked in the cell to 0.1 mm (95 % of 954 standing landings at -0.3..0.3 m/s)."""
+    at 19.6 deg). Checked in the cell to 0.11 mm (all 847 standing landings at -0.3..0.3 m/s without speed
+    along the edge; speed along it rolls the box up to 12 mm at 0.5 m/s)."""
     _check("rest_offset: tilt", tilt)
     return body.half_diagonal * math.sin(body.window_top - tilt) - 0.5 * body.width
 
@@ -333,7 +334,7 @@ def moving_standing_band(spin: float, impact: float, lean_speed: float = 0.0, la
     measured grid read at the :func:`equivalent_spin` (which leaves the measured 3-6 rad/s at a few cm/s
     of lean speed), or the measured band moved by the rigid model's shift (whose bilinear reading between
     impacts is up to 0.6 deg off at 1.8 m/s): over spins 3-4.5 rad/s and lean speeds -0.3..0.3 m/s at
-    1.8 m/s, 71 of its 78 edges lie within the 0.5 deg tilt step of the measured ones, and at no horizontal
+    1.8 m/s, 74 of its 78 edges lie within the 0.5 deg tilt step of the measured ones, and at no horizontal
     speed all 40 edges of the measured grid within 0.7 deg. Speed along the edge up to
     :data:`MAX_LATERAL_SPEED_M_S` leaves the band within a step; beyond it the band returned is empty (the
     cell narrows it from 0.6 m/s and stands nothing from 0.75). ``extrapolated``: the spin, impact or

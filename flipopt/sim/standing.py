@@ -10,7 +10,7 @@ about the other axes; by default no horizontal speed), and left to settle; it st
 
 writes ``standing.csv`` (every landing) and ``band.csv`` (the band per spin and impact speed).
 
-    python -m flipopt.sim.standing --horizontal --out DIR           # about 5 min on one core
+    python -m flipopt.sim.standing --horizontal --out DIR           # about 11 min on one busy core
 
 measures the landing with horizontal speed instead (``HORIZONTAL_*`` below: speeds towards the lean
 and along the edge) and writes ``horizontal.csv`` (every landing) and ``horizontal_band.csv`` (the band
