@@ -399,7 +399,8 @@ def _has_drake() -> bool:
 
 def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1,
-                        help="processes to run flips in (default 1); results are the same as a serial run's")
+                        help="processes to run flips in (default 1); results are the same as a serial run's, but for a "
+                             "simulated landing at the edge of what stands (docs/benchmark.md)")
     parser.add_argument("--executor", choices=("serial", "process", "dask"), default=None,
                         help="where tasks run (default: serial for 1 worker, else a local process pool); "
                              "dask needs the extra flipopt[dask]")
