@@ -124,7 +124,6 @@ class ReleaseTarget:
         return replace(self, q=q, centre=Rz @ self.centre, centre_velocity=Rz @ self.centre_velocity,
                        omega=Rz @ self.omega, brake=brake, window=window)
 
-
     def mirrored(self, robot) -> ReleaseTarget | None:
         """The same release in the other shoulder posture (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`),
         turned half a turn about the base, with its window, brake and cost (the posture term changes);
