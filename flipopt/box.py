@@ -1,7 +1,14 @@
-"""The box to flip and its pose on the table.
+"""The object to flip and its pose on the table: a rectangular box, or a cylinder (a can).
 
-Box frame: origin at the box's centre, axes along its edges; ``size`` gives the edge lengths along
+Box frame: origin at the object's centre, axes along its edges; ``size`` gives the edge lengths along
 the box frame's x, y and z [m]. Resting on the table, the box's z axis points up (world +z).
+
+A cylinder (``shape="cylinder"``, made by :meth:`Box.cylinder`) is the one inscribed in its box:
+its axis of symmetry is the box frame's x axis, ``size`` is (length, diameter, diameter), and it
+lies on its curved side. Everything that sees the object only in the plane normal to a transverse
+axis (the release, the landing window, the edge impact) sees the same D x L rectangle as for a box;
+what differs is the inertia, the lowest point off that plane (:meth:`Box.extent_along`), the
+footprint on the table and the collision shape in the engines.
 """
 
 from __future__ import annotations
@@ -17,27 +24,46 @@ MAX_REALISTIC_FRICTION = 2.0
 """Largest Coulomb friction coefficient accepted [-]; rubber on cardboard is about 1."""
 
 
+SHAPES = ("box", "cylinder")
+"""The object shapes flipopt models."""
+
+
 @dataclass(frozen=True)
 class Box:
-    """A rigid box of uniform density.
+    """A rigid object of uniform density: a box, or the cylinder inscribed in it along its x axis.
 
     Attributes:
-        size: edge lengths along the box frame's x, y, z [m].
+        size: edge lengths along the box frame's x, y, z [m]; a cylinder's (length, diameter, diameter).
         mass: [kg].
         friction: Coulomb friction coefficient against table and pads [-], in (0, 2].
         restitution: coefficient of restitution on impact [-], in [0, 1].
+        shape: ``"box"`` or ``"cylinder"`` (:data:`SHAPES`).
     """
 
     size: tuple[float, float, float] = (0.20, 0.05, 0.08)
     mass: float = 0.2
     friction: float = 0.8
     restitution: float = 0.0
+    shape: str = "box"
 
     def __post_init__(self) -> None:
         size = tuple(float(s) for s in self.size)
         if len(size) != 3 or not all(math.isfinite(s) and s > 0 for s in size):
             raise InvalidValueError(f"Box.size must be three positive finite lengths [m], got {self.size!r}")
         object.__setattr__(self, "size", size)
+        if self.shape not in SHAPES:
+            raise InvalidValueError(f"Box.shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+        if self.shape == "cylinder":
+            length, d1, d2 = size
+            if abs(d1 - d2) > 1e-9:
+                raise InvalidValueError(
+                    f"a cylinder's size is (length, diameter, diameter) along box x, y, z [m]; got {size!r}, whose "
+                    "y and z differ: give equal diameters (Box.cylinder(diameter, length, mass) does)")
+            if length <= d1:
+                raise InvalidValueError(
+                    f"a cylinder {d1 * 1e3:.0f} mm across and {length * 1e3:.0f} mm long is no longer than it is wide: "
+                    "it rests on an end face already and its curved side cannot land it on one; flipopt flips "
+                    "cylinders longer than their diameter")
         if not (math.isfinite(self.mass) and self.mass > 0):
             raise InvalidValueError(f"Box.mass must be a positive finite mass [kg], got {self.mass!r}")
         if not (0 < self.friction <= MAX_REALISTIC_FRICTION):
@@ -48,17 +74,68 @@ class Box:
         if not (0 <= self.restitution <= 1):
             raise InvalidValueError(f"Box.restitution must lie in [0, 1], got {self.restitution!r}")
 
+    @classmethod
+    def cylinder(cls, diameter: float, length: float, mass: float, friction: float = 0.8,
+                 restitution: float = 0.0) -> Box:
+        """A cylinder ``diameter`` across and ``length`` long [m] of ``mass`` [kg], lying on its side:
+        its axis is the box frame's x axis (size (length, diameter, diameter))."""
+        return cls((length, diameter, diameter), mass, friction, restitution, "cylinder")
+
+    @property
+    def is_cylinder(self) -> bool:
+        """Whether the object is a cylinder (its axis the box frame's x axis)."""
+        return self.shape == "cylinder"
+
     @property
     def half_extents(self) -> np.ndarray:
-        """Half the edge lengths along box x, y, z [m], shape (3,)."""
+        """Half the edge lengths along box x, y, z [m], shape (3,) (a cylinder's: of its box)."""
         return 0.5 * np.asarray(self.size)
 
     @property
     def inertia(self) -> np.ndarray:
-        """Rotational inertia about the centre in the box frame [kg m^2], shape (3, 3), diagonal."""
-        sx, sy, sz = self.size
+        """Rotational inertia about the centre in the box frame [kg m^2], shape (3, 3), diagonal.
+
+        A box: m (b^2 + c^2) / 12 about each axis. A cylinder of radius r and length L: m r^2 / 2 about
+        its axis (x), m (3 r^2 + L^2) / 12 about each transverse axis."""
         k = self.mass / 12.0
+        if self.is_cylinder:
+            length, diameter = self.size[0], self.size[1]
+            r2 = 0.25 * diameter**2
+            transverse = k * (3.0 * r2 + length**2)
+            return np.diag([0.5 * self.mass * r2, transverse, transverse])
+        sx, sy, sz = self.size
         return np.diag([k * (sy**2 + sz**2), k * (sx**2 + sz**2), k * (sx**2 + sy**2)])
+
+    def extent_along(self, R_world_box: np.ndarray, direction: np.ndarray) -> float:
+        """How far the object reaches from its centre along the unit vector ``direction`` (world) when
+        turned by ``R_world_box`` [m]: its support function. A box's farthest point is a corner; a
+        cylinder's is on a rim, (L/2) |d.a| + r sqrt(1 - (d.a)^2) for its axis a."""
+        d = np.asarray(direction, dtype=float)
+        along = np.asarray(R_world_box, dtype=float).T @ d  # the direction in the box frame
+        if self.is_cylinder:
+            axial = min(1.0, abs(float(along[0])))
+            return 0.5 * self.size[0] * axial + 0.5 * self.size[1] * math.sqrt(max(0.0, 1.0 - axial * axial))
+        return float(self.half_extents @ np.abs(along))
+
+    def lowest_offset(self, R_world_box: np.ndarray) -> float:
+        """The object's lowest point below its centre when turned by ``R_world_box`` [m] (negative)."""
+        return -self.extent_along(R_world_box, np.array([0.0, 0.0, -1.0]))
+
+    def support_width(self, R_world_box: np.ndarray, direction: np.ndarray, upright_axis: int) -> float:
+        """The base's extent along the horizontal unit ``direction`` (world) when ``upright_axis`` stands
+        up [m]: a box's from its two other axes; a cylinder's end disc is its diameter."""
+        if self.is_cylinder and upright_axis == 0:
+            return self.size[1]
+        R = np.asarray(R_world_box, dtype=float)
+        d = np.asarray(direction, dtype=float)
+        return float(2.0 * sum(self.half_extents[j] * abs(d @ R[:, j]) for j in range(3) if j != upright_axis))
+
+    def describe(self) -> str:
+        """The shape and size in words: "box 200 x 50 x 80 mm, 200 g", "cylinder 66 mm across, 101 mm long, 349 g"."""
+        if self.is_cylinder:
+            return (f"cylinder {self.size[1] * 1e3:.0f} mm across, {self.size[0] * 1e3:.0f} mm long, "
+                    f"{self.mass * 1e3:.0f} g")
+        return f"box {' x '.join(f'{s * 1e3:.0f}' for s in self.size)} mm, {self.mass * 1e3:.0f} g"
 
     @property
     def longest_axis(self) -> int:
@@ -66,7 +143,7 @@ class Box:
         return int(np.argmax(self.size))
 
     def corners(self) -> np.ndarray:
-        """The eight corners in the box frame [m], shape (8, 3)."""
+        """The eight corners in the box frame [m], shape (8, 3); a cylinder's are its box's (they bound it)."""
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
         return signs * self.half_extents
 

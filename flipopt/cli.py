@@ -13,7 +13,7 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from flipopt.errors import FlipoptError, InvalidValueError
 
@@ -174,10 +174,9 @@ def _turn(text: str) -> str | float:
 
 
 def _cmd_flip(args: argparse.Namespace) -> int:
-    from flipopt.objects import catalogue_box
-
     turn = _turn(args.flip)
-    box = catalogue_box(args.object)
+    box = _object_of(args)
+    assert box is not None  # flip has a default object
     _check_out_dir(args.out, flip_file=True)
     if args.sim:
         from flipopt.run import run_flip
@@ -236,11 +235,13 @@ def _cmd_play(args: argparse.Namespace) -> int:
 def _cmd_perceive(args: argparse.Namespace) -> int:
     import json
 
-    from flipopt.box import Box, BoxPose
+    from flipopt.box import BoxPose
     from flipopt.perception.pipeline import perceive
 
     _check_noise_and_seed(args.noise, args.seed)
-    result = perceive(Box(), BoxPose(args.x, args.y, args.yaw), estimator=args.estimator, noise=args.noise,
+    box = _object_of(args)
+    assert box is not None  # perceive has a default object
+    result = perceive(box, BoxPose(args.x, args.y, args.yaw), estimator=args.estimator, noise=args.noise,
                       seed=args.seed)
     e = result.estimate
     print(json.dumps({
@@ -308,10 +309,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(_turn(args.flip))
-    if args.object is not None:
-        from flipopt.objects import catalogue_box
-
-        problems = problems.with_box(catalogue_box(args.object))
+    box = _object_of(args)
+    if box is not None:
+        problems = problems.with_box(box)
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
@@ -326,6 +326,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     command = " ".join(["flipopt bench --problems", str(args.problems), "--planners", ",".join(names)]
                        + (["--flip", str(args.flip)] if args.flip is not None else [])
                        + (["--object", str(args.object)] if args.object is not None else [])
+                       + ([f"--box={','.join(map(str, args.box))}"] if args.box is not None else [])
+                       + ([f"--cylinder={','.join(map(str, args.cylinder))}"] if args.cylinder is not None else [])
+                       + ([f"--mass={args.mass}"] if args.mass is not None else [])
+                       + ([f"--friction={args.friction}"] if args.friction is not None else [])
                        + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
                        + [f"{flag}={getattr(args, dest)}" for dest, flag in CELL_ERROR_OPTIONS.items()
                           if getattr(args, dest) is not None]
@@ -546,6 +550,59 @@ def _finite_float(text: str) -> float:
     return value
 
 
+def _lengths(count: int) -> Any:
+    """An argparse type: ``count`` positive finite lengths joined by commas [m], e.g. ``0.2,0.05,0.08``."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = text.split(",")
+        if len(parts) != count:
+            raise argparse.ArgumentTypeError(f"must be {count} lengths [m] joined by commas, got {text!r}")
+        values = tuple(_finite_float(part) for part in parts)
+        if not all(v > 0 for v in values):
+            raise argparse.ArgumentTypeError(f"lengths must be positive [m], got {text!r}")
+        return values
+
+    return parse
+
+
+def _add_object_arguments(parser: argparse.ArgumentParser, default: str | None) -> None:
+    """--object NAME, or a custom --box L,W,H / --cylinder D,L with --mass M (and --friction F)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--object", default=None,
+                       help="the object to flip, by catalogue name (default: "
+                       f"{default or 'the problem set' + chr(39) + 's'}; docs/objects.md lists them)")
+    group.add_argument("--box", type=_lengths(3), default=None, metavar="L,W,H",
+                       help="a custom box lying on the table: its length, width and height [m]; needs --mass")
+    group.add_argument("--cylinder", type=_lengths(2), default=None, metavar="D,L",
+                       help="a custom cylinder lying on its side: its diameter and length [m]; needs --mass")
+    parser.add_argument("--mass", type=_finite_float, default=None, metavar="KG",
+                        help="the custom object's mass [kg] (with --box or --cylinder)")
+    parser.add_argument("--friction", type=_finite_float, default=None,
+                        help="the custom object's Coulomb friction (with --box or --cylinder; default 0.8)")
+    parser.set_defaults(default_object=default)
+
+
+def _object_of(args: argparse.Namespace) -> Box | None:
+    """The object the arguments of :func:`_add_object_arguments` name (None: none named, no default)."""
+    from flipopt.box import Box
+    from flipopt.objects import catalogue_box
+
+    custom = args.box is not None or args.cylinder is not None
+    if not custom:
+        if args.mass is not None or args.friction is not None:
+            raise InvalidValueError("--mass and --friction describe a custom object: give them with --box L,W,H or "
+                                    "--cylinder D,L (a catalogue --object has its own)")
+        name = args.object or args.default_object
+        return None if name is None else catalogue_box(name)
+    if args.mass is None:
+        raise InvalidValueError(f"--{'box' if args.box is not None else 'cylinder'} needs --mass KG, the object's mass")
+    friction = 0.8 if args.friction is None else args.friction
+    if args.box is not None:
+        return Box(size=args.box, mass=args.mass, friction=friction)
+    diameter, length = args.cylinder
+    return Box.cylinder(diameter, length, args.mass, friction)
+
+
 def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = "A negative number may follow its option (--yaw -1.5, --y -1e-1) or be joined to it (--yaw=-1.5)."
     parser.add_argument("--x", type=_finite_float, required=True, help="box centre x [m], world frame")
@@ -573,9 +630,7 @@ def build_parser() -> argparse.ArgumentParser:
                       "(the paper's Drake/SNOPT set-up; needs the drake extra)")
     flip.add_argument("--flip", default="quarter",
                       help="quarter (default), half, three-quarter, or a rotation to upright [rad]")
-    flip.add_argument("--object", default="default-box",
-                      help="the object to flip, by catalogue name (default: default-box; also ycb-sugar-box, "
-                      "ycb-pudding-box, ycb-gelatin-box, ycb-potted-meat-can; docs/objects.md)")
+    _add_object_arguments(flip, "default-box")
     flip.add_argument("--land-at", type=_finite_float, nargs=2, default=None, metavar=("X", "Y"),
                       help="flip to a place: the box comes to rest standing with its centre at world (X, Y) [m] "
                       "(refused, with the reachable region, where it cannot)")
@@ -591,9 +646,12 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("flip", help="flip.csv, flip.json or the directory holding both")
     play.set_defaults(run=_cmd_play)
 
-    per = sub.add_parser("perceive", help="place the default box, render the overhead camera, estimate its pose")
+    per = sub.add_parser("perceive", help="place an object (the default box), render the overhead camera, estimate "
+                         "its pose")
     _add_box_pose_arguments(per)
-    per.add_argument("--estimator", default="min-area-rect", help="min-area-rect (default) or corners (the paper's)")
+    _add_object_arguments(per, "default-box")
+    per.add_argument("--estimator", default=None, help="min-area-rect (a box's default), corners (the paper's) or "
+                     "cylinder (a cylinder's default)")
     per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m] (default 0)")
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
     per.set_defaults(run=_cmd_perceive)
@@ -609,8 +667,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--flip", default=None,
                        help="the flip for every pose instead of the set's own: quarter, half, three-quarter or a "
                        "rotation to upright [rad]")
-    bench.add_argument("--object", default=None,
-                       help="the object for every pose instead of the set's box, by catalogue name (docs/objects.md)")
+    _add_object_arguments(bench, None)
     bench.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
     bench.add_argument("--no-perception", action="store_true", default=None,
                        help="with --sim: plan for the true pose")

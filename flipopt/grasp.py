@@ -112,9 +112,12 @@ def choose_grip_axis(box: Box, gripper: GripperGeometry) -> int:
     usable = 2 * CLEARANCE_M
     candidates = [a for a in (0, 1) if a != longest and box.size[a] <= gripper.stroke - usable]
     if not candidates:
-        sides = ", ".join(f"{'xy'[a]} {box.size[a]:.3f} m" for a in (0, 1) if a != longest)
+        if box.is_cylinder:
+            sides = f"its diameter, {box.size[1]:.3f} m"
+        else:
+            sides = ", ".join(f"{'xy'[a]} {box.size[a]:.3f} m" for a in (0, 1) if a != longest)
         raise GraspError(
-            f"box {box.size} m is too wide for the gripper: the side across the pads ({sides}) must be at most "
+            f"{box.describe()} is too wide for the gripper: the side across the pads ({sides}) must be at most "
             f"{gripper.stroke - usable:.3f} m (stroke {gripper.stroke:.3f} m less {usable:.3f} m clearance)"
         )
     inertia = np.diag(box.inertia)
@@ -164,7 +167,7 @@ def plan_grasp(
     palm_z = tcp_z + gripper.palm_behind_tcp
     if top_z > palm_z - CLEARANCE_M:
         raise GraspError(
-            f"box {box.size} m is too tall for a top-down grasp: its top ({top_z - table_height:.3f} m above the "
+            f"{box.describe()} is too tall for a top-down grasp: its top ({top_z - table_height:.3f} m above the "
             f"table) would reach the palm ({palm_z - table_height:.3f} m); boxes up to "
             f"{2 * (gripper.palm_behind_tcp - CLEARANCE_M):.3f} m tall fit"
         )

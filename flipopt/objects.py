@@ -12,8 +12,8 @@ IEEE Robotics and Automation Magazine, 2015). Their
 friction against the pads and the table is not published; they take the default box's 0.8 (printed
 cardboard and tin plate on rubber pads lie at 0.5-1.0).
 
-Cylinders (the two cans) are in the catalogue so that their names resolve, but flipopt plans boxes
-only so far: :func:`catalogue_box` refuses them, saying so.
+A cylinder lies on its curved side; the fingers close across its diameter, it spins about that
+transverse axis and lands on an end face (its window atan(D/L)).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from flipopt.box import Box
-from flipopt.errors import InvalidValueError, UnknownNameError
+from flipopt.errors import UnknownNameError
 
 DEFAULT_OBJECT = "default-box"
 
@@ -50,16 +50,9 @@ class CatalogueObject:
     friction: float = 0.8
 
     def box(self) -> Box:
-        """The object as a :class:`flipopt.box.Box` (boxes only).
-
-        Raises:
-            InvalidValueError: a cylinder (not planned yet).
-        """
-        if self.shape != "box":
-            raise InvalidValueError(
-                f"{self.name} is a {self.shape} ({self.size[0] * 1000:.0f} mm x {self.size[1] * 1000:.0f} mm, "
-                f"{self.mass * 1000:.0f} g): flipopt plans boxes only so far (cylinders: issue 13); choose one of "
-                f"{', '.join(n for n, o in CATALOGUE.items() if o.shape == 'box')}")
+        """The object as a :class:`flipopt.box.Box` (a cylinder's axis along its box frame's x)."""
+        if self.shape == "cylinder":
+            return Box.cylinder(self.size[0], self.size[1], self.mass, self.friction)
         return Box(size=self.size, mass=self.mass, friction=self.friction)
 
 
@@ -79,7 +72,7 @@ CATALOGUE: dict[str, CatalogueObject] = {o.name: o for o in (
     CatalogueObject("ycb-potted-meat-can", "box", (0.097, 0.050, 0.082), 0.370,
                     "on its 50 x 97 mm side, 82 mm tall; the fingers close across 50 mm (a box-shaped tin)", _YCB),
     CatalogueObject("ycb-tomato-soup-can", "cylinder", (0.066, 0.101, 0.0), 0.349,
-                    "on its curved side; the fingers would close across its 66 mm diameter", _YCB),
+                    "on its curved side; the fingers close across its 66 mm diameter", _YCB),
     CatalogueObject("ycb-master-chef-can", "cylinder", (0.102, 0.139, 0.0), 0.414,
                     "on its curved side; its 102 mm diameter nearly fills the 110 mm stroke", _YCB),
 )}
@@ -94,5 +87,5 @@ def catalogue_object(name: str) -> CatalogueObject:
 
 
 def catalogue_box(name: str) -> Box:
-    """The built-in box ``name`` (:meth:`CatalogueObject.box`)."""
+    """The built-in object ``name`` as a :class:`flipopt.box.Box` (:meth:`CatalogueObject.box`)."""
     return catalogue_object(name).box()

@@ -89,7 +89,7 @@ class FlipRun:
 
 
 def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
-             perceive: bool = True, estimator: str = "min-area-rect", noise_sigma: float = 0.0, seed: int = 0,
+             perceive: bool = True, estimator: str | None = None, noise_sigma: float = 0.0, seed: int = 0,
              table_height: float = 0.0, out_dir: str | Path | None = None, scene=None,
              recorder=None, sim_box: Box | None = None, grasp_offset_m: float = 0.0,
              execution_config=None, land_at=None) -> FlipRun:
@@ -102,7 +102,8 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
 
     Args:
         perceive: estimate the pose from the overhead depth camera (else plan for the true pose).
-        estimator, noise_sigma, seed: perception's estimator, depth noise [m] and its seed.
+        estimator, noise_sigma, seed: perception's estimator (None: the shape's default), depth noise [m]
+            and its seed.
         out_dir: where to write flip.csv and flip.json (with ``sim`` and ``timings``); None: nowhere.
         scene: a :class:`flipopt.sim.scene.Scene` to reuse (it must hold the same box); None: a new one.
         recorder: a :class:`flipopt.sim.media.FrameRecorder` to render frames around the release.
@@ -153,7 +154,7 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
             scene.reset_arm(PERCEPTION_Q)
             scene.place_box(truth)
             estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
-                                    table_height=table_height)
+                                    table_height=table_height, shape=box.shape)
             pose = estimate.pose_for(box)
         if grasp_offset_m:
             pose = pose.shifted_along(box, grasp_offset_m)

@@ -136,6 +136,21 @@ def test_a_version_2_file_without_a_target_or_a_rest_point_still_reads(tmp_path)
     assert old.land_at is None and old.predicted_landing.rest_xy is None
 
 
+def test_a_cylinder_round_trips_and_a_version_3_file_reads_as_a_box(tmp_path):
+    can = Box.cylinder(0.066, 0.101, 0.349)
+    write_flip(tmp_path, make_trajectory(), replace(make_record(), box=can))
+    doc = json.loads((tmp_path / "flip.json").read_text())
+    assert doc["schema"] == "flipopt.flip/4" and doc["box"]["shape"] == "cylinder"
+    _, back = read_flip(tmp_path)
+    assert back.box == can
+    doc["schema"] = "flipopt.flip/3"
+    del doc["box"]["shape"]
+    doc["box"]["size"] = [0.2, 0.05, 0.08]
+    (tmp_path / "flip.json").write_text(json.dumps(doc))
+    _, old = read_flip(tmp_path)
+    assert old.box.shape == "box" and old.box.size == (0.2, 0.05, 0.08)
+
+
 def test_a_negative_or_malformed_tolerance_is_refused(tmp_path):
     with pytest.raises(InvalidValueError, match=r"LandingTolerance\.late_ms must be >= 0"):
         LandingTolerance(1.0, 1.0, 1.0, -1.0, 1.0, 0.1, (17.0, 23.0))
@@ -427,7 +442,8 @@ def test_missing_json_key_is_named(tmp_path, key):
     [
         (("planner",), 3, r"key 'planner' must be a string"),
         (("schema",), "flipopt.flip/9",
-         r"key 'schema' is 'flipopt.flip/9'; this flipopt reads 'flipopt.flip/1' or 'flipopt.flip/2'"),
+         r"key 'schema' is 'flipopt.flip/9'; this flipopt reads 'flipopt.flip/1' or 'flipopt.flip/2' or "
+         r"'flipopt.flip/3' or 'flipopt.flip/4'"),
         (("table_height",), "0.7", r"key 'table_height' must be a number"),
         (("table_height",), True, r"key 'table_height' must be a number"),
         (("robot",), [], r"key 'robot' must be an object"),
@@ -436,6 +452,8 @@ def test_missing_json_key_is_named(tmp_path, key):
         (("box_in_link7",), np.diag([1.0, 1, -1, 1]).tolist(), r"key 'box_in_link7' is invalid: .*determinant"),
         (("box", "size"), [0.1, 0.2], r"key 'box.size' must be a list of 3 numbers"),
         (("box", "mass"), -1.0, r"key 'box' is invalid: Box\.mass"),
+        (("box", "shape"), "sphere", r"key 'box' is invalid: Box\.shape must be one of box, cylinder"),
+        (("box", "shape"), 3, r"key 'box.shape' must be a string"),
         (("box_pose", "x"), None, r"key 'box_pose.x' must be a number"),
         (("release", "velocity"), [1, 2, "3"], r"key 'release.velocity' must be a list of 3 numbers"),
         (("predicted_landing", "window_deg"), [10, -10], r"key 'predicted_landing' is invalid: .*lo <= hi"),

@@ -2,12 +2,13 @@
 each shape, and the objects refused by name (issue 13)."""
 
 import json
+import math
 
 import pytest
 
 from flipopt.box import BoxPose
 from flipopt.cli import main
-from flipopt.errors import GraspError, InvalidValueError, UnknownNameError
+from flipopt.errors import GraspError, UnknownNameError
 from flipopt.grasp import GripperGeometry, plan_grasp
 from flipopt.objects import CATALOGUE, catalogue_box, catalogue_object
 from flipopt.planning import plan_flip
@@ -37,11 +38,24 @@ def test_an_unknown_object_lists_the_names_that_exist():
     assert "ycb-sugar-box" in str(info.value) and info.value.available == tuple(CATALOGUE)
 
 
-@pytest.mark.parametrize("name", ["ycb-tomato-soup-can", "ycb-master-chef-can"])
-def test_cylinders_resolve_but_are_refused_naming_the_boxes(name):
-    with pytest.raises(InvalidValueError, match="boxes only") as info:
-        catalogue_box(name)
-    assert "ycb-sugar-box" in str(info.value)
+def test_the_cans_are_cylinders_lying_on_their_side():
+    soup = catalogue_box("ycb-tomato-soup-can")
+    assert soup.is_cylinder and soup.size == (0.101, 0.066, 0.066) and soup.mass == 0.349
+
+
+def test_the_soup_can_is_gripped_across_its_diameter_and_spins_about_it(robot):
+    can = catalogue_box("ycb-tomato-soup-can")
+    grasp = plan_grasp(can, POSE, robot)
+    assert grasp.grip_axis == 1 and grasp.width == pytest.approx(0.066)  # across the diameter
+    assert can.longest_axis == 0  # it stands on an end face
+    plan = plan_flip(POSE, box=can, planner="ik")
+    assert plan.landing.inside and plan.landing.width == pytest.approx(0.066)
+    assert plan.landing.window_top == pytest.approx(math.atan2(0.066, 0.101))
+
+
+def test_the_master_chef_can_is_refused_naming_its_diameter_and_the_stroke(robot):
+    with pytest.raises(GraspError, match=r"cylinder 102 mm across.*its diameter, 0.102 m.*at most 0.090 m"):
+        plan_grasp(catalogue_box("ycb-master-chef-can"), POSE, robot)
 
 
 def test_the_cracker_box_is_refused_by_the_grasp_naming_the_palm(robot):
@@ -71,7 +85,7 @@ outcome."""
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", BOXES)
+@pytest.mark.parametrize("name", [*BOXES, "ycb-tomato-soup-can"])
 def test_every_catalogue_box_lands_as_planned_in_the_cell(name):
     from flipopt.run import run_flip
 
@@ -89,3 +103,21 @@ def test_the_flip_command_takes_an_object_by_name(tmp_path, capsys):
     assert json.loads((tmp_path / "flip.json").read_text())["box"]["size"] == [0.175, 0.038, 0.089]
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--object", "ycb-soup", "--out", str(tmp_path)]) == 2
     assert "object 'ycb-soup' does not exist" in capsys.readouterr().err
+
+
+def test_the_flip_command_takes_a_custom_box_or_cylinder(tmp_path, capsys):
+    assert main(["flip", "--x", "0.6", "--y", "0.05", "--yaw", "0.4", "--cylinder", "0.066,0.101", "--mass", "0.349",
+                 "--planner", "ruckig", "--out", str(tmp_path)]) == 0
+    box = json.loads((tmp_path / "flip.json").read_text())["box"]
+    assert box["shape"] == "cylinder" and box["size"] == [0.101, 0.066, 0.066] and box["mass"] == 0.349
+    capsys.readouterr()
+    assert main(["flip", "--x", "0.6", "--y", "0.05", "--box", "0.2,0.05,0.08", "--out", str(tmp_path)]) == 2
+    assert "--box needs --mass KG" in capsys.readouterr().err
+    assert main(["flip", "--x", "0.6", "--y", "0.05", "--mass", "0.3", "--out", str(tmp_path)]) == 2
+    assert "give them with --box L,W,H or --cylinder D,L" in capsys.readouterr().err
+    assert main(["flip", "--x", "0.6", "--y", "0.05", "--cylinder", "0.09,0.07", "--mass", "0.3",
+                 "--out", str(tmp_path)]) == 2
+    assert "no longer than it is wide" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["flip", "--x", "0.6", "--y", "0.05", "--cylinder", "0.066", "--mass", "0.3"])
+    assert "must be 2 lengths" in capsys.readouterr().err

@@ -94,7 +94,8 @@ SUITE = (
     *(SuiteRun(f"random100-sim-{name.removeprefix('ycb-')}",
                f"Simulated flips of the YCB {name[4:].replace('-', ' ')}: the default planner", "random100",
                ("auto",), simulate=True, object=name)
-      for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can")),
+      for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
+                   "ycb-tomato-soup-can")),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),

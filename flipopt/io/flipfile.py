@@ -33,13 +33,13 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, TrajectoryFormatError
 from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
 
-SCHEMA = "flipopt.flip/3"
+SCHEMA = "flipopt.flip/4"
 """The ``schema`` value written to ``flip.json`` (version 2 added ``predicted_landing.tolerance``, version 3
-``land_at`` and ``predicted_landing.rest_xy``)."""
+``land_at`` and ``predicted_landing.rest_xy``, version 4 ``box.shape``)."""
 
-READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", SCHEMA)
+READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", "flipopt.flip/3", SCHEMA)
 """The ``schema`` values this flipopt reads (version 1 files have no tolerance, versions 1-2 no target and
-no point at rest)."""
+no point at rest, versions 1-3 no shape: their objects are boxes)."""
 CSV_NAME = "flip.csv"
 JSON_NAME = "flip.json"
 CSV_HEADER: tuple[str, ...] = (*NUMERIC_COLUMNS, "phase")
@@ -477,7 +477,7 @@ def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
         "robot": {"name": record.robot_name, "base": _matrix(record.T_world_base)},
         "table_height": record.table_height,
         "box": {
-            "size": list(record.box.size), "mass": float(record.box.mass),
+            "shape": record.box.shape, "size": list(record.box.size), "mass": float(record.box.mass),
             "friction": float(record.box.friction), "restitution": float(record.box.restitution),
         },
         "box_pose": {"x": record.box_pose.x, "y": record.box_pose.y, "yaw": record.box_pose.yaw},
@@ -606,8 +606,10 @@ def _box_of(reader: _JsonReader, doc: dict) -> Box:
     mass = reader.number(box, "mass", "box.")
     friction = reader.number(box, "friction", "box.")
     restitution = reader.number(box, "restitution", "box.", default=0.0)
+    shape = reader.string(box, "shape", "box.") if "shape" in box else "box"  # schema 4 on
     with reader.building("box"):
-        return Box(size=(size[0], size[1], size[2]), mass=mass, friction=friction, restitution=restitution)
+        return Box(size=(size[0], size[1], size[2]), mass=mass, friction=friction, restitution=restitution,
+                   shape=shape)
 
 
 def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.perception.estimators import ESTIMATORS, get_estimator
+from flipopt.perception.estimators import estimators_for, get_estimator
 from flipopt.perception.pipeline import estimate_error, segment_image
 
 if TYPE_CHECKING:
@@ -56,11 +56,11 @@ def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5,
 
 def measure(n: int = 100, *, seed: int = 0, noise_sigma: float = 0.001, box: Box = Box(),
             estimators: tuple[str, ...] | None = None, sim_config: SimConfig | None = None) -> list[Trial]:
-    """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator on the
-    same segment, with depth noise ``noise_sigma`` [m] seeded per pose."""
+    """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator (default:
+    every one of the box's shape) on the same segment, with depth noise ``noise_sigma`` [m] seeded per pose."""
     from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 
-    names = tuple(estimators or sorted(ESTIMATORS))
+    names = tuple(estimators or estimators_for(box.shape))
     trials = []
     with Scene(box, config=sim_config or SimConfig()) as scene:
         scene.reset_arm(PERCEPTION_Q)

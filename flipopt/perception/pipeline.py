@@ -16,7 +16,7 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 from flipopt.errors import PerceptionError
 from flipopt.perception.camera import pixel_pitch_at, unproject
-from flipopt.perception.estimators import DEFAULT_ESTIMATOR, BoxEstimate, get_estimator, yaw_error
+from flipopt.perception.estimators import DEFAULT_ESTIMATORS, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
 from flipopt.validation import random_seed
 
@@ -72,21 +72,24 @@ def check_graspable(estimate: BoxEstimate, max_grip_width: float) -> None:
             "gripper can take (stroke less clearance); use a box with a side at most that wide")
 
 
-def perceive_box(image: CameraImage, *, estimator: str = DEFAULT_ESTIMATOR, noise_sigma: float = 0.0, seed: int = 0,
+def perceive_box(image: CameraImage, *, estimator: str | None = None, noise_sigma: float = 0.0, seed: int = 0,
                  table_height: float = 0.0, robot_base_xy: tuple[float, float] = (0.0, 0.0),
-                 config: SegmentationConfig | None = None, max_grip_width: float | None = None) -> BoxEstimate:
+                 config: SegmentationConfig | None = None, max_grip_width: float | None = None,
+                 shape: str = "box") -> BoxEstimate:
     """The box's planar pose from one overhead depth image.
 
     Args:
         image: a :class:`~flipopt.sim.scene.CameraImage` of the overhead camera (the arm out of view of
             the box, e.g. at :data:`~flipopt.sim.scene.PERCEPTION_Q`).
-        estimator: a registered estimator's name (:data:`~flipopt.perception.estimators.ESTIMATORS`).
+        estimator: a registered estimator's name (:data:`~flipopt.perception.estimators.ESTIMATORS`);
+            None: the shape's default (:data:`~flipopt.perception.estimators.DEFAULT_ESTIMATORS`).
         noise_sigma: Gaussian depth noise added along each ray [m], seeded by ``seed``.
         table_height: the table plane's z [m].
         robot_base_xy: the robot base axis's x, y [m, world].
         config: segmentation thresholds (default: widened for ``noise_sigma``).
         max_grip_width: widest side the gripper can take [m]; None: :func:`grip_width_limit` of the
             default robot.
+        shape: what lies on the table, ``"box"`` or ``"cylinder"`` (on its side).
 
     Returns:
         The :class:`~flipopt.perception.estimators.BoxEstimate` (world frame).
@@ -95,7 +98,11 @@ def perceive_box(image: CameraImage, *, estimator: str = DEFAULT_ESTIMATOR, nois
         PerceptionError: no box, several objects, a box partly out of view or too large for the gripper.
         UnknownNameError: no estimator of that name.
     """
-    function = get_estimator(estimator)
+    if shape not in DEFAULT_ESTIMATORS:
+        from flipopt.errors import InvalidValueError
+
+        raise InvalidValueError(f"shape must be one of {', '.join(DEFAULT_ESTIMATORS)}, got {shape!r}")
+    function = get_estimator(DEFAULT_ESTIMATORS[shape] if estimator is None else estimator)
     segment = segment_image(image, noise_sigma=noise_sigma, seed=seed, table_height=table_height,
                             robot_base_xy=robot_base_xy, config=config)
     estimate = function(segment)
@@ -123,14 +130,14 @@ class Perception(NamedTuple):
     error: dict[str, float]
 
 
-def perceive(box: Box, pose: BoxPose, *, estimator: str = DEFAULT_ESTIMATOR, noise: float = 0.0, seed: int = 0,
+def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: float = 0.0, seed: int = 0,
              table_height: float = 0.0, sim_config: SimConfig | None = None) -> Perception:
     """Place ``box`` at ``pose`` in a fresh :class:`~flipopt.sim.scene.Scene` with the arm at
     :data:`~flipopt.sim.scene.PERCEPTION_Q`, render the overhead camera once and estimate.
 
     Args:
         box, pose: the box and where it rests [m, rad, world].
-        estimator: a registered estimator's name.
+        estimator: a registered estimator's name; None: the default for the box's shape.
         noise: Gaussian depth noise along each ray [m], seeded by ``seed``.
         table_height: the table plane's z [m].
         sim_config: a :class:`~flipopt.sim.scene.SimConfig` (its ``overhead`` camera is used); None: the default.
@@ -145,5 +152,5 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str = DEFAULT_ESTIMATOR, noi
         image = scene.render()
         base_xy = tuple(np.asarray(scene.robot.T_world_base)[:2, 3])
     estimate = perceive_box(image, estimator=estimator, noise_sigma=noise, seed=seed, table_height=table_height,
-                            robot_base_xy=base_xy)
+                            robot_base_xy=base_xy, shape=box.shape)
     return Perception(estimate, pose, estimate_error(estimate, box, pose))

@@ -93,9 +93,13 @@ class BoxState:
 
 
 def lowest_corner(box: Box, state: BoxState, table_height: float = 0.0) -> tuple[float, int]:
-    """Height of the lowest corner above the table plane [m] and its index in :meth:`Box.corners`."""
+    """Height of the object's lowest point above the table plane [m] and the index in
+    :meth:`Box.corners` of its lowest corner (a box's lowest point is that corner; a cylinder's is on
+    the rim at that corner's end, :meth:`Box.lowest_offset`)."""
     heights = state.corners_world(box)[:, 2] - table_height
     index = int(np.argmin(heights))
+    if box.is_cylinder:
+        return float(state.position[2] + box.lowest_offset(state.R_world_box) - table_height), index
     return float(heights[index]), index
 
 
@@ -262,13 +266,12 @@ def simulate_flight(
     _check_release_above_table(box, state, table_height)
     Ix, Iy, Iz = (float(v) for v in np.diag(box.inertia))
     principal = (Ix, Iy, Iz)
-    corners = box.corners()
     p0, v0 = state.position, state.velocity
 
     def lowest_height(t: float, y: np.ndarray) -> float:
         R = matrix_from_quaternion(y[:4])
         centre_z = p0[2] + v0[2] * t - 0.5 * g * t * t
-        return centre_z + float(np.min(corners @ R[2])) - table_height
+        return centre_z + box.lowest_offset(R) - table_height
 
     lowest_height.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads events' options as attributes
     lowest_height.direction = -1.0  # type: ignore[attr-defined]  # (scipy's API)

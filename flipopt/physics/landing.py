@@ -178,11 +178,9 @@ def _tipping_axis_and_rate(box: Box, state: BoxState, a: np.ndarray, u: int) -> 
 
 
 def support_width(box: Box, R_world_box: np.ndarray, direction_world: np.ndarray, upright_axis: int) -> float:
-    """The box's extent along ``direction_world`` from the two axes other than the upright one [m]."""
-    half = box.half_extents
-    return float(
-        2.0 * sum(half[j] * abs(direction_world @ R_world_box[:, j]) for j in range(3) if j != upright_axis)
-    )
+    """The base's extent along ``direction_world`` when ``upright_axis`` stands up [m]
+    (:meth:`flipopt.box.Box.support_width`)."""
+    return box.support_width(R_world_box, direction_world, upright_axis)
 
 
 def evaluate_landing(box: Box, state: BoxState, upright_axis: int | None = None) -> Landing:

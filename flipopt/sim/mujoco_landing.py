@@ -100,7 +100,7 @@ def mjcf(box: Box, table_height: float = 0.0, table_friction: float = 0.6,
     """The MJCF text of the landing's world: the table plane and the free box.
 
     Args:
-        box: the box (size, mass, friction; inertia from :attr:`flipopt.box.Box.inertia`).
+        box: the box or cylinder (size, shape, mass, friction; inertia from :attr:`flipopt.box.Box.inertia`).
         table_height: the table plane's height [m].
         table_friction: the table's Coulomb coefficient [-] (:attr:`flipopt.sim.scene.SimConfig.table_friction`).
         config: the MuJoCo settings.
@@ -114,6 +114,11 @@ def mjcf(box: Box, table_height: float = 0.0, table_friction: float = 0.6,
     hx, hy, hz = (float(v) for v in box.half_extents)
     ix, iy, iz = (float(v) for v in np.diag(box.inertia))
     mu = box.friction * table_friction
+    if box.is_cylinder:  # MuJoCo's cylinder stands along its z: turn it onto the box frame's x axis
+        half_turn = math.sqrt(0.5)
+        geom = f'<geom name="box" type="cylinder" size="{hy!r} {hx!r}" quat="{half_turn!r} 0 {half_turn!r} 0"/>'
+    else:
+        geom = f'<geom name="box" type="box" size="{hx!r} {hy!r} {hz!r}"/>'
     return f"""<mujoco model="flipopt-landing">
   <option timestep="{config.time_step_s!r}" integrator="{config.integrator}" gravity="0 0 {-GRAVITY!r}"/>
   <worldbody>
@@ -121,7 +126,7 @@ def mjcf(box: Box, table_height: float = 0.0, table_friction: float = 0.6,
     <body name="box">
       <freejoint name="box"/>
       <inertial pos="0 0 0" mass="{box.mass!r}" diaginertia="{ix!r} {iy!r} {iz!r}"/>
-      <geom name="box" type="box" size="{hx!r} {hy!r} {hz!r}"/>
+      {geom}
     </body>
   </worldbody>
   <contact>

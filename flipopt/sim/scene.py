@@ -205,13 +205,35 @@ class Scene:
 
     def _load_box(self) -> None:
         pb, c, box = self.pb, self.client, self.box
-        half = box.half_extents.tolist()
-        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
-        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.65, 0.35, 1), physicsClientId=c)
+        if box.is_cylinder:
+            # Bullet's cylinder stands along its local z: turn it onto the box frame's x axis
+            radius, length = 0.5 * box.size[1], box.size[0]
+            turn = (0.0, float(np.sin(np.pi / 4)), 0.0, float(np.cos(np.pi / 4)))
+            col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=radius, height=length,
+                                          collisionFrameOrientation=turn, physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=radius, length=length, visualFrameOrientation=turn,
+                                       rgbaColor=(0.75, 0.2, 0.15, 1), physicsClientId=c)
+        else:
+            half = box.half_extents.tolist()
+            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.65, 0.35, 1),
+                                       physicsClientId=c)
         self.box_id = pb.createMultiBody(box.mass, col, vis, basePosition=(0, 0, -10), physicsClientId=c)
         pb.changeDynamics(self.box_id, -1, lateralFriction=box.friction, restitution=box.restitution,
                           linearDamping=0, angularDamping=0, rollingFriction=0, spinningFriction=0,
                           physicsClientId=c)
+        if box.is_cylinder:
+            # a turned shape is a compound one, whose inertia Bullet takes from its bounding box: set it
+            pb.changeDynamics(self.box_id, -1, localInertiaDiagonal=np.diag(box.inertia).tolist(), physicsClientId=c)
+            # Bullet meets a cylinder and a pad in one point, which holds no torque about the pad's normal:
+            # the can turned in the hand (60 deg from pick to release in a probe). A rubber pad pressed on a
+            # can meets it along a line PAD_LINE_M long, whose friction holds up to mu N l / 4 (uniform
+            # pressure): give the pads that torsional friction. Bullet's pair coefficient is
+            # spinning_pad * friction_can + spinning_can * friction_pad, so only the pad-can pair gets it
+            # (the can's own is 0), and only in a cell that holds a cylinder.
+            for i in self.finger_joints:
+                pb.changeDynamics(self.robot_id, i, spinningFriction=self.pad_friction * PAD_LINE_M / 4,
+                                  physicsClientId=c)
 
     # --- state -------------------------------------------------------------------------------------
     def reset_arm(self, q: ArrayLike, finger_gap: float = 0.0) -> None:
@@ -294,6 +316,11 @@ class Scene:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+PAD_LINE_M = 0.025
+"""Length of the line along which a WSG-50 pad meets a can lying across the fingers [m]: the pad's
+width along the can's axis (the finger's 25 mm collision box, ``robots/iiwa14_wsg50``)."""
 
 
 def _orthonormal(R: np.ndarray) -> np.ndarray:

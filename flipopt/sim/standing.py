@@ -99,7 +99,7 @@ def edge_landing_state(box: Box, tilt: float, spin: float, impact: float, lead_s
     third = 3 - u - s
     R0[:, third] = np.cross(R0[:, (third + 1) % 3], R0[:, (third + 2) % 3])
     R = rotation_about_axis(y, tilt) @ R0
-    p = np.array([*position_xy, -float((box.corners() @ R.T)[:, 2].min()) + 1e-4])
+    p = np.array([*position_xy, -box.lowest_offset(R) + 1e-4])
     g = np.array([0.0, 0.0, GRAVITY])
     v = np.array([float(horizontal[0]), float(horizontal[1]), -impact])
     return BoxState(p - v * lead_s - 0.5 * g * lead_s**2, rotation_about_axis(y, spin * lead_s) @ R,

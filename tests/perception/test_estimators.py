@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, PerceptionError
 from flipopt.perception import (
     BoxEstimate, get_estimator, min_area_rectangle, perceive_box, segment_image, wrap_half_turn, yaw_error,
 )
@@ -120,3 +120,58 @@ def test_box_estimate_validation_and_registry():
     assert BoxEstimate(0, 0, math.pi, 0.08, 0.2, 0.05, 10, "x").yaw == pytest.approx(0.0)
     with pytest.raises(InvalidValueError, match="registered already"):
         register_estimator("corners")(lambda segment: None)
+
+
+CAN = Box.cylinder(0.066, 0.101, 0.349)
+
+
+@pytest.fixture(scope="module")
+def can_scene():
+    from flipopt.sim.scene import PERCEPTION_Q, Scene
+
+    with Scene(CAN) as s:
+        s.reset_arm(PERCEPTION_Q)
+        yield s
+
+
+def test_a_lying_cylinder_is_seen_within_the_targets_with_depth_noise(can_scene):
+    # issue 13: the same p95 targets as boxes, 3 mm and 1 deg, over poses across the reach, 1 mm noise
+    rng = np.random.default_rng(7)
+    errors = []
+    for i in range(12):
+        r, a = rng.uniform(0.4, 0.8), rng.uniform(-1.2, 1.2)
+        pose = BoxPose(r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi))
+        can_scene.place_box(pose)
+        estimate = perceive_box(can_scene.render(), noise_sigma=0.001, seed=i, shape="cylinder")
+        assert estimate.estimator == "cylinder"
+        assert estimate.width == pytest.approx(0.066, abs=2e-3) and 0.099 < estimate.length < 0.110
+        errors.append(estimate_error(estimate, CAN, pose))
+    assert np.percentile([e["position_m"] for e in errors], 95) <= 3e-3
+    assert np.percentile([e["yaw_deg"] for e in errors], 95) <= 1.0
+
+
+def test_the_cylinder_fit_beats_the_silhouette_alone_on_the_yaw(can_scene):
+    # the fit uses every point of the curved side; the box estimator, on the ridge alone, is worse
+    rng = np.random.default_rng(8)
+    fit, ridge = [], []
+    for i in range(8):
+        pose = BoxPose(rng.uniform(0.45, 0.7), rng.uniform(-0.3, 0.3), rng.uniform(-math.pi, math.pi))
+        can_scene.place_box(pose)
+        image = can_scene.render()
+        for estimator, errors in (("cylinder", fit), ("min-area-rect", ridge)):
+            estimate = perceive_box(image, estimator=estimator, noise_sigma=0.001, seed=i)
+            errors.append(estimate_error(estimate, CAN, pose)["yaw_deg"])
+    assert max(fit) < 1.0 and np.mean(fit) < np.mean(ridge)
+
+
+def test_a_box_is_not_taken_for_a_lying_cylinder(scene):
+    # the fit of a box's flat top and straight sides to a cylinder on the table is refused, not believed
+    scene.place_box(BoxPose(0.6, 0.1, 0.4))
+    with pytest.raises(PerceptionError, match="not a cylinder lying on its curved side"):
+        perceive_box(scene.render(), shape="cylinder")
+
+
+def test_an_unknown_shape_is_refused(scene):
+    scene.place_box(BoxPose(0.6, 0.1, 0.4))
+    with pytest.raises(InvalidValueError, match="shape must be one of box, cylinder"):
+        perceive_box(scene.render(), shape="cone")

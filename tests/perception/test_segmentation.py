@@ -61,7 +61,7 @@ def test_box_partly_out_of_view():
 
 def test_unknown_estimator_lists_the_known(scene):
     scene.place_box(BoxPose(0.6, 0.0, 0.3))
-    with pytest.raises(UnknownNameError, match="corners, min-area-rect"):
+    with pytest.raises(UnknownNameError, match="corners, cylinder, min-area-rect"):
         perceive_box(scene.render(), estimator="ransac")
 
 
