@@ -1,9 +1,10 @@
 """Scenarios and problem sets: the box, where it lies, the scene and the flip asked for, read from TOML.
 
-A file holds one ``[box]``, ``[scene]`` and ``[flip]`` and one or more ``[[pose]]`` tables (the format:
-``docs/problem-sets.md``). ``problems/default.toml`` is the built-in default scenario
-(``load_scenario()`` with no argument); every file in the data dir's ``problems/`` is a built-in set
-named by its stem (``load_problem_set("random200")``). A malformed file raises
+A file holds one ``[box]`` (or ``[object]``: a catalogue name, a box or a cylinder), ``[scene]`` and
+``[flip]`` and one or more ``[[pose]]`` tables (the format: ``docs/problem-sets.md``).
+``problems/default.toml`` is the built-in default scenario (``load_scenario()`` with no argument);
+every file in the data dir's ``problems/`` is a built-in set named by its stem
+(``load_problem_set("random200")``). A malformed file raises
 :class:`~flipopt.errors.ScenarioFileError` naming the file, the line and the field, e.g.
 ``problems/x.toml:57: field 'pose[3].x' (id 'r003') must be a float, got 'abc'; ...``.
 """
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, ScenarioFileError
+from flipopt.errors import InvalidValueError, ScenarioFileError, UnknownNameError
 from flipopt.resources import data_dir
 
 
@@ -159,6 +160,16 @@ _KEYS: dict[str, dict[str, _Key]] = {
         "friction": _Key((float,), _REQUIRED, "friction = 0.8  # Coulomb coefficient, in (0, 2]"),
         "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
     },
+    "object": {
+        "name": _Key((str,), None, 'name = "ycb-sugar-box"  # a catalogue object (docs/objects.md), alone'),
+        "shape": _Key((str,), None, 'shape = "cylinder"  # or "box"'),
+        "size": _Key((list,), None, "size = [0.20, 0.05, 0.08]  # m, a box's edges along box x, y, z"),
+        "diameter": _Key((float,), None, "diameter = 0.066  # m, a cylinder's"),
+        "length": _Key((float,), None, "length = 0.101  # m, a cylinder's"),
+        "mass": _Key((float,), None, "mass = 0.349  # kg"),
+        "friction": _Key((float,), 0.8, "friction = 0.8  # Coulomb coefficient, in (0, 2]"),
+        "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
+    },
     "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
     "flip": {
         "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
@@ -176,7 +187,7 @@ _KEYS: dict[str, dict[str, _Key]] = {
 }
 """Every key each table may hold."""
 
-_TOP_LEVEL = ("name", "box", "scene", "flip", "pose")
+_TOP_LEVEL = ("name", "box", "object", "scene", "flip", "pose")
 _KIND_NAMES = {float: "a float", str: "a string", list: "an array of numbers", bool: "a boolean (true or false)"}
 
 
@@ -228,8 +239,7 @@ class _Reader:
     def problem_set(self) -> ProblemSet:
         """The whole file, checked in file order: top level, [box], [scene], [flip], each [[pose]]."""
         self._check_top_level()
-        box_table = self._table("box", required=True)
-        box = self._build("box", None, Box, **{k: self._value("box", None, box_table, k) for k in _KEYS["box"]})
+        box = self._object()
         table_height = self._value("scene", None, self._table("scene", required=False), "table_height")
         flip = self._table("flip", required=False)
         turn, aim = (self._value("flip", None, flip, k) for k in ("turn", "aim"))
@@ -238,6 +248,48 @@ class _Reader:
         name = self.data.get("name", self.path.stem)
         base = Scenario(name, box, poses[0][1], turn, aim, table_height)
         return ProblemSet(name, base, tuple(poses), paper_success, targets)
+
+    def _object(self) -> Box:
+        """The object: a ``[box]`` (size, mass, friction), or an ``[object]``: a catalogue ``name`` alone, a
+        ``shape = "box"`` with ``size``, or a ``shape = "cylinder"`` with ``diameter`` and ``length``."""
+        if "box" in self.data and "object" in self.data:
+            raise self._error(self.lines.table("object"), "give the object once: [box] or [object], not both")
+        if "object" not in self.data:
+            table = self._table("box", required=True)
+            return self._build("box", None, Box, **{k: self._value("box", None, table, k) for k in _KEYS["box"]})
+        table = self._table("object", required=False)
+        values = {k: self._value("object", None, table, k) for k in _KEYS["object"]}
+        if values["name"] is not None:
+            extra = [k for k in table if k != "name"]
+            if extra:
+                raise self._error(self._line("object", None, extra[0]),
+                                  f"[object]: a catalogue object (name = {values['name']!r}) has its own figures; drop "
+                                  f"{', '.join(extra)}, or drop name and give shape, its size and mass")
+            from flipopt.objects import catalogue_box
+
+            try:
+                return catalogue_box(values["name"])
+            except UnknownNameError as exc:
+                raise self._error(self._line("object", None, "name"), f"[object]: {exc}") from exc
+        shape = values["shape"]
+        wanted = {"box": ("size", "mass"), "cylinder": ("diameter", "length", "mass")}
+        if shape not in wanted:
+            raise self._error(self._line("object", None, "shape" if shape is not None else None),
+                              f"[object]: shape must be \"box\" or \"cylinder\" (or give a catalogue name), got "
+                              f"{shape!r}")
+        for key in wanted[shape]:
+            if values[key] is None:
+                raise self._error(self._line("object", None), f"[object]: a {shape} needs {key}; add a line like: "
+                                                              f"{_KEYS['object'][key].example}")
+        unused = [k for k in ("size", "diameter", "length") if k in table and k not in wanted[shape]]
+        if unused:
+            raise self._error(self._line("object", None, unused[0]),
+                              f"[object]: a {shape} has no {unused[0]}; give {', '.join(wanted[shape])}")
+        common = {k: values[k] for k in ("mass", "friction", "restitution")}
+        if shape == "cylinder":
+            return self._build("object", None, Box.cylinder, diameter=values["diameter"], length=values["length"],
+                               **common)
+        return self._build("object", None, Box, size=values["size"], **common)
 
     def _error(self, line: int | None, message: str) -> ScenarioFileError:
         return ScenarioFileError(f"{self.path}{'' if line is None else f':{line}'}: {message}")
@@ -267,8 +319,8 @@ class _Reader:
         for key in self.data:
             if key not in _TOP_LEVEL:
                 line = self.lines.key(None, None, key) or self.lines.table(key)
-                raise self._error(line, f"unknown top-level key {key!r}; allowed: name, [box], [scene], [flip], "
-                                        "[[pose]] (see docs/problem-sets.md)")
+                raise self._error(line, f"unknown top-level key {key!r}; allowed: name, [box] or [object], [scene], "
+                                        "[flip], [[pose]] (see docs/problem-sets.md)")
         name = self.data.get("name", "")
         if not isinstance(name, str):
             raise self._error(self.lines.key(None, None, "name"),
@@ -279,7 +331,9 @@ class _Reader:
         if name not in self.data:
             if required:
                 raise self._error(None, f"table [{name}] is missing; add it with "
-                                        + ", ".join(k for k, v in _KEYS[name].items() if v.default is _REQUIRED))
+                                        + ", ".join(k for k, v in _KEYS[name].items() if v.default is _REQUIRED)
+                                        + (" (or an [object]: a catalogue name, a box or a cylinder)"
+                                           if name == "box" else ""))
             return {}
         table = self.data[name]
         if not isinstance(table, dict):

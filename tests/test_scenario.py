@@ -126,7 +126,8 @@ BOX_TABLE = "[box]\nsize = [0.2, 0.05, 0.08]\nmass = 0.2\nfriction = 0.8\n"
 
 @pytest.mark.parametrize("text, message", [
     (GOOD[:GOOD.index("[[pose]]")], "no poses; add at least one [[pose]] table with id, x, y (and yaw)"),
-    (GOOD.replace(BOX_TABLE, ""), "table [box] is missing; add it with size, mass, friction"),
+    (GOOD.replace(BOX_TABLE, ""), "table [box] is missing; add it with size, mass, friction (or an [object]: a "
+                                  "catalogue name, a box or a cylinder)"),
 ])
 def test_missing_tables_name_the_file(tmp_path, text, message):
     assert error_of(tmp_path, text) == f"{tmp_path / 's.toml'}: {message}"
@@ -235,3 +236,34 @@ def test_a_problem_set_with_another_flip_takes_that_flips_default_aim():
     assert problems.with_turn(2.5).base.turn == 2.5
     with pytest.raises(InvalidValueError, match="not a named flip"):
         problems.with_turn("double")
+
+
+@pytest.mark.parametrize("table, expected", [
+    ('[object]\nname = "ycb-sugar-box"\n', Box((0.175, 0.038, 0.089), 0.514)),
+    ('[object]\nshape = "cylinder"\ndiameter = 0.066\nlength = 0.101\nmass = 0.349\n',
+     Box.cylinder(0.066, 0.101, 0.349)),
+    ('[object]\nshape = "box"\nsize = [0.1, 0.04, 0.06]\nmass = 0.15\nfriction = 0.7\n',
+     Box((0.1, 0.04, 0.06), 0.15, 0.7)),
+])
+def test_an_object_table_names_a_catalogue_object_a_box_or_a_cylinder(tmp_path, table, expected):
+    path = tmp_path / "s.toml"
+    path.write_text(GOOD.replace(BOX_TABLE, table))
+    assert load_problem_set(path).base.box == expected
+
+
+@pytest.mark.parametrize("table, mark, message", [
+    ('[object]\nname = "ycb-sugar-box"\nmass = 0.3\n', "mass = 0.3", r"has its own figures; drop mass"),
+    ('[object]\nname = "ycb-soup"\n', 'name = "ycb-soup"', r"object 'ycb-soup' does not exist; available: default-box"),
+    ('[object]\nshape = "cone"\nmass = 0.3\n', 'shape = "cone"', r'shape must be "box" or "cylinder"'),
+    ('[object]\nshape = "cylinder"\ndiameter = 0.066\nmass = 0.3\n', "[object]", r"a cylinder needs length"),
+    ('[object]\nshape = "cylinder"\ndiameter = 0.066\nlength = 0.1\nsize = [1, 1, 1]\nmass = 0.3\n',
+     "size = [1, 1, 1]", r"a cylinder has no size; give diameter, length, mass"),
+    ('[object]\nshape = "cylinder"\ndiameter = 0.1\nlength = 0.08\nmass = 0.3\n', "[object]",
+     r"\[object\]: a cylinder 100 mm across and 80 mm long is no longer than it is wide"),
+    (BOX_TABLE + '[object]\nname = "ycb-sugar-box"\n', "[object]", r"give the object once: \[box\] or \[object\]"),
+])
+def test_a_bad_object_table_names_its_line_and_what_to_change(tmp_path, table, mark, message):
+    text = GOOD.replace(BOX_TABLE, table)
+    error = error_of(tmp_path, text)
+    assert error.startswith(f"{tmp_path / 's.toml'}:{line_of(text, mark)}: "), error
+    assert re.search(message, error), error

@@ -120,8 +120,10 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
     firsts = first_plans or {}
     box = problems.base.box
     size = " x ".join(f"{v * 1000:.0f}" for v in box.size)
+    described = (f"Box: {size} mm, {box.mass * 1000:.0f} g" if not box.is_cylinder
+                 else f"Object: a {box.describe()} (lying on its side)")
     lines = [f"# Benchmark: {problems.name} ({len(problems.poses)} poses, {problems.base.turn} flip)", "",
-             f"Box: {size} mm, {box.mass * 1000:.0f} g, friction {box.friction:g}.", "",
+             f"{described}, friction {box.friction:g}.", "",
              "| planner | solved | median plan time [s] | p95 plan time [s] | first plan, fresh process [s] | "
              "median duration [s] | max qd ratio | max qdd ratio | median spin [rad/s] | median cycle [s] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
