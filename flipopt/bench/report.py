@@ -217,6 +217,10 @@ def write_page(results: Path, page: Path) -> Path:
             lines += _demote(_body(text)) + [f"![sensitivity]({rel}/sensitivity.png)", ""]
             continue
         problems = load_problem_set(info["problems"])
+        if run.object is not None:  # the run flew a catalogue object instead of the set's box
+            from flipopt.objects import catalogue_box
+
+            problems = problems.with_box(catalogue_box(run.object))
         rows = read_results(folder / "results.csv")
         lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True),
                                          first_plans=first_plans_of(info),

@@ -1,6 +1,7 @@
-"""The perception's error over seeded random poses: both estimators on the same images.
+"""The perception's error over seeded random poses: every estimator of the object's shape on the same images.
 
-Regenerate the table of ``docs/perception.md`` with ``python -m flipopt.perception.measure``.
+Regenerate the tables of ``docs/perception.md`` with ``python -m flipopt.perception.measure`` (the default
+box) and ``python -m flipopt.perception.measure --object ycb-tomato-soup-can`` (a lying can).
 """
 
 from __future__ import annotations
@@ -109,14 +110,19 @@ def markdown_table(summary: dict[tuple[str, str], dict[str, float]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Command line: print the error table (``--poses``, ``--seed``, ``--noise`` [m])."""
+    """Command line: print the error table (``--poses``, ``--seed``, ``--noise`` [m], ``--object`` by name)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--noise", type=float, default=0.001, help="depth noise sigma along the ray [m]")
+    parser.add_argument("--object", default="default-box", help="a catalogue object (docs/objects.md)")
     args = parser.parse_args(argv)
-    trials = measure(args.poses, seed=args.seed, noise_sigma=args.noise)
-    print(f"{args.poses} poses of the default box, seed {args.seed}, depth noise {args.noise * 1e3:g} mm\n")
+    from flipopt.objects import catalogue_box
+
+    box = catalogue_box(args.object)
+    trials = measure(args.poses, seed=args.seed, noise_sigma=args.noise, box=box)
+    print(f"{args.poses} poses of the {args.object} ({box.describe()}), seed {args.seed}, depth noise "
+          f"{args.noise * 1e3:g} mm\n")
     print(markdown_table(summarise(trials)))
 
 

@@ -74,3 +74,16 @@ def test_page_from_runs(tmp_path):
 def test_page_without_runs_says_how_to_make_them(tmp_path):
     with pytest.raises(ResultsFileError, match="flipopt report --run"):
         write_page(tmp_path, tmp_path / "results.md")
+
+
+def test_the_page_names_the_object_a_run_flew(tmp_path):
+    # a suite run that flies a catalogue object (--object) is summarised for that object, not the set's box
+    import shutil
+
+    source = Path(__file__).resolve().parents[2] / "docs" / "results" / "random100-sim-sugar-box"
+    folder = tmp_path / "results" / "random100-sim-sugar-box"
+    folder.mkdir(parents=True)
+    for name in ("results.csv", "run.json"):
+        shutil.copy(source / name, folder / name)
+    text = write_page(tmp_path / "results", tmp_path / "results.md").read_text()
+    assert "Box: 175 x 38 x 89 mm, 514 g, friction 0.8." in text and "Box: 200 x 50 x 80 mm" not in text
