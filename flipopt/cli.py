@@ -443,7 +443,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     import time
 
     started = time.perf_counter()
-    from flipopt.box import Box, BoxPose
+    from flipopt.box import BoxPose
     from flipopt.grasp import plan_grasp
     from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
     from flipopt.planners.base import ACCELERATION_MARGIN, VELOCITY_MARGIN
@@ -456,14 +456,15 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
                                 f"{', '.join(map(str, bad))}; e.g. --margins 1.0 0.9")
     if args.out is not None:
         _check_out_dir(args.out)
-    robot, box = RobotModel(), Box()
+    robot, box = RobotModel(), _object_of(args)
+    assert box is not None  # feasibility has a default object
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
     limits = envelope(robot, box, grasp.T_link7_box, grasp.grip_axis, margins=tuple(args.margins))
     verdicts = {turn: flip_verdict(robot, box, FlipSpec(turn), grasp.T_link7_box, grasp.grip_axis,
                                    velocity_margin=VELOCITY_MARGIN, acceleration_margin=ACCELERATION_MARGIN)
                 for turn in TURNS_TO_UPRIGHT}
     reach = _throw_reach(robot, box, grasp)
-    data = {"box_size_m": list(box.size), "planning_margin": VELOCITY_MARGIN,
+    data = {"box_size_m": list(box.size), "object": box.describe(), "planning_margin": VELOCITY_MARGIN,
             "margins": [limit.as_dict() for limit in limits],
             "flips": {turn: v.as_dict() for turn, v in verdicts.items()}, "reach": reach}
     if args.out is not None:
@@ -478,6 +479,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data, indent=2))
         return 0
+    print(f"the flip envelope of the {box.describe()}, gripped across {box.size[grasp.grip_axis] * 1e3:.0f} mm:")
     for limit in limits:
         print(f"at {limit.velocity_margin:.2f} of the limits: {limit.summary()}")
     print(f"named flips at the planning margin ({VELOCITY_MARGIN:.2f} of the velocity limits):")
@@ -716,6 +718,7 @@ def build_parser() -> argparse.ArgumentParser:
     feas.add_argument("--margins", type=float, nargs="+", default=[1.0, 0.9],
                       help="fractions of the velocity limits to study, in (0, 1] (default: 1.0 0.9); smaller "
                       "margins are followed down from the largest by continuation")
+    _add_object_arguments(feas, "default-box")
     feas.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of text")
     feas.add_argument("--out", default=None, help="also write envelope.json and run.json into this directory")
     feas.set_defaults(run=_cmd_feasibility)

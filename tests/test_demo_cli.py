@@ -86,6 +86,7 @@ def test_console_script_runs():
 def test_feasibility_json_reports_the_envelope_and_the_named_flips(tmp_path, capsys):
     assert main(["feasibility", "--json", "--margins", "1.0", "0.9", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
+    assert data["object"] == "box 200 x 50 x 80 mm, 200 g"
     full, planning = data["margins"]
     assert full["margin"] == 1.0 and full["largest_rotation_rad"] >= 3.77
     assert planning["largest_rotation_rad"] <= full["largest_rotation_rad"]
@@ -101,6 +102,11 @@ def test_feasibility_json_reports_the_envelope_and_the_named_flips(tmp_path, cap
     lo, hi = reach["rest_azimuth_deg"]
     assert lo < 0 < hi and hi - lo < 360
     assert 0.02 < reach["rest_from_release_m"][0] <= reach["rest_from_release_m"][1] < 0.06
+
+
+def test_feasibility_of_an_object_the_gripper_cannot_take_is_refused_naming_it(capsys):
+    assert main(["feasibility", "--object", "ycb-master-chef-can"]) == 2
+    assert "cylinder 102 mm across, 139 mm long, 414 g is too wide for the gripper" in capsys.readouterr().err
 
 
 def test_feasibility_refuses_a_margin_outside_0_1(capsys):

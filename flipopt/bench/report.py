@@ -10,11 +10,14 @@ the runs already there. Nothing on the page is typed by hand: every figure is co
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from flipopt.bench.summary import read_results, summarise
+import numpy as np
+
+from flipopt.bench.summary import read_results, summarise, wilson_interval
 from flipopt.errors import ResultsFileError
 
 if TYPE_CHECKING:
@@ -203,6 +206,7 @@ def write_page(results: Path, page: Path) -> Path:
                      f"{', '.join(run.planners) or '-'} | "
                      f"`{info['command']}` ({info['wall_s']:.0f} s) |")
     lines.append("")
+    lines += _object_table(results, found)
     for run in found:
         folder = results / run.name
         info = read_run_info(folder)
@@ -232,6 +236,42 @@ def write_page(results: Path, page: Path) -> Path:
                   "", f"![planning times]({rel}/plan_times.png)", ""]
     page.write_text("\n".join(lines))
     return page
+
+
+OBJECT_TABLE_RUNS = ("random200-sim-default",)
+"""Runs of the default box the per-object table starts with (the catalogue objects' runs follow)."""
+
+
+def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
+    """One row per object flown by the default planner in the cell: its landing window, how many poses
+    planned and stood (with the Wilson interval), the median spin, plan time and cycle."""
+    from flipopt.grasp import GripperGeometry, choose_grip_axis
+    from flipopt.objects import catalogue_box
+    from flipopt.physics import window_top_for_spin
+    from flipopt.robot.model import RobotModel
+
+    runs = [run for run in found if run.object is not None or run.name in OBJECT_TABLE_RUNS]
+    if not runs:
+        return []
+    gripper = GripperGeometry.of(RobotModel())
+    lines = ["## Per object (the default planner, perception in the loop)", "",
+             "| object | run | window top atan(W/H) | planned | upright | 95 % interval (Wilson) | median spin [rad/s] "
+             "| median plan [s] | median cycle [s] |", "|---|---|---|---|---|---|---|---|---|"]
+    for run in runs:
+        name = run.object or "default-box"
+        box = catalogue_box(name)
+        top = math.degrees(window_top_for_spin(box, choose_grip_axis(box, gripper)))
+        rows = [r for r in read_results(results / run.name / "results.csv") if r.planner == "auto"]
+        planned = [r for r in rows if r.solved]
+        ups = sum(r.sim_success == "true" for r in rows)
+        lo, hi = wilson_interval(ups, len(rows))
+        lines.append(
+            f"| `{name}` ({box.describe()}) | [{run.name}](#{_anchor(run.title)}) | {top:.1f} deg | "
+            f"{len(planned)}/{len(rows)} | **{ups}/{len(rows)}** | {100 * lo:.1f}-{100 * hi:.1f} % | "
+            f"{np.median([r.release_spin for r in planned]):.2f} | {np.median([r.plan_time_s for r in planned]):.3f} | "
+            f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} |")
+    return lines + ["", "Written from each run's results.csv; why the objects that fall short do: "
+                    "[objects.md](objects.md).", ""]
 
 
 def _envelope_table(data: dict) -> list[str]:
