@@ -99,6 +99,11 @@ SUITE = (
                ("auto",), simulate=True, object=name)
       for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
                    "ycb-tomato-soup-can")),
+    *(SuiteRun(f"random100-sim-half-{name.removeprefix('ycb-')}",
+               f"Simulated half flips of the YCB {name[4:].replace('-', ' ')}: the default planner", "random100",
+               ("auto",), simulate=True, flip="half", object=name)
+      for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
+                   "ycb-tomato-soup-can")),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),
@@ -255,8 +260,8 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
         return []
     gripper = GripperGeometry.of(RobotModel())
     lines = ["## Per object (the default planner, perception in the loop)", "",
-             "| object | run | window top atan(W/H) | planned | upright | 95 % interval (Wilson) | median spin [rad/s] "
-             "| median plan [s] | median cycle [s] |", "|---|---|---|---|---|---|---|---|---|"]
+             "| object | flip | run | window top atan(W/H) | planned | upright | 95 % interval (Wilson) | median spin "
+             "[rad/s] | median plan [s] | median cycle [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for run in runs:
         name = run.object or "default-box"
         box = catalogue_box(name)
@@ -266,7 +271,8 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
         ups = sum(r.sim_success == "true" for r in rows)
         lo, hi = wilson_interval(ups, len(rows))
         lines.append(
-            f"| `{name}` ({box.describe()}) | [{run.name}](#{_anchor(run.title)}) | {top:.1f} deg | "
+            f"| `{name}` ({box.describe()}) | {run.flip or 'quarter'} | [{run.name}](#{_anchor(run.title)}) | "
+            f"{top:.1f} deg | "
             f"{len(planned)}/{len(rows)} | **{ups}/{len(rows)}** | {100 * lo:.1f}-{100 * hi:.1f} % | "
             f"{np.median([r.release_spin for r in planned]):.2f} | {np.median([r.plan_time_s for r in planned]):.3f} | "
             f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} |")

@@ -88,5 +88,5 @@ def test_the_page_names_the_object_a_run_flew(tmp_path):
     text = write_page(tmp_path / "results", tmp_path / "results.md").read_text()
     assert "Box: 175 x 38 x 89 mm, 514 g, friction 0.8." in text and "Box: 200 x 50 x 80 mm" not in text
     # and the per-object table has its row, counted from its results.csv
-    assert "| `ycb-sugar-box` (box 175 x 38 x 89 mm, 514 g) | [random100-sim-sugar-box]" in text
+    assert "| `ycb-sugar-box` (box 175 x 38 x 89 mm, 514 g) | quarter | [random100-sim-sugar-box]" in text
     assert "| 27.0 deg | 100/100 | **100/100** | 96.3-100.0 % |" in text
