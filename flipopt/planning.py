@@ -23,7 +23,8 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planne
 
     Args:
         box_pose: a :class:`BoxPose` or a tuple (x, y, yaw).
-        box: the box, or a catalogue object's name (``"ycb-sugar-box"``, :mod:`flipopt.objects`); default
+        box: the object: a :class:`Box` (a box, or a cylinder from :meth:`Box.cylinder`), or a catalogue
+            object's name (``"ycb-sugar-box"``, ``"ycb-tomato-soup-can"``, :mod:`flipopt.objects`); default
             the 0.20 x 0.05 x 0.08 m, 0.2 kg box.
         planner: ``auto`` (default), ``opt``, ``ik``, ``ruckig``, or ``drake-kto`` with the drake extra
             (see ``available_planners()``).
