@@ -14,17 +14,20 @@ margins (KTO imposes them on the B-spline's control points, so they hold at ever
   at rest.
 * ``grasp``: the arm still at the pick for ``request.grasp_dwell_s``.
 * ``throw`` (phases ``lift`` then ``throw``, split at ``s_above``): from the pick at rest; the tcp
-  above the box at ``s_above``; at s = 1 the launch state: the box frame at its release pose and the
-  box's spatial velocity (centre velocity, angular velocity; world frame) equal to the launch twist.
+  above the box at ``s_above``; at s = 1 the release target's joint state ``(q_r, qd_r)``.
 * ``brake``: from the release state ``(q, qd)`` to rest, duration cost only. The release instant is
   its first sample.
 
-The launch state comes from :func:`flipopt.release.targets.find_release_target` (the launch
-condition every flipopt planner uses): the box pose ``T_world_box`` and twist at that target's
-``(q_r, qd_r)`` through the grasp. The programme constrains only these Cartesian quantities (Drake's
-``PositionConstraint``, ``OrientationConstraint``, ``SpatialVelocityConstraint``), not ``q_r``,
-``qd_r``; the key configurations from placo IK and ``(q_r, qd_r)`` serve as the initial guess only
-(control points through them at their estimated normalised times).
+The release target comes from :func:`flipopt.release.targets.find_release_target` (the launch
+condition every flipopt planner uses). The throw ends exactly on its joint state, as every flipopt
+planner's does, by equality constraints on the B-spline's end (linear in its control points). Until
+2026-12-15 the throw ended on the box's release pose and twist within the paper's tolerances (Drake's
+``PositionConstraint``, ``OrientationConstraint``, ``SpatialVelocityConstraint``: 1 mm, 0.25 deg,
+2 mm/s, 0.01 rad/s, 5 mrad). SNOPT's solutions sit on those tolerances' edges, and the planner contract
+asks for the spin within 1e-4 of the horizontal grip axis: every plan of random100 was refused (the
+spin 0.39 deg off the grip axis, the grip axis 0.23 deg off horizontal), so the comparator planned
+nothing (``docs/drake-comparator.md``). The key configurations from placo IK and ``(q_r, qd_r)`` also
+serve as the initial guess (control points through them at their estimated normalised times).
 
 SNOPT (in Drake's pip wheels) runs with the iteration and time limits of :data:`SNOPT_OPTIONS` per
 programme; its exit code (``info``) is the status, its major iterations (read from its print file) the
@@ -92,15 +95,6 @@ POSE_TOL_RAD = math.radians(0.5)
 """The paper's epsilon at the above-object and pick points: tcp position [m, norm] and orientation
 [rad] (half the contract's 1 mm / 1 deg at the pick)."""
 
-RELEASE_POSITION_TOL_M = 1e-3
-RELEASE_ORIENTATION_TOL_RAD = math.radians(0.25)
-"""The box's release pose: centre position [m, norm] and orientation [rad] from the launch state."""
-
-LAUNCH_VELOCITY_TOL_M_S = 2e-3
-LAUNCH_SPIN_TOL_RAD_S = 0.01
-LAUNCH_AXIS_TOL_RAD = 5e-3
-"""The paper's delta on the launch twist: box-centre velocity per world axis [m/s], angular speed
-[rad/s] and angle of the angular velocity from the launch one [rad]."""
 
 SNOPT_OPTIONS = {"Major iterations limit": 500, "Time limit": 5.0}
 """SNOPT's options per programme (wall time in s). The iteration limit binds (500 major iterations take
@@ -329,7 +323,8 @@ class DrakeKTOPlanner(Planner):
         throw = self._solve("throw", limits,
                             guess=([q_pick, keys.above, q_b, target.q], np.cumsum([0.0, *legs]) / sum(legs)),
                             duration=sum(legs), q_start=q_pick, qd_end=target.qd,
-                            poses=[("above", grasp.T_world_tcp_above, s_above_throw)], launch=(launch, grasp))
+                            poses=[("above", grasp.T_world_tcp_above, s_above_throw)],
+                            release=(np.asarray(target.q, dtype=float), np.asarray(target.qd, dtype=float)))
         q_rel, qd_rel = _end_state(throw, rest=False)
 
         brake = self._solve("brake", limits, guess=([q_rel, q_rel + run_up], [0.0, 1.0]),
@@ -359,7 +354,7 @@ class DrakeKTOPlanner(Planner):
     def _solve(self, name: str, limits: JointLimits, *, guess: tuple[ArrayLike, Sequence[float] | np.ndarray],
                duration: float, q_start: np.ndarray, qd_end: np.ndarray, qd_start: np.ndarray | None = None,
                poses: Sequence[tuple[str, np.ndarray, float]] = (),
-               launch: tuple[LaunchState, Grasp] | None = None) -> Solved:
+               release: tuple[np.ndarray, np.ndarray] | None = None) -> Solved:
         """Build and solve one KTO programme.
 
         Args:
@@ -370,7 +365,7 @@ class DrakeKTOPlanner(Planner):
             q_start: r(0) [rad]; qd_start: q'(0) [rad/s] (None: rest).
             qd_end: q'(T) of the initial guess [rad/s].
             poses: (label, T_world_tcp [4x4], s) pose constraints on the tcp.
-            launch: (LaunchState, Grasp): the box's release pose and twist at s = 1; None: rest at s = 1.
+            release: the release target's (q_r [rad], qd_r [rad/s]) at s = 1; None: rest at s = 1.
 
         Raises:
             PlanningError: SNOPT does not solve it (status: its exit code; binding: ``name``).
@@ -396,12 +391,15 @@ class DrakeKTOPlanner(Planner):
             eye = np.eye(self.robot.dof)
             kto.AddVelocityConstraintAtNormalizedTime(
                 Binding[LinearConstraint](LinearConstraint(eye, qd_start, qd_start), kto.qdot()), 0.0)
-        if launch is None:
+        if release is None:
             kto.AddPathVelocityConstraint(zero, zero, 1.0)
         for label, T_world_tcp, s in poses:
             self._add_pose(kto, f"tcp {label}", self.arm.tcp, T_world_tcp, np.eye(4), s, POSE_TOL_M, POSE_TOL_RAD)
-        if launch is not None:
-            self._add_launch(kto, *launch)
+        if release is not None:
+            q_r, qd_r = release
+            kto.AddPathPositionConstraint(q_r, q_r, 1.0)
+            kto.AddVelocityConstraintAtNormalizedTime(
+                Binding[LinearConstraint](LinearConstraint(np.eye(self.robot.dof), qd_r, qd_r), kto.qdot()), 1.0)
         waypoints, s_points = guess
         kto.SetInitialGuess(_initial_guess(kto, waypoints, s_points, duration, qd_end))
 
@@ -434,25 +432,6 @@ class DrakeKTOPlanner(Planner):
             RotationMatrix(T_frame_point[:3, :3]), tol_rad, arm.context), s)
         orientation.evaluator().set_description(f"{label} orientation (trace form) at s={s:.3f}")
 
-    def _add_launch(self, kto: KinematicTrajectoryOptimization, launch: LaunchState, grasp: Grasp) -> None:
-        """At s = 1: the box at its release pose and its spatial velocity the launch twist."""
-        from pydrake.multibody.optimization import SpatialVelocityConstraint
-
-        arm = self.arm
-        self._add_pose(kto, "box release", arm.link7, launch.T_world_box, grasp.T_link7_box, 1.0,
-                       RELEASE_POSITION_TOL_M, RELEASE_ORIENTATION_TOL_RAD)
-        spin = float(np.linalg.norm(launch.omega))
-        bounds = SpatialVelocityConstraint.AngularVelocityBounds()
-        bounds.magnitude_lower = max(0.0, spin - LAUNCH_SPIN_TOL_RAD_S)
-        bounds.magnitude_upper = spin + LAUNCH_SPIN_TOL_RAD_S
-        bounds.reference_direction = launch.omega / spin
-        bounds.theta_bound = LAUNCH_AXIS_TOL_RAD
-        twist = SpatialVelocityConstraint(
-            arm.plant_ad, arm.plant_ad.world_frame(), launch.velocity - LAUNCH_VELOCITY_TOL_M_S,
-            launch.velocity + LAUNCH_VELOCITY_TOL_M_S, arm.link7_ad, grasp.T_link7_box[:3, 3], arm.context_ad, bounds)
-        binding = kto.AddVelocityConstraintAtNormalizedTime(twist, 1.0)
-        binding.evaluator().set_description("launch twist (box centre v x, y, z [m/s], |w|^2, cos of w's angle) at s=1")
-
     def _run_snopt(self, prog: MathematicalProgram) -> tuple[MathematicalProgramResult, int]:
         """Solve with SNOPT under the limits; returns the result and SNOPT's major iterations."""
         from pydrake.solvers import CommonSolverOption, SolverOptions
@@ -482,7 +461,7 @@ def _violations(result: MathematicalProgramResult, prog: MathematicalProgram, to
 
 def _describe(name: str) -> str:
     return {"pick": "start at rest -> above the box -> pick at rest",
-            "throw": "pick at rest -> above the box -> release pose and launch twist",
+            "throw": "pick at rest -> above the box -> the release target's joint state",
             "brake": "release state -> rest"}[name]
 
 

@@ -133,23 +133,18 @@ def test_phases_in_order_pick_at_rest_rest_at_the_end(plans, robot):
 
 
 @pytest.mark.drake
-def test_the_launch_state_is_reached_and_lands_in_the_window(plans, planner, robot):
+def test_the_release_target_is_reached_and_lands_in_the_window(plans, planner, robot):
     from flipopt.planners import drake_kto as kto
 
     for plan in plans:
         traj = plan.trajectory
         keys = key_configurations(robot, planner.ik, plan.grasp, plan.request.start)  # the planner's IK seed
         target = find_release_target(robot, plan.grasp, plan.request, keys.pick)
-        launch = kto.LaunchState.of(robot, plan.grasp, target.q, target.qd)
         s = traj.release_sample
+        assert np.abs(s.q - target.q).max() <= 1e-6 and np.abs(s.qd - target.qd).max() <= 1e-5
         reached = kto.LaunchState.of(robot, plan.grasp, s.q, s.qd)
-        dp, dr = pose_error(reached.T_world_box, launch.T_world_box)
-        assert dp <= kto.RELEASE_POSITION_TOL_M + 1e-6 and dr <= kto.RELEASE_ORIENTATION_TOL_RAD + 1e-5
-        assert np.abs(reached.velocity - launch.velocity).max() <= kto.LAUNCH_VELOCITY_TOL_M_S + 1e-6
-        spin, reached_spin = np.linalg.norm(launch.omega), np.linalg.norm(reached.omega)
-        assert abs(reached_spin - spin) <= kto.LAUNCH_SPIN_TOL_RAD_S + 1e-6
-        angle = math.acos(min(1.0, reached.omega @ launch.omega / (spin * reached_spin)))
-        assert angle <= kto.LAUNCH_AXIS_TOL_RAD + 1e-5
+        n = reached.T_world_box[:3, plan.grasp.grip_axis]  # the contract's spin-axis clause
+        assert np.linalg.norm(np.cross(reached.omega, n)) / np.linalg.norm(reached.omega) <= 1e-4
         assert np.allclose(reached.velocity, plan.release.velocity, atol=1e-12)
         box = BoxState(reached.T_world_box[:3, 3], reached.T_world_box[:3, :3], reached.velocity, reached.omega)
         landing = evaluate_landing(plan.request.box, simulate_flight(plan.request.box, box).contact_state)
