@@ -24,6 +24,17 @@ def robot() -> RobotModel:
     return RobotModel()
 
 
+@pytest.fixture(scope="module")
+def can_scene():
+    """A cell holding the YCB tomato soup can (a cylinder lying on its side), the arm out of the camera's view."""
+    from flipopt.box import Box
+    from flipopt.sim.scene import PERCEPTION_Q, Scene
+
+    with Scene(Box.cylinder(0.066, 0.101, 0.349)) as scene:
+        scene.reset_arm(PERCEPTION_Q)
+        yield scene
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261214)

@@ -122,16 +122,7 @@ def test_box_estimate_validation_and_registry():
         register_estimator("corners")(lambda segment: None)
 
 
-CAN = Box.cylinder(0.066, 0.101, 0.349)
-
-
-@pytest.fixture(scope="module")
-def can_scene():
-    from flipopt.sim.scene import PERCEPTION_Q, Scene
-
-    with Scene(CAN) as s:
-        s.reset_arm(PERCEPTION_Q)
-        yield s
+CAN = Box.cylinder(0.066, 0.101, 0.349)  # the can of the can_scene fixture (tests/conftest.py)
 
 
 def test_a_lying_cylinder_is_seen_within_the_targets_with_depth_noise(can_scene):

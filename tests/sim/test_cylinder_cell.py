@@ -11,17 +11,10 @@ import pytest
 from flipopt.box import Box, BoxPose
 from flipopt.physics import BoxState, rotation_about_axis
 from flipopt.sim.judge import tilt_deg
-from flipopt.sim.scene import PAD_LINE_M, PERCEPTION_Q, Scene
+from flipopt.sim.scene import PAD_LINE_M, Scene
 
-CAN = Box.cylinder(0.066, 0.101, 0.349)
+CAN = Box.cylinder(0.066, 0.101, 0.349)  # the can of the can_scene fixture (tests/conftest.py)
 Y = np.array([0.0, 1.0, 0.0])
-
-
-@pytest.fixture(scope="module")
-def can_scene():
-    with Scene(CAN) as s:
-        s.reset_arm(PERCEPTION_Q)
-        yield s
 
 
 def test_the_can_lies_on_its_side_at_its_radius_and_stays(can_scene):
