@@ -179,7 +179,7 @@ def kinematic_urdf(description: RobotDescription) -> tuple[str, str]:
 
 
 class DrakeArm:
-    """flipopt's robot as a Drake ``MultibodyPlant`` (kinematics only; double and AutoDiffXd), its root
+    """flipopt's robot as a Drake ``MultibodyPlant`` (kinematics only, in double), its root
     link welded to the world at ``robot.T_world_base``, positions in ``robot.limits.names`` order.
 
     Raises:
@@ -207,11 +207,8 @@ class DrakeArm:
                 f"(arm joints at {starts}); expected the {robot.dof} arm joints in order")
         self.plant = plant
         self.context = plant.CreateDefaultContext()
-        self.plant_ad = plant.ToAutoDiffXd()
-        self.context_ad = self.plant_ad.CreateDefaultContext()
         self.tcp = plant.GetFrameByName(robot.description.tcp_frame)
         self.link7 = plant.GetFrameByName(robot.description.link7_frame)
-        self.link7_ad = self.plant_ad.GetFrameByName(robot.description.link7_frame)
 
     def frame_pose(self, q: np.ndarray, frame: Frame) -> np.ndarray:
         """T_world_frame (4x4) at q [rad]."""
