@@ -69,6 +69,13 @@ BRAKE_POSITION_MARGIN_RAD = RELEASE_POSITION_MARGIN_RAD
 """The brake's samples stay this far inside the position limits [rad], as in the release programme: its
 cubic can bulge past them between samples (with the knots' 0.005 rad, joint 6 reached 1.001 of its limit)."""
 
+BRAKE_MIN_S = 0.3
+"""Least duration of ``opt``'s brake Hermite [s], below the release programme's BRAKE_TIME_S[0] of 1 s:
+``opt`` checks the hand's clearance from the flying box along its own brake, and with 0.3 s it stood
+40/40 on random200's r000-r039 (r029 among them, the pose 0.1 s brakes struck) and 30/30 on r100-r129
+in the cell with perception, its median motion 3.91 -> 3.26 s. ``ik``'s interpolated brake with the
+same bound stood 37/40, so the shorter bound is ``opt``'s alone (docs/planners.md, "Faster motions")."""
+
 DURATION_BOUNDS_S = (0.08, 8.0)
 POSITION_MARGIN_RAD = 0.005
 """Knots stay this far inside the position limits [rad]. Between knots, q_k + V_k h/2 within the limits
@@ -237,7 +244,7 @@ class FlipProgramme:
         self.brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=AFTER_S)
         add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
                   BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
-                              table_height))
+                              table_height), min_duration_s=BRAKE_MIN_S)
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
         duration = sum(ph.T for ph in phases.values()) + AFTER_S + self.brake.total
@@ -392,7 +399,7 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
     at = trajectory.at_times(np.array([start, start + COAST_S + LINE_BRAKE_S]))
     qd0, qd1 = np.asarray(at.qd)
     ratio = float(np.clip(np.dot(qd1, qd0) / max(float(np.dot(qd0, qd0)), 1e-12), 0.0, 1.0))
-    duration = float(np.clip(last["brake"] - start - COAST_S - LINE_BRAKE_S, *BRAKE_TIME_S))
+    duration = float(np.clip(last["brake"] - start - COAST_S - LINE_BRAKE_S, BRAKE_MIN_S, BRAKE_TIME_S[1]))
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 

@@ -264,14 +264,18 @@ class BrakeLimits:
 
 
 def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
-              in_flight_clearance: bool = True) -> None:
+              in_flight_clearance: bool = True, min_duration_s: float = BRAKE_TIME_S[0]) -> None:
     """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
     limits and above the table along it, at rest at its end, and (``in_flight_clearance``) the hand clear
     of the box in flight (``launch``: the launch condition's expressions,
     :func:`flipopt.release.condition.add_launch_constraints`). ``spin_axis``: the box axis it spins
-    about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter)."""
+    about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter).
+    ``min_duration_s``: the Hermite's least duration [s] (BRAKE_TIME_S's unless a programme has
+    measured a shorter one safe)."""
+    if not 0.0 < min_duration_s < BRAKE_TIME_S[1]:
+        raise ValueError(f"min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s, got {min_duration_s}")
     lo, hi, vmax, amax = limits.lower, limits.upper, limits.velocity, limits.acceleration
-    opti.subject_to(opti.bounded(BRAKE_TIME_S[0], brake.duration, BRAKE_TIME_S[1]))
+    opti.subject_to(opti.bounded(min_duration_s, brake.duration, BRAKE_TIME_S[1]))
     opti.subject_to(opti.bounded(0.0, brake.line_ratio, 1.0))
     opti.subject_to(opti.bounded(-amax, (1 - brake.line_ratio) / LINE_BRAKE_S * brake.qd, amax))
     for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):

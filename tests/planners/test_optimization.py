@@ -13,9 +13,9 @@ from flipopt.box import Box, BoxPose
 from flipopt.grasp import SQUEEZE_M, GripperGeometry
 from flipopt.physics import FlipSpec, simulate_flight
 from flipopt.planners.base import FlipPlan, PlanRequest, get_planner
-from flipopt.planners.optimization import DURATION_BOUNDS_S
+from flipopt.planners.optimization import BRAKE_MIN_S, DURATION_BOUNDS_S
 from flipopt.release.window import AFTER_S, BEFORE_S
-from flipopt.release.brake import LINE_BRAKE_S
+from flipopt.release.brake import BRAKE_TIME_S, COAST_S, LINE_BRAKE_S
 
 POSES = (BoxPose(0.55, 0.0, 0.0), BoxPose(0.5, 0.3, 2.2), BoxPose(0.62, -0.2, -0.9))
 OPENED_S = 0.03
@@ -60,6 +60,20 @@ def test_opt_phase_durations_are_free_within_their_bounds(plans):
         for name in ("approach", "descend", "lift"):
             assert DURATION_BOUNDS_S[0] - 1e-9 <= durations[name] <= DURATION_BOUNDS_S[1] + 1e-9, name
         assert durations["descend"] < 0.6 and durations["lift"] < 0.6, durations
+
+
+def test_opt_brake_is_free_down_to_its_own_least_duration(plans):
+    """``opt`` minimises the time and checks its own brake's clearance, so its Hermite may be shorter than the
+    release programme's 1 s (``ik`` keeps that): it lies within [BRAKE_MIN_S, BRAKE_TIME_S[1]] and, the
+    duration being in the cost, under 1 s, which makes the whole motion shorter than ``ik``'s."""
+    for opt, ik in zip(plans["opt"], plans["ik"], strict=True):
+        traj = opt.trajectory
+        brake = traj.t[-1] - traj.release_time - AFTER_S - COAST_S - LINE_BRAKE_S
+        assert BRAKE_MIN_S - 1e-6 <= brake <= BRAKE_TIME_S[1] + 1e-6
+        assert brake < BRAKE_TIME_S[0]
+        ik_brake = ik.trajectory.t[-1] - ik.trajectory.release_time - AFTER_S - COAST_S - LINE_BRAKE_S
+        assert ik_brake >= BRAKE_TIME_S[0] - 1e-6
+        assert traj.duration < ik.trajectory.duration
 
 
 def _outside_box(box: Box, state, point: np.ndarray) -> float:
