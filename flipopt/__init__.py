@@ -53,6 +53,7 @@ _PUBLIC = {
     "UnreachableError": "flipopt.errors",
     "GraspError": "flipopt.errors",
     "PerceptionError": "flipopt.errors",
+    "StandingObjectError": "flipopt.errors",
     "TrackingError": "flipopt.errors",
     "FailureKind": "flipopt.errors",
     "SolverStatus": "flipopt.errors",

@@ -241,14 +241,18 @@ def _cmd_perceive(args: argparse.Namespace) -> int:
     _check_noise_and_seed(args.noise, args.seed)
     box = _object_of(args)
     assert box is not None  # perceive has a default object
+    if args.standing and not box.is_cylinder:
+        raise InvalidValueError(f"--standing stands a cylinder on an end; the object is a box ({box.describe()}): "
+                                "give --object NAME of a can or --cylinder D,L")
     result = perceive(box, BoxPose(args.x, args.y, args.yaw), estimator=args.estimator, noise=args.noise,
-                      seed=args.seed)
+                      seed=args.seed, standing=args.standing)
     e = result.estimate
     print(json.dumps({
-        "estimate": {"x": e.x, "y": e.y, "yaw": e.yaw, "top_height": e.top_height, "length": e.length,
-                     "width": e.width, "n_points": e.n_points, "estimator": e.estimator},
-        "truth": {"x": result.truth.x, "y": result.truth.y, "yaw": result.truth.yaw},
-        "error": result.error,
+        "estimate": {"x": e.x, "y": e.y, "yaw": None if e.standing else e.yaw, "top_height": e.top_height,
+                     "length": e.length, "width": e.width, "n_points": e.n_points, "estimator": e.estimator,
+                     "standing": e.standing},
+        "truth": {"x": result.truth.x, "y": result.truth.y, "yaw": result.truth.yaw, "standing": args.standing},
+        "error": {key: None if math.isnan(value) else value for key, value in result.error.items()},
     }))
     return 0
 
@@ -652,8 +656,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "its pose")
     _add_box_pose_arguments(per)
     _add_object_arguments(per, "default-box")
-    per.add_argument("--estimator", default=None, help="min-area-rect (a box's default), corners (the paper's) or "
-                     "cylinder (a cylinder's default)")
+    per.add_argument("--estimator", default=None, help="min-area-rect (a box's default), corners (the paper's), "
+                     "cylinder (a cylinder's default, lying or standing) or standing-cylinder")
+    per.add_argument("--standing", action="store_true", help="stand the cylinder on an end instead of laying it on "
+                     "its side (--yaw then turns it about its axis)")
     per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m] (default 0)")
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
     per.set_defaults(run=_cmd_perceive)

@@ -269,6 +269,20 @@ class PerceptionError(FlipoptError):
     too few points, or too large for the gripper; the message says what was seen and what to change."""
 
 
+class StandingObjectError(PerceptionError):
+    """The camera sees a cylinder standing on an end face: it is upright already, and there is nothing
+    to flip.
+
+    Attributes:
+        x, y: its axis [m, world]; top_height: its top disc's height [m].
+    """
+
+    def __init__(self, x: float, y: float, top_height: float) -> None:
+        self.x, self.y, self.top_height = x, y, top_height
+        super().__init__(f"the object at ({x:.3f}, {y:.3f}) m stands on an end already (its top {top_height:.3f} m "
+                         "up): there is nothing to flip; lay it on its side to flip it")
+
+
 class TrackingError(FlipoptError):
     """The simulated arm could not follow the trajectory within the stated bound (the figure says how far).
 

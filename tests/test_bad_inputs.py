@@ -145,6 +145,7 @@ def test_an_unusable_out_is_refused_before_planning(command, below, capsys, monk
     (["flip", "--x", "0.55", "--y", "0", "--sim", "--noise", "0.5"], "--noise"),
     (["perceive", "--x", "0.55", "--y", "0", "--noise", "0.5"], "--noise"),
     (["perceive", "--x", "0.55", "--y", "0", "--noise", "nan"], "--noise"),
+    (["perceive", "--x", "0.55", "--y", "0", "--standing"], "--standing"),
     (["feasibility", "--margins=-1"], "--margins"),
     (["feasibility", "--margins", "0"], "--margins"),
 ])

@@ -8,9 +8,10 @@ horizontal axis [rad], reported in [-pi/2, pi/2) because a box looks the same tu
 - ``corners``: the paper's method (Sec. IV.A) as written, kept as the baseline.
 - ``min-area-rect`` (the default for boxes): the minimum-area rectangle around the convex hull of the
   top face's points, widened by the sampling bias of the pixel grid.
-- ``cylinder`` (the default for cylinders lying on their side): the axis's direction and the centre
+- ``cylinder`` (the default for cylinders): lying on its side, the axis's direction and the centre
   along it from the silhouette (every point of the object, not only its top), the centre across it
-  from the ridge (the top layer, which lies over the axis).
+  from a cylinder fitted to its curved side; standing on an end (a flat, round top), the end disc's
+  centre (``standing-cylinder``; the yaw is then undefined).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, PerceptionError, UnknownNameError
+from flipopt.errors import InvalidValueError, PerceptionError, StandingObjectError, UnknownNameError
 from flipopt.perception.segmentation import BoxSegment
 
 MIN_TOP_POINTS = 8
@@ -40,6 +41,9 @@ class BoxEstimate:
         length, width: the footprint's long and short side [m].
         n_points: number of top-face points used [-].
         estimator: the estimator's name.
+        standing: a cylinder standing on an end face: ``x``, ``y`` are its axis's, ``length`` and
+            ``width`` its diameter, ``top_height`` the top disc's; it has no yaw (reported as 0). A
+            cylinder's two ends are alike, so which one is up does not matter.
     """
 
     x: float
@@ -50,6 +54,7 @@ class BoxEstimate:
     width: float
     n_points: int
     estimator: str
+    standing: bool = False
 
     def __post_init__(self) -> None:
         for name in ("x", "y", "yaw", "top_height", "length", "width"):
@@ -69,12 +74,21 @@ class BoxEstimate:
 
     def pose_for(self, box: Box) -> BoxPose:
         """The :class:`~flipopt.box.BoxPose` of ``box`` (whose x or y is the long horizontal side) that
-        this estimate describes; its yaw is that of the box's x axis, one of the two pi-apart choices."""
+        this estimate describes; its yaw is that of the box's x axis, one of the two pi-apart choices.
+
+        Raises:
+            StandingObjectError: the estimate is of a cylinder standing on an end (nothing to flip).
+        """
+        if self.standing:
+            raise StandingObjectError(self.x, self.y, self.top_height)
         yaw = self.yaw if box.size[0] >= box.size[1] else self.yaw - 0.5 * math.pi
         return BoxPose(self.x, self.y, yaw)
 
     def summary(self) -> str:
         """One line: centre [m], yaw [deg], top [m], footprint [mm], points."""
+        if self.standing:
+            return (f"{self.estimator}: standing on an end, axis at ({self.x:.4f}, {self.y:.4f}) m, top "
+                    f"{self.top_height:.4f} m, diameter {self.length * 1e3:.1f} mm, {self.n_points} points")
         return (f"{self.estimator}: centre ({self.x:.4f}, {self.y:.4f}) m, yaw {math.degrees(self.yaw):.2f} deg, "
                 f"top {self.top_height:.4f} m, footprint {self.length * 1e3:.1f} x {self.width * 1e3:.1f} mm, "
                 f"{self.n_points} points")
@@ -244,6 +258,15 @@ CURVED_TOP_SHARE = 0.8
 """A cylinder's top layer (the ridge, 2 sqrt(2 r band) wide) must span less than this share of its
 silhouette's width [-]; a box's flat top spans all of it."""
 
+ROUND_FOOTPRINT_RATIO = 1.15
+"""A flat-topped object seen as a cylinder stands on an end when its silhouette's long side is at most
+this many times its short side [-] (a disc's are equal; the lying can's are 1.5)."""
+
+DISC_REACH_MAX = 1.18
+"""A standing cylinder's farthest top point lies at most this many half-widths of its footprint from
+the top's centroid [-]: a disc's rim lies at 1, a square top's corners at sqrt(2). Measured over 30
+poses each with 1 mm of noise: 0.97-1.10 for 50 and 66 mm discs, 1.26-1.41 for 50 and 60 mm squares."""
+
 CYLINDER_FIT_SCALE_M = 0.002
 """The residual beyond which the cylinder fit's soft-L1 loss counts a point as an outlier [m]."""
 
@@ -281,10 +304,13 @@ def cylinder_estimator(segment: BoxSegment) -> BoxEstimate:
     top_across = (segment.top.points[:, :2] - centre) @ across0
     top_width = float(np.ptp(np.percentile(top_across, [2, 98]))) if len(top_across) else 0.0
     if top_width > CURVED_TOP_SHARE * min(side_a, side_b):
+        if max(side_a, side_b) <= ROUND_FOOTPRINT_RATIO * min(side_a, side_b):
+            return standing_cylinder_estimator(segment)
         raise PerceptionError(
             f"the object seen at ({centre[0]:.3f}, {centre[1]:.3f}) m has a flat top {top_width * 1e3:.0f} mm across "
-            f"of its {min(side_a, side_b) * 1e3:.0f} mm: it is not a cylinder lying on its curved side (a box?); give "
-            "the object's true shape")
+            f"of its {min(side_a, side_b) * 1e3:.0f} mm and a {side_a * 1e3:.0f} x {side_b * 1e3:.0f} mm footprint: "
+            "it is neither a cylinder lying on its curved side nor one standing on an end (a box?); give the object's "
+            "true shape")
     side = points[np.abs((xy - centre) @ axis0) < 0.5 * length - CYLINDER_END_MARGIN_M]
     if len(side) < MIN_TOP_POINTS:
         raise PerceptionError(
@@ -313,3 +339,31 @@ def cylinder_estimator(segment: BoxSegment) -> BoxEstimate:
     diameter = 2.0 * radius
     return BoxEstimate(centre[0], centre[1], yaw, segment.top_height, max(length, diameter), min(length, diameter),
                        len(xy), "cylinder")
+
+
+@register_estimator("standing-cylinder", shape="cylinder")
+def standing_cylinder_estimator(segment: BoxSegment) -> BoxEstimate:
+    """A cylinder standing on an end face: the top disc's points give its axis (their centroid: the disc
+    is seen whole from above and its points are spread evenly over it, so the pixel grid biases the
+    centroid by far less than a pixel) and its diameter (the minimum-area rectangle around them, widened
+    by the pixel grid's bias, its two sides averaged). Its yaw is undefined (reported 0, ``standing``)."""
+    top = segment.top.points[:, :2]
+    if len(top) < MIN_TOP_POINTS:
+        raise PerceptionError(
+            f"only {len(top)} points on the standing cylinder's top (at least {MIN_TOP_POINTS} needed): it is too "
+            f"small for the camera's {segment.pixel_pitch * 1e3:.1f} mm pixels; use a finer camera or a larger object")
+    _, angle, side_a, side_b = min_area_rectangle(top)
+    relative = angle - segment.pixel_grid_angle
+    side_a += 2 * sampling_bias(segment.pixel_pitch, side_b, relative + 0.5 * math.pi)
+    side_b += 2 * sampling_bias(segment.pixel_pitch, side_a, relative)
+    x, y = top.mean(axis=0)
+    diameter = 0.5 * (side_a + side_b)
+    reach = float(np.linalg.norm(top - (x, y), axis=1).max()) / (0.5 * diameter)
+    if max(side_a, side_b) > ROUND_FOOTPRINT_RATIO * min(side_a, side_b) or reach > DISC_REACH_MAX:
+        raise PerceptionError(
+            f"the top seen at ({x:.3f}, {y:.3f}) m is {side_a * 1e3:.0f} x {side_b * 1e3:.0f} mm with points "
+            f"{reach:.2f} half-widths from its centre (a disc's rim lies at 1, a square's corners at 1.41): it is not "
+            "round, so not a cylinder standing on an end; give the object's true shape or the estimator for how it "
+            "lies")
+    return BoxEstimate(x, y, 0.0, segment.top_height, diameter, diameter, len(top), "standing-cylinder",
+                       standing=True)

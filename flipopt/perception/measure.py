@@ -1,7 +1,8 @@
 """The perception's error over seeded random poses: every estimator of the object's shape on the same images.
 
 Regenerate the tables of ``docs/perception.md`` with ``python -m flipopt.perception.measure`` (the default
-box) and ``python -m flipopt.perception.measure --object ycb-tomato-soup-can`` (a lying can).
+box), ``python -m flipopt.perception.measure --object ycb-tomato-soup-can`` (a lying can) and the same with
+``--standing`` (the can standing on an end: position only, it has no yaw).
 """
 
 from __future__ import annotations
@@ -56,17 +57,20 @@ def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5,
 
 
 def measure(n: int = 100, *, seed: int = 0, noise_sigma: float = 0.001, box: Box = Box(),
-            estimators: tuple[str, ...] | None = None, sim_config: SimConfig | None = None) -> list[Trial]:
+            estimators: tuple[str, ...] | None = None, sim_config: SimConfig | None = None,
+            standing: bool = False) -> list[Trial]:
     """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator (default:
-    every one of the box's shape) on the same segment, with depth noise ``noise_sigma`` [m] seeded per pose."""
+    every one of the box's shape; standing: the standing cylinder's) on the same segment, with depth noise
+    ``noise_sigma`` [m] seeded per pose; ``standing``: the object on its end face (its yaw error is NaN)."""
     from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 
-    names = tuple(estimators or estimators_for(box.shape))
+    names = tuple(estimators or (("standing-cylinder",) if standing else
+                                 tuple(n for n in estimators_for(box.shape) if n != "standing-cylinder")))
     trials = []
     with Scene(box, config=sim_config or SimConfig()) as scene:
         scene.reset_arm(PERCEPTION_Q)
         for i, (pose, aligned) in enumerate(random_poses(n, seed)):
-            scene.place_box(pose)
+            scene.place_box(pose, standing=standing)
             segment = segment_image(scene.render(), noise_sigma=noise_sigma, seed=seed * 100003 + i)
             for name in names:
                 estimate = get_estimator(name)(segment)
@@ -88,6 +92,8 @@ def summarise(trials: list[Trial]) -> dict[tuple[str, str], dict[str, float]]:
                 continue
             pos = np.array([t.position_m for t in sel]) * 1e3
             yaw = np.array([t.yaw_deg for t in sel])
+            if np.isnan(yaw).all():  # a standing cylinder: no yaw
+                yaw = np.full(1, math.nan)
             out[(name, group)] = {
                 "n": len(sel), "position_p50_mm": float(np.median(pos)),
                 "position_p95_mm": float(np.percentile(pos, 95)),
@@ -103,9 +109,10 @@ def markdown_table(summary: dict[tuple[str, str], dict[str, float]]) -> str:
     lines = ["| estimator | yaws | n | position p50 / p95 / max [mm] | yaw p50 / p95 / max [deg] | footprint [mm] |",
              "|---|---|---|---|---|---|"]
     for (name, group), s in summary.items():
+        yaw = ("none (standing)" if math.isnan(s["yaw_p50_deg"]) else
+               f"{s['yaw_p50_deg']:.2f} / {s['yaw_p95_deg']:.2f} / {s['yaw_max_deg']:.2f}")
         lines.append(f"| {name} | {group} | {s['n']} | {s['position_p50_mm']:.2f} / {s['position_p95_mm']:.2f} / "
-                     f"{s['position_max_mm']:.2f} | {s['yaw_p50_deg']:.2f} / {s['yaw_p95_deg']:.2f} / "
-                     f"{s['yaw_max_deg']:.2f} | {s['length_mm']:.1f} x {s['width_mm']:.1f} |")
+                     f"{s['position_max_mm']:.2f} | {yaw} | {s['length_mm']:.1f} x {s['width_mm']:.1f} |")
     return "\n".join(lines)
 
 
@@ -116,13 +123,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--noise", type=float, default=0.001, help="depth noise sigma along the ray [m]")
     parser.add_argument("--object", default="default-box", help="a catalogue object (docs/objects.md)")
+    parser.add_argument("--standing", action="store_true", help="the object stands on an end (a cylinder)")
     args = parser.parse_args(argv)
     from flipopt.objects import catalogue_box
 
     box = catalogue_box(args.object)
-    trials = measure(args.poses, seed=args.seed, noise_sigma=args.noise, box=box)
-    print(f"{args.poses} poses of the {args.object} ({box.describe()}), seed {args.seed}, depth noise "
-          f"{args.noise * 1e3:g} mm\n")
+    if args.standing and not box.is_cylinder:
+        parser.error(f"--standing is for cylinders; {args.object} is a box")
+    trials = measure(args.poses, seed=args.seed, noise_sigma=args.noise, box=box, standing=args.standing)
+    print(f"{args.poses} poses of the {args.object} ({box.describe()}{', standing' if args.standing else ''}), seed "
+          f"{args.seed}, depth noise {args.noise * 1e3:g} mm\n")
     print(markdown_table(summarise(trials)))
 
 

@@ -116,9 +116,10 @@ def true_long_axis_yaw(box: Box, pose: BoxPose) -> float:
 
 
 def estimate_error(estimate: BoxEstimate, box: Box, pose: BoxPose) -> dict[str, float]:
-    """``{"position_m": xy distance [m], "yaw_deg": long-axis angle error modulo pi [deg], in [0, 90]}``."""
-    return {"position_m": float(math.hypot(estimate.x - pose.x, estimate.y - pose.y)),
-            "yaw_deg": math.degrees(yaw_error(estimate.yaw, true_long_axis_yaw(box, pose)))}
+    """``{"position_m": xy distance [m], "yaw_deg": long-axis angle error modulo pi [deg], in [0, 90]}``;
+    a standing cylinder's estimate has no yaw: its ``yaw_deg`` is NaN."""
+    yaw = math.nan if estimate.standing else math.degrees(yaw_error(estimate.yaw, true_long_axis_yaw(box, pose)))
+    return {"position_m": float(math.hypot(estimate.x - pose.x, estimate.y - pose.y)), "yaw_deg": yaw}
 
 
 class Perception(NamedTuple):
@@ -131,12 +132,14 @@ class Perception(NamedTuple):
 
 
 def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: float = 0.0, seed: int = 0,
-             table_height: float = 0.0, sim_config: SimConfig | None = None) -> Perception:
+             table_height: float = 0.0, sim_config: SimConfig | None = None, standing: bool = False) -> Perception:
     """Place ``box`` at ``pose`` in a fresh :class:`~flipopt.sim.scene.Scene` with the arm at
     :data:`~flipopt.sim.scene.PERCEPTION_Q`, render the overhead camera once and estimate.
 
     Args:
         box, pose: the box and where it rests [m, rad, world].
+        standing: the object stands on its end face (box x up, :meth:`~flipopt.sim.scene.Scene.place_box`)
+            instead of lying.
         estimator: a registered estimator's name; None: the default for the box's shape.
         noise: Gaussian depth noise along each ray [m], seeded by ``seed``.
         table_height: the table plane's z [m].
@@ -148,7 +151,7 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: fl
     random_seed(seed)
     with Scene(box, config=sim_config or SimConfig(), table_height=table_height) as scene:
         scene.reset_arm(PERCEPTION_Q)
-        scene.place_box(pose)
+        scene.place_box(pose, standing=standing)
         image = scene.render()
         base_xy = tuple(np.asarray(scene.robot.T_world_base)[:2, 3])
     estimate = perceive_box(image, estimator=estimator, noise_sigma=noise, seed=seed, table_height=table_height,

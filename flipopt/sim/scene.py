@@ -17,6 +17,7 @@ robot's limits on every motor command (:mod:`flipopt.sim.executor`).
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tomllib
@@ -244,11 +245,18 @@ class Scene:
         for i in self.finger_joints:
             self.pb.resetJointState(self.robot_id, i, 0.5 * finger_gap, 0.0, physicsClientId=self.client)
 
-    def place_box(self, pose: BoxPose) -> None:
-        """The box at rest on the table at ``pose``."""
+    def place_box(self, pose: BoxPose, *, standing: bool = False) -> None:
+        """The box at rest on the table at ``pose``; ``standing``: on its end face instead (box x up,
+        its y axis at ``pose.yaw`` from world x; e.g. a can standing upright)."""
         from flipopt.physics import BoxState
 
         T = pose.transform(self.box, self.table_height)
+        if standing:
+            up = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])  # box x along world z
+            c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+            R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ up
+            T[:3, :3] = R
+            T[2, 3] = self.table_height + 0.5 * self.box.size[0]
         self.set_box_state(BoxState(T[:3, 3], T[:3, :3]))
 
     def set_box_state(self, state: BoxState) -> None:

@@ -8,12 +8,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, PerceptionError
+from flipopt.errors import InvalidValueError, PerceptionError, StandingObjectError
 from flipopt.perception import (
     BoxEstimate, get_estimator, min_area_rectangle, perceive_box, segment_image, wrap_half_turn, yaw_error,
 )
 from flipopt.perception.estimators import register_estimator, sampling_bias
 from flipopt.perception.pipeline import estimate_error, true_long_axis_yaw
+from flipopt.sim.scene import PERCEPTION_Q, Scene
 
 YAWS = [0.0, 0.3, math.pi / 4, 1.2, math.pi / 2, -0.7, 2.5, math.pi]
 
@@ -158,8 +159,43 @@ def test_the_cylinder_fit_beats_the_silhouette_alone_on_the_yaw(can_scene):
 def test_a_box_is_not_taken_for_a_lying_cylinder(scene):
     # the fit of a box's flat top and straight sides to a cylinder on the table is refused, not believed
     scene.place_box(BoxPose(0.6, 0.1, 0.4))
-    with pytest.raises(PerceptionError, match="not a cylinder lying on its curved side"):
+    with pytest.raises(PerceptionError, match="neither a cylinder lying on its curved side nor one standing"):
         perceive_box(scene.render(), shape="cylinder")
+
+
+def test_a_standing_cylinder_is_seen_within_the_targets_and_has_nothing_to_flip(can_scene):
+    # issue 13: a can standing on an end is a flat round top: its axis within the 3 mm p95 target (1 mm noise),
+    # its diameter and height measured; it has no yaw, and planning a flip of it is refused, naming why
+    rng = np.random.default_rng(9)
+    errors = []
+    for i in range(10):
+        r, a = rng.uniform(0.4, 0.8), rng.uniform(-2.3, 2.3)
+        pose = BoxPose(r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi))
+        can_scene.place_box(pose, standing=True)
+        estimate = perceive_box(can_scene.render(), noise_sigma=0.001, seed=i, shape="cylinder")
+        assert estimate.standing and estimate.estimator == "standing-cylinder"
+        assert estimate.length == estimate.width == pytest.approx(0.066, abs=3e-3)  # the pixels are 4.1 mm
+        assert estimate.top_height == pytest.approx(0.101, abs=2e-3)
+        error = estimate_error(estimate, CAN, pose)
+        assert math.isnan(error["yaw_deg"])
+        errors.append(error["position_m"])
+    assert np.percentile(errors, 95) <= 3e-3
+    with pytest.raises(StandingObjectError, match="stands on an end already") as caught:
+        estimate.pose_for(CAN)
+    assert (caught.value.x, caught.value.y) == (estimate.x, estimate.y)
+    assert "standing on an end" in estimate.summary()
+
+
+def test_a_square_top_is_not_taken_for_a_standing_cylinder():
+    # a box standing on its 50 x 50 mm end has a round-looking footprint; its corners give it away
+    with Scene(Box((0.1, 0.05, 0.05), 0.2)) as s:
+        s.reset_arm(PERCEPTION_Q)
+        for yaw in (0.0, 0.4, 1.1):
+            s.place_box(BoxPose(0.6, 0.1, yaw), standing=True)
+            image = s.render()
+            for estimator in ("cylinder", "standing-cylinder"):
+                with pytest.raises(PerceptionError, match="not round"):
+                    perceive_box(image, estimator=estimator, noise_sigma=0.001, seed=1, shape="cylinder")
 
 
 def test_an_unknown_shape_is_refused(scene):

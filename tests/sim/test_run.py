@@ -41,6 +41,15 @@ def test_perceive_command_prints_one_json_line(capsys, estimator):
     assert doc["error"]["position_m"] < 0.01
 
 
+def test_perceive_command_sees_a_standing_can_without_a_yaw(capsys):
+    assert main(["perceive", "--object", "ycb-tomato-soup-can", "--standing", "--x", "0.55", "--y", "-0.2",
+                 "--noise", "0.001"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["estimate"]["standing"] is True and doc["truth"]["standing"] is True
+    assert doc["estimate"]["yaw"] is None and doc["error"]["yaw_deg"] is None
+    assert doc["estimate"]["estimator"] == "standing-cylinder" and doc["error"]["position_m"] < 3e-3
+
+
 def test_play_command_replays_an_exported_flip(tmp_path, capsys):
     assert main(["flip", "--x", "0.55", "--y", "0.1", "--yaw", "0.3", "--planner", "ik", "--out", str(tmp_path)]) == 0
     capsys.readouterr()
