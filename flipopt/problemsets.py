@@ -1,16 +1,20 @@
 """The generated problem sets in ``problems/``, written deterministically (seeded) from this file.
 
 ``python -m flipopt.problemsets [--out DIR]`` (re)writes ``random200.toml``, ``random100.toml``,
-``axis_aligned.toml``, ``hard.toml`` and ``place100.toml`` (default DIR: the data dir's ``problems/``);
-the same code gives the same bytes. ``default.toml`` and ``paper_table1.toml`` are written by hand. All
-sets use the default box, scene and quarter flip; poses are world x, y [m] of the box centre and yaw
-[rad] about world z (``docs/problem-sets.md``); ``place100.toml``'s poses also have a target.
+``axis_aligned.toml``, ``hard.toml``, ``place100.toml`` and one ``random100_<object>.toml`` per catalogue
+object the gripper can hold (default DIR: the data dir's ``problems/``); the same code gives the same
+bytes. ``default.toml``, ``paper_table1.toml`` and ``soup_can.toml`` are written by hand. The sets use
+the default box (the per-object sets their object), the default scene and the quarter flip; poses are
+world x, y [m] of the object's centre and yaw [rad] about world z (``docs/problem-sets.md``);
+``place100.toml``'s poses also have a target.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,12 +33,14 @@ MEASURED_REACH_M = (0.418, 0.817)
 """Radii [m] between which every planner plans top-down picks of the default box, at every azimuth and
 yaw probed (``docs/problem-sets.md``); ``hard.toml`` lies just inside them."""
 
-_SHARED = """\
+_DEFAULT_BOX = """\
 [box]
 size = [0.20, 0.05, 0.08]
 mass = 0.2
 friction = 0.8
+"""
 
+_SHARED = """\
 [scene]
 table_height = 0.0
 
@@ -53,6 +59,7 @@ class GeneratedSet:
         exact_yaw: write yaws with every digit (``repr``) instead of 6 decimals.
         targets: a flip to a place per pose: where the box must come to rest (x, y [m]), in pose order;
             None: no targets.
+        object_name: a catalogue object (``[object] name``); None: the default box (``[box]``).
     """
 
     name: str
@@ -60,6 +67,7 @@ class GeneratedSet:
     poses: tuple[tuple[str, float, float, float], ...]
     exact_yaw: bool = False
     targets: tuple[tuple[float, float], ...] | None = None
+    object_name: str | None = None
 
     def toml(self) -> str:
         """The file's text."""
@@ -69,7 +77,8 @@ class GeneratedSet:
                 else [f"land_at = [{tx:.6f}, {ty:.6f}]\n" for tx, ty in self.targets])
         poses = "\n".join(f'[[pose]]\nid = "{pid}"\nx = {x:.6f}\ny = {y:.6f}\nyaw = {yaw(float(t))}\n{land[i]}'
                           for i, (pid, x, y, t) in enumerate(self.poses))
-        return f'{comment}\n\nname = "{self.name}"\n\n{_SHARED}\n{poses}'
+        obj = _DEFAULT_BOX if self.object_name is None else f'[object]\nname = "{self.object_name}"\n'
+        return f'{comment}\n\nname = "{self.name}"\n\n{obj}\n{_SHARED}\n{poses}'
 
 
 def _polar(r: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -196,7 +205,87 @@ them, naming the reachable band). Regenerate: see docs/problem-sets.md."""
     return GeneratedSet("place100", header, poses, targets=tuple(targets))
 
 
-GENERATED = (random200, random100, axis_aligned, hard, place100)
+PICK_MARGIN_M = 0.04
+"""How far inside an object's top-down pick range its random set's radii lie [m] (random200's 0.45-0.78 m
+lie 0.04 m inside the default box's 0.408-0.818 m)."""
+
+
+def pick_radius_band(name: str) -> tuple[float, float]:
+    """The radii [m] from the base axis of catalogue object ``name``'s random set: its top-down pick range
+    (:meth:`flipopt.robot.reach.ArmGeometry.pick_range` at the heights of its pick and of the pose above
+    it, :func:`flipopt.grasp.plan_grasp`) less :data:`PICK_MARGIN_M` at each end.
+
+    Raises:
+        GraspError: the gripper cannot hold the object.
+    """
+    from flipopt.box import BoxPose
+    from flipopt.grasp import plan_grasp
+    from flipopt.objects import catalogue_box
+    from flipopt.robot.model import RobotModel
+    from flipopt.robot.reach import ArmGeometry
+
+    robot = RobotModel()
+    grasp = plan_grasp(catalogue_box(name), BoxPose(0.6, 0.0, 0.0), robot)
+    inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
+    return inner + PICK_MARGIN_M, outer - PICK_MARGIN_M
+
+
+def object_set_name(name: str) -> str:
+    """The file stem of catalogue object ``name``'s random set: ``random100_sugar_box`` for ``ycb-sugar-box``."""
+    return "random100_" + name.removeprefix("ycb-").replace("-", "_")
+
+
+def object_random100(name: str) -> GeneratedSet:
+    """100 seeded random poses of catalogue object ``name`` (seed: the CRC-32 of its name, so each object
+    has poses of its own that nothing was tuned on): radius uniform in :func:`pick_radius_band`, azimuth
+    and yaw as :func:`random200`."""
+    seed = zlib.crc32(name.encode())
+    rng = np.random.default_rng(seed)
+    band = pick_radius_band(name)
+    r = rng.uniform(*band, 100)
+    a = rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 100)
+    yaw = rng.uniform(-math.pi, math.pi, 100)
+    x, y = _polar(r, a)
+    poses = tuple((f"o{i:03d}", x[i], y[i], yaw[i]) for i in range(100))
+    header = f"""\
+100 seeded random poses of the catalogue object {name} (docs/objects.md), lying as the catalogue says
+(numpy default_rng({seed}), the CRC-32 of its name): radius from the base axis uniform in [{band[0]:.3f},
+{band[1]:.3f}] m (0.04 m inside the range where the arm can point the tcp down at this object's pick and
+approach heights), azimuth uniform in [-2.36, 2.36] rad, yaw uniform in [-pi, pi). Regenerate: see
+docs/problem-sets.md."""
+    return GeneratedSet(object_set_name(name), header, poses, object_name=name)
+
+
+def held_objects() -> tuple[str, ...]:
+    """The catalogue objects other than the default box that the gripper can hold (those
+    :func:`flipopt.grasp.plan_grasp` does not refuse), in catalogue order."""
+    from flipopt.errors import GraspError
+    from flipopt.objects import CATALOGUE, DEFAULT_OBJECT
+
+    held = []
+    for name in CATALOGUE:
+        try:
+            pick_radius_band(name)
+        except GraspError:
+            continue
+        if name != DEFAULT_OBJECT:
+            held.append(name)
+    return tuple(held)
+
+
+def _object_generator(name: str) -> Callable[[], GeneratedSet]:
+    def generate() -> GeneratedSet:
+        return object_random100(name)
+
+    generate.__name__ = generate.__qualname__ = object_set_name(name)
+    return generate
+
+
+OBJECT_SETS = ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can", "ycb-tomato-soup-can")
+"""The catalogue objects with a random set of their own: :func:`held_objects` (a test holds the two equal)."""
+
+GENERATED: tuple[Callable[[], GeneratedSet], ...] = (
+    random200, random100, axis_aligned, hard, place100, *(_object_generator(name) for name in OBJECT_SETS))
 """The generators of every generated set, in the order they are written."""
 
 

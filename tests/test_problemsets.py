@@ -79,3 +79,37 @@ def test_place_targets_lie_where_the_header_says():
         assert PLACE_DISTANCE_M[0] <= math.hypot(tx - pose.x, ty - pose.y) <= PLACE_DISTANCE_M[1]
         assert PLACE_RADIUS_M[0] <= math.hypot(tx, ty) <= PLACE_RADIUS_M[1]
         assert abs(math.atan2(ty, tx)) <= AZIMUTH_RAD
+
+
+def test_every_catalogue_object_the_gripper_holds_has_a_set():
+    from flipopt.problemsets import OBJECT_SETS, held_objects
+
+    assert OBJECT_SETS == held_objects()
+    assert "ycb-cracker-box" not in OBJECT_SETS and "ycb-master-chef-can" not in OBJECT_SETS  # refused objects
+
+
+@pytest.mark.parametrize("name", ["ycb-sugar-box", "ycb-gelatin-box", "ycb-tomato-soup-can"])
+def test_an_object_set_holds_its_object_at_poses_it_can_be_picked_from(name):
+    from flipopt.objects import catalogue_box
+    from flipopt.problemsets import AZIMUTH_RAD, PICK_MARGIN_M, object_set_name, pick_radius_band
+
+    problems = load_problem_set(object_set_name(name))
+    assert problems.base.box == catalogue_box(name) and len(problems.poses) == 100
+    inner, outer = pick_radius_band(name)
+    assert MEASURED_REACH_M[0] - 0.02 < inner - PICK_MARGIN_M < outer + PICK_MARGIN_M < MEASURED_REACH_M[1] + 0.02
+    radius = [math.hypot(p.x, p.y) for _, p in problems.poses]
+    assert inner <= min(radius) < inner + 0.02 and outer - 0.02 < max(radius) <= outer
+    assert all(abs(math.atan2(p.y, p.x)) <= AZIMUTH_RAD for _, p in problems.poses)
+    # its own poses: none is one of random100's
+    random100 = {(round(p.x, 6), round(p.y, 6)) for _, p in load_problem_set("random100").poses}
+    assert not random100 & {(round(p.x, 6), round(p.y, 6)) for _, p in problems.poses}
+
+
+def test_an_object_sets_nearest_and_farthest_poses_are_planned():
+    from flipopt.planning import plan_flip
+
+    problems = load_problem_set("random100_tomato_soup_can")
+    poses = dict(problems.poses)
+    for pick in (min, max):
+        pose = poses[pick(poses, key=lambda pid: math.hypot(poses[pid].x, poses[pid].y))]
+        assert plan_flip(pose, box=problems.base.box, planner="ik").trajectory.duration > 0

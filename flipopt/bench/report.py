@@ -19,6 +19,7 @@ import numpy as np
 
 from flipopt.bench.summary import read_results, summarise, wilson_interval
 from flipopt.errors import ResultsFileError
+from flipopt.problemsets import OBJECT_SETS, object_set_name
 
 if TYPE_CHECKING:
     from flipopt.bench.first_plan import FirstPlan
@@ -95,15 +96,13 @@ SUITE = (
     SuiteRun("place100-sim", "Flips to a place: the default planner, a target 0.1-0.3 m from each pick",
              "place100", ("auto",), simulate=True),
     *(SuiteRun(f"random100-sim-{name.removeprefix('ycb-')}",
-               f"Simulated flips of the YCB {name[4:].replace('-', ' ')}: the default planner", "random100",
-               ("auto",), simulate=True, object=name)
-      for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
-                   "ycb-tomato-soup-can")),
+               f"Simulated flips of the YCB {name[4:].replace('-', ' ')}: the default planner, its own poses",
+               object_set_name(name), ("auto",), simulate=True, object=name)
+      for name in OBJECT_SETS),
     *(SuiteRun(f"random100-sim-half-{name.removeprefix('ycb-')}",
-               f"Simulated half flips of the YCB {name[4:].replace('-', ' ')}: the default planner", "random100",
-               ("auto",), simulate=True, flip="half", object=name)
-      for name in ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
-                   "ycb-tomato-soup-can")),
+               f"Simulated half flips of the YCB {name[4:].replace('-', ' ')}: the default planner, its own poses",
+               object_set_name(name), ("auto",), simulate=True, flip="half", object=name)
+      for name in OBJECT_SETS),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),
