@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flipopt.errors import InvalidValueError
+
 if TYPE_CHECKING:
     import casadi as ca
 
@@ -273,7 +275,8 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     ``min_duration_s``: the Hermite's least duration [s] (BRAKE_TIME_S's unless a programme has
     measured a shorter one safe)."""
     if not 0.0 < min_duration_s < BRAKE_TIME_S[1]:
-        raise ValueError(f"min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s, got {min_duration_s}")
+        raise InvalidValueError(f"add_brake: min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s (the Hermite's "
+                                f"longest), got {min_duration_s}")
     lo, hi, vmax, amax = limits.lower, limits.upper, limits.velocity, limits.acceleration
     opti.subject_to(opti.bounded(min_duration_s, brake.duration, BRAKE_TIME_S[1]))
     opti.subject_to(opti.bounded(0.0, brake.line_ratio, 1.0))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import FailureKind, InfeasibleFlipError, SolverStatus
+from flipopt.errors import FailureKind, InfeasibleFlipError, InvalidValueError, SolverStatus
 from flipopt.grasp import plan_grasp
 from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_flight, solve_release
 from flipopt.release import (
@@ -18,7 +18,7 @@ from flipopt.release import (
     release_for_flip,
 )
 from flipopt.planners.clearance import lowest_box_height
-from flipopt.release.brake import TABLE_CLEARANCE_M
+from flipopt.release.brake import TABLE_CLEARANCE_M, add_brake
 
 BOX = Box()
 
@@ -223,3 +223,9 @@ def test_the_release_leans_forward_for_either_grasp_frame(robot, grasp):
             assert target.q[1] >= 0.0, (spec, target.q)
             mirror = target.mirrored(robot)
             assert mirror is None or mirror.q[1] <= 0.0
+
+
+@pytest.mark.parametrize("least", [0.0, -0.3, 2.0, math.nan])
+def test_a_brake_least_duration_outside_its_range_is_refused_by_name(least):
+    with pytest.raises(InvalidValueError, match=r"min_duration_s must lie in \(0, 2.0\) s"):
+        add_brake(None, None, None, None, None, 0, None, None, min_duration_s=least)
