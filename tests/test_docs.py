@@ -134,7 +134,7 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     times = {p: np.array([r.plan_time_s for r in rows if r.solved]) for p, rows in planning.items()}
     figures.append((f"quarter: {solved}, median `ruckig` {_ms(np.median(times['ruckig']))}, "
                     f"`ik` {_ms(np.median(times['ik']))}, `opt` {np.median(times['opt']):.2f} s "
-                    f"(p95 {np.percentile(times['opt'], 95):.0f} s)", "random200-planning"))
+                    f"(p95 {np.percentile(times['opt'], 95):.2f} s)", "random200-planning"))
     planning_half = _by_planner(_rows("random200-planning-half"))
     figures.append(("half: " + ", ".join(f"`{p}` {_solved(planning_half[p])}" for p in ("ik", "opt", "ruckig")),
                     "random200-planning-half"))
