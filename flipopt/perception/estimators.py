@@ -234,17 +234,24 @@ def sampling_bias(pitch: float, edge_length: float, edge_angle: float) -> float:
     return 0.5 * pitch * max(0.0, 1.0 - rows_crossed)
 
 
+def widened_rectangle(xy: np.ndarray, segment: BoxSegment) -> tuple[np.ndarray, float, float, float]:
+    """:func:`min_area_rectangle` of ``xy`` [m] with both sides widened by the pixel grid's sampling bias
+    (:func:`sampling_bias`, the grid of ``segment``): (centre, angle, side_a, side_b) as there."""
+    centre, angle, side_a, side_b = min_area_rectangle(xy)
+    relative = angle - segment.pixel_grid_angle
+    # side_a is measured across the two edges of length side_b, and the other way round
+    widened_a = side_a + 2 * sampling_bias(segment.pixel_pitch, side_b, relative + 0.5 * math.pi)
+    widened_b = side_b + 2 * sampling_bias(segment.pixel_pitch, widened_a, relative)
+    return centre, angle, widened_a, widened_b
+
+
 @register_estimator("min-area-rect")
 def min_area_rect_estimator(segment: BoxSegment) -> BoxEstimate:
     """The minimum-area rectangle around the top face's points (:func:`min_area_rectangle`); the yaw is
     its long side's, the centre its centre. The footprint's sides are widened by the pixel grid's
     sampling bias (:func:`sampling_bias`), which matters for sides along (or nearly along) the grid."""
     xy = _top_xy(segment)
-    centre, angle, side_a, side_b = min_area_rectangle(xy)
-    relative = angle - segment.pixel_grid_angle
-    # side_a is measured across the two edges of length side_b, and the other way round
-    side_a += 2 * sampling_bias(segment.pixel_pitch, side_b, relative + 0.5 * math.pi)
-    side_b += 2 * sampling_bias(segment.pixel_pitch, side_a, relative)
+    centre, angle, side_a, side_b = widened_rectangle(xy, segment)
     yaw = angle if side_a >= side_b else angle + 0.5 * math.pi
     return BoxEstimate(centre[0], centre[1], yaw, segment.top_height, max(side_a, side_b), min(side_a, side_b),
                        len(xy), "min-area-rect")
@@ -293,10 +300,7 @@ def cylinder_estimator(segment: BoxSegment) -> BoxEstimate:
         raise PerceptionError(
             f"only {len(xy)} points of the cylinder (at least {MIN_TOP_POINTS} needed): it is too small for the "
             f"camera's {segment.pixel_pitch * 1e3:.1f} mm pixels; use a finer camera or a larger object")
-    centre, angle, side_a, side_b = min_area_rectangle(xy)
-    relative = angle - segment.pixel_grid_angle
-    side_a += 2 * sampling_bias(segment.pixel_pitch, side_b, relative + 0.5 * math.pi)
-    side_b += 2 * sampling_bias(segment.pixel_pitch, side_a, relative)
+    centre, angle, side_a, side_b = widened_rectangle(xy, segment)
     yaw0 = angle if side_a >= side_b else angle + 0.5 * math.pi
     length = max(side_a, side_b)
     axis0 = np.array([math.cos(yaw0), math.sin(yaw0)])
@@ -352,10 +356,7 @@ def standing_cylinder_estimator(segment: BoxSegment) -> BoxEstimate:
         raise PerceptionError(
             f"only {len(top)} points on the standing cylinder's top (at least {MIN_TOP_POINTS} needed): it is too "
             f"small for the camera's {segment.pixel_pitch * 1e3:.1f} mm pixels; use a finer camera or a larger object")
-    _, angle, side_a, side_b = min_area_rectangle(top)
-    relative = angle - segment.pixel_grid_angle
-    side_a += 2 * sampling_bias(segment.pixel_pitch, side_b, relative + 0.5 * math.pi)
-    side_b += 2 * sampling_bias(segment.pixel_pitch, side_a, relative)
+    _, _, side_a, side_b = widened_rectangle(top, segment)
     x, y = top.mean(axis=0)
     diameter = 0.5 * (side_a + side_b)
     reach = float(np.linalg.norm(top - (x, y), axis=1).max()) / (0.5 * diameter)
