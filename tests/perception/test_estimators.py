@@ -126,13 +126,20 @@ def test_box_estimate_validation_and_registry():
 CAN = Box.cylinder(0.066, 0.101, 0.349)  # the can of the can_scene fixture (tests/conftest.py)
 
 
+def poses_across_the_reach(seed: int, n: int, max_azimuth: float) -> list[BoxPose]:
+    """``n`` seeded poses 0.4-0.8 m from the base, azimuth within +-``max_azimuth`` [rad], any yaw."""
+    rng = np.random.default_rng(seed)
+    poses = []
+    for _ in range(n):
+        r, a = rng.uniform(0.4, 0.8), rng.uniform(-max_azimuth, max_azimuth)
+        poses.append(BoxPose(r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi)))
+    return poses
+
+
 def test_a_lying_cylinder_is_seen_within_the_targets_with_depth_noise(can_scene):
     # issue 13: the same p95 targets as boxes, 3 mm and 1 deg, over poses across the reach, 1 mm noise
-    rng = np.random.default_rng(7)
     errors = []
-    for i in range(12):
-        r, a = rng.uniform(0.4, 0.8), rng.uniform(-1.2, 1.2)
-        pose = BoxPose(r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi))
+    for i, pose in enumerate(poses_across_the_reach(7, 12, 1.2)):
         can_scene.place_box(pose)
         estimate = perceive_box(can_scene.render(), noise_sigma=0.001, seed=i, shape="cylinder")
         assert estimate.estimator == "cylinder"
@@ -166,11 +173,8 @@ def test_a_box_is_not_taken_for_a_lying_cylinder(scene):
 def test_a_standing_cylinder_is_seen_within_the_targets_and_has_nothing_to_flip(can_scene):
     # issue 13: a can standing on an end is a flat round top: its axis within the 3 mm p95 target (1 mm noise),
     # its diameter and height measured; it has no yaw, and planning a flip of it is refused, naming why
-    rng = np.random.default_rng(9)
     errors = []
-    for i in range(10):
-        r, a = rng.uniform(0.4, 0.8), rng.uniform(-2.3, 2.3)
-        pose = BoxPose(r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi))
+    for i, pose in enumerate(poses_across_the_reach(9, 10, 2.3)):
         can_scene.place_box(pose, standing=True)
         estimate = perceive_box(can_scene.render(), noise_sigma=0.001, seed=i, shape="cylinder")
         assert estimate.standing and estimate.estimator == "standing-cylinder"
