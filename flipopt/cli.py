@@ -343,8 +343,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     cell = {}
     if args.sim:
+        from flipopt.sim.executor import ExecutionConfig
+
         run_info += " " + _cell_errors_text(delay, offset, tracking, jitter)
-        cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking, "release_jitter_s": jitter}
+        cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking, "release_jitter_s": jitter,
+                "release_ramp_s": ExecutionConfig().release_ramp_s}
     single = args.sim and not jitter  # the predictions are checked against one error at a time
     summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info, first_plans=firsts,
                         release_delay_s=delay if single else 0.0, grasp_offset_m=offset if single else 0.0)
@@ -373,6 +376,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
     from flipopt.bench.summary import machine_summary
     from flipopt.scenario import load_problem_set
+    from flipopt.sim.executor import ExecutionConfig
 
     if args.poses < 1:
         raise InvalidValueError(f"--poses must be at least 1, got {args.poses}")
@@ -390,9 +394,10 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     out = Path(args.out)
+
     write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=True, perceive=True,
                    executor=executor.name, workers=args.workers, wall_s=wall, poses=args.poses,
-                   machine=machine_summary())
+                   machine=machine_summary(), release_ramp_s=ExecutionConfig().release_ramp_s)
     write_study(rows, out / "robustness.csv")
     text = summarise_study(rows, problems, args.poses, run_info)
     (out / "robustness.md").write_text(text)

@@ -216,7 +216,7 @@ def write_page(results: Path, page: Path) -> Path:
         info = read_run_info(folder)
         rel = _relative(folder, page.parent)
         lines += [f"## {run.title}", "", f"`{info['command']}`: {info['executor']} executor, "
-                  f"{info['wall_s']:.0f} s wall time on {info['machine']}.", ""]
+                  f"{info['wall_s']:.0f} s wall time on {info['machine']}.{_grip_text(info)}", ""]
         if run.envelope:
             lines += _envelope_table(json.loads((folder / ENVELOPE_FILE).read_text()))
             continue
@@ -244,6 +244,26 @@ def write_page(results: Path, page: Path) -> Path:
 
 OBJECT_TABLE_RUNS = ("random200-sim-default",)
 """Runs of the default box the per-object table starts with (the catalogue objects' runs follow)."""
+
+
+EARLIER_RELEASE_RAMP_S = 0.005
+"""How long the cell's grip relaxed before the release in runs whose ``run.json`` does not say (made
+before the slower default of :class:`flipopt.sim.executor.ExecutionConfig`)."""
+
+
+def _grip_text(info: dict) -> str:
+    """For a simulated run: how long the grip relaxed before the release, flagged when the run was
+    made with the earlier 5 ms relaxation (runs from before ``run.json`` recorded it)."""
+    if not info.get("simulate"):
+        return ""
+    from flipopt.sim.executor import ExecutionConfig
+
+    ramp = info.get("release_ramp_s", EARLIER_RELEASE_RAMP_S)
+    text = f" The grip relaxed over the last {ramp * 1e3:.0f} ms before the release"
+    if ramp != ExecutionConfig().release_ramp_s:
+        text += (f" (not today's {ExecutionConfig().release_ramp_s * 1e3:.0f} ms: this run is older than that "
+                 "default; `flipopt report --run` makes it again)")
+    return text + "."
 
 
 def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:

@@ -52,8 +52,11 @@ class ExecutionConfig:
         position_gain, velocity_gain: PyBullet's position-control gains.
         record_dt_s: how often the box's state is recorded after the release [s].
         release_grip_force_n: grip force the fingers relax to just before the release [N] (the full
-            80 N holds through the throw; docs/simulation.md has the measurements).
-        release_ramp_s: how long before the release the grip relaxes from the full force [s].
+            80 N holds through the lift and most of the throw; docs/simulation.md has the measurements).
+        release_ramp_s: how long before the release the grip relaxes linearly from the full force [s],
+            in (0, 0.5). Slowly: the pads hold a twist of the box about its own height that a sudden
+            relaxation lets go of as a spin about that axis, which topples light boxes (80 ms against
+            5 ms: the gelatin box's median 0.3 rad/s of it fell to 0.03, docs/simulation.md).
         rest_stop_s: once the motion is over and the box has been at rest (the judge's thresholds)
             this long without a break, the run stops early: nothing at rest starts moving by itself.
         release_delay_s: the fingers start to open this long after the planned release [s] (a late
@@ -70,7 +73,7 @@ class ExecutionConfig:
     velocity_gain: float = 1.0
     record_dt_s: float = 0.002
     release_grip_force_n: float = 30.0
-    release_ramp_s: float = 0.005
+    release_ramp_s: float = 0.08
     rest_stop_s: float = 0.3
     release_delay_s: float = 0.0
     tracking: TrackingModel = IDEAL
@@ -79,6 +82,11 @@ class ExecutionConfig:
         if not (math.isfinite(self.release_delay_s) and -0.1 < self.release_delay_s < 1.0):
             raise InvalidValueError(f"ExecutionConfig.release_delay_s must lie in (-0.1, 1) s (negative: an early "
                                     f"release), got {self.release_delay_s}")
+        if not (math.isfinite(self.release_ramp_s) and 0 < self.release_ramp_s < 0.5):
+            raise InvalidValueError(f"ExecutionConfig.release_ramp_s must lie in (0, 0.5) s, got {self.release_ramp_s}")
+        if not (math.isfinite(self.release_grip_force_n) and self.release_grip_force_n > 0):
+            raise InvalidValueError(f"ExecutionConfig.release_grip_force_n must be a positive force [N], got "
+                                    f"{self.release_grip_force_n}")
         if not isinstance(self.tracking, TrackingModel):
             raise InvalidValueError(f"ExecutionConfig.tracking must be a TrackingModel (e.g. "
                                     f"TrackingModel.named('lag')), got {self.tracking!r}")
@@ -162,8 +170,8 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
     Raises:
         TrackingError: the arm's error against its command exceeded ``config.tracking_bound_rad`` before
             the release, or a joint its velocity limit.
-        InvalidValueError: an early release (``config.release_delay_s`` < 0) that would open the fingers
-            before they have closed on the box.
+        InvalidValueError: a release (early with ``config.release_delay_s`` < 0, or after too short a
+            hold) whose grip would relax before the fingers have closed on the box.
     """
     pb, c, robot_id = scene.pb, scene.client, scene.robot_id
     lim = scene.robot.limits
@@ -172,11 +180,13 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
     scene.place_box(box_pose)
     release = trajectory._require_release()
     opening = release + config.release_delay_s
-    if config.release_delay_s < 0 and opening - config.release_ramp_s <= _grip_closed_time(trajectory, release):
+    relaxing, closed = opening - config.release_ramp_s, _grip_closed_time(trajectory, release)
+    if relaxing <= closed:
         raise InvalidValueError(
-            f"an early release of {-config.release_delay_s * 1e3:.1f} ms would relax the grip at "
-            f"t = {opening - config.release_ramp_s:.3f} s, before the fingers have closed on the box "
-            f"(t = {_grip_closed_time(trajectory, release):.3f} s); give a smaller release_delay_s")
+            f"the grip would start to relax at t = {relaxing:.3f} s ({config.release_ramp_s * 1e3:.0f} ms before the "
+            f"fingers open at {opening:.3f} s), before the fingers have closed on the box (t = {closed:.3f} s); "
+            "give a smaller early release (release_delay_s), a shorter release_ramp_s or a trajectory that holds "
+            "the box longer before its release")
     watch_from = min(release, opening)  # the box is watched for its separation from here on
     t_end_motion = float(trajectory.t[-1])
     t_end = max(t_end_motion, release + config.settle_s)

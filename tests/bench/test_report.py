@@ -90,3 +90,23 @@ def test_the_page_names_the_object_a_run_flew(tmp_path):
     # and the per-object table has its row, counted from its results.csv
     assert "| `ycb-sugar-box` (box 175 x 38 x 89 mm, 514 g) | quarter | [random100-sim-sugar-box]" in text
     assert "| 27.0 deg | 100/100 | **100/100** | 96.3-100.0 % |" in text
+
+
+def test_the_page_says_how_long_the_grip_relaxed_and_flags_older_runs(tmp_path):
+    import json
+    import shutil
+
+    source = Path(__file__).resolve().parents[2] / "docs" / "results" / "random100-sim-sugar-box"
+    folder = tmp_path / "results" / "random100-sim-sugar-box"
+    folder.mkdir(parents=True)
+    shutil.copy(source / "results.csv", folder / "results.csv")
+    info = json.loads((source / "run.json").read_text())
+    for ramp, flagged in ((None, True), (0.005, True), (0.08, False)):
+        info.pop("release_ramp_s", None)
+        if ramp is not None:
+            info["release_ramp_s"] = ramp
+        (folder / "run.json").write_text(json.dumps(info))
+        text = write_page(tmp_path / "results", tmp_path / "results.md").read_text()
+        shown = 5 if ramp is None else round(ramp * 1e3)
+        assert f"The grip relaxed over the last {shown} ms before the release" in text
+        assert ("not today's 80 ms" in text) == flagged

@@ -182,6 +182,40 @@ def test_a_box_gripped_slightly_askew_leaves_the_soft_pads_cleanly(robot, truth,
     assert np.linalg.norm(ex.release_state.omega_world) == pytest.approx(plan.spin, rel=0.02)
 
 
+def test_a_slow_grip_relaxation_lets_a_light_box_go_without_a_twist(robot):
+    """The pads hold the 97 g gelatin box twisted about its own height (opposite shear at the two
+    pads). Relaxed in the last 5 ms, the grip let that twist go as 0.3-0.45 rad/s about the box's
+    height axis at the release (random100_gelatin_box o001, planned for its true pose: it landed on its
+    side); relaxed over the default 80 ms it leaves within 0.1 rad/s of a spin about the grip axis alone."""
+    from flipopt.objects import catalogue_box
+    from flipopt.planning import plan_flip
+
+    gelatin = catalogue_box("ycb-gelatin-box")
+    pose = BoxPose(0.242064, -0.392415, -1.302343)
+    plan = plan_flip(pose, box=gelatin, planner="ik")
+    off_spin = {}
+    with Scene(gelatin, robot) as s:
+        for ramp in (0.005, ExecutionConfig().release_ramp_s):
+            ex = execute(s, plan.trajectory, pose, ExecutionConfig(release_ramp_s=ramp))
+            w_box = ex.release_state.R_world_box.T @ ex.release_state.omega_world
+            assert abs(w_box[1]) == pytest.approx(plan.spin, rel=0.02)  # the spin, about the grip axis (y)
+            off_spin[ramp] = abs(w_box[2])
+    assert ExecutionConfig().release_ramp_s == 0.08
+    assert off_spin[0.005] > 0.25 and off_spin[0.08] < 0.1, off_spin
+
+
+def test_the_release_ramp_is_validated_and_must_follow_the_grip():
+    for bad in ({"release_ramp_s": 0.0}, {"release_ramp_s": 0.6}, {"release_ramp_s": math.nan},
+                {"release_grip_force_n": 0.0}):
+        with pytest.raises(Exception, match=next(iter(bad))):
+            ExecutionConfig(**bad)
+    # the grip closes at 0.05 s and the release is at 0.1 s: an 80 ms relaxation would start before it
+    short = Trajectory(np.array([0.0, 0.05, 0.1, 0.2]), np.zeros((4, 7)), np.zeros((4, 7)), np.zeros((4, 7)),
+                       np.array([0.08, 0.06, 0.06, 0.08]), "test", 0.1)
+    with Scene(BOX) as s, pytest.raises(Exception, match="before the fingers have closed on the box"):
+        execute(s, short, BoxPose(0.6, 0.3, 0.0))
+
+
 def test_sim_config_is_validated():
     with pytest.raises(Exception, match="time_step_s"):
         SimConfig(time_step_s=0.1)
