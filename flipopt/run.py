@@ -177,7 +177,7 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
 
         config = execution_config or ExecutionConfig()
         sim = {**run.sim_record(), "cell": {"release_delay_s": config.release_delay_s, "grasp_offset_m": grasp_offset_m,
-                                            "tracking": config.tracking.name}}
+                                            "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s}}
         record = replace(plan.record(), box_pose=truth, sim=sim, timings=timings)
         run = replace(run, files=tuple(write_flip(Path(out_dir), plan.trajectory, record)))
     return run

@@ -28,6 +28,8 @@ def test_flip_command_with_sim(tmp_path, capsys):
     assert "UPRIGHT" in capsys.readouterr().out
     doc = json.loads((tmp_path / "flip.json").read_text())
     assert doc["sim"]["upright"] is True and doc["timings"]["total_s"] > 0
+    assert doc["sim"]["cell"] == {"release_delay_s": 0.0, "grasp_offset_m": 0.0, "tracking": "ideal",
+                                  "release_ramp_s": 0.08}
 
 
 @pytest.mark.parametrize("estimator", ["min-area-rect", "corners"])
