@@ -117,6 +117,14 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     every = _by_planner(_rows("random200-sim"))
     figures.append((" / ".join(str(sum(r.sim_success == "true" for r in every[p])) for p in ("ik", "ruckig", "opt"))
                     + f" of {len(every['ik'])}", "random200-sim"))
+    boxes = ("sugar-box", "potted-meat-can", "pudding-box", "gelatin-box")
+    quarter = {o: _upright(_rows(f"random100-sim-{o}")) for o in (*boxes, "tomato-soup-can")}
+    figures.append((", ".join(f"{o.replace('-', ' ')} {quarter[o]}" for o in boxes), "random100-sim-<object>"))
+    figures.append((f"tomato soup can (a cylinder) {quarter['tomato-soup-can']}", "random100-sim-tomato-soup-can"))
+    halves = sorted(sum(r.sim_success == "true" for r in _rows(f"random100-sim-half-{o}")) for o in boxes)
+    figures.append((f"the half flip: {halves[0]}-{halves[-1]}/100 for the boxes, "
+                    f"{_upright(_rows('random100-sim-half-tomato-soup-can'))} for the can",
+                    "random100-sim-half-<object>"))
     table1 = _by_planner(_rows("paper-table1-sim"))
     figures.append((", ".join(f"`{p}` {_upright(table1[p])}" for p in ("ik", "ruckig", "opt")), "paper-table1-sim"))
     paper = load_problem_set("paper_table1").paper_success

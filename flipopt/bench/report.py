@@ -268,11 +268,13 @@ def _grip_text(info: dict) -> str:
 
 def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
     """One row per object flown by the default planner in the cell: its landing window, how many poses
-    planned and stood (with the Wilson interval), the median spin, plan time and cycle."""
+    planned and stood (with the Wilson interval), the median spin, plan time and cycle, and how long the
+    grip relaxed before the release in that run."""
     from flipopt.grasp import GripperGeometry, choose_grip_axis
     from flipopt.objects import catalogue_box
     from flipopt.physics import window_top_for_spin
     from flipopt.robot.model import RobotModel
+    from flipopt.sim.executor import ExecutionConfig
 
     runs = [run for run in found if run.object is not None or run.name in OBJECT_TABLE_RUNS]
     if not runs:
@@ -280,7 +282,8 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
     gripper = GripperGeometry.of(RobotModel())
     lines = ["## Per object (the default planner, perception in the loop)", "",
              "| object | flip | run | window top atan(W/H) | planned | upright | 95 % interval (Wilson) | median spin "
-             "[rad/s] | median plan [s] | median cycle [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "[rad/s] | median plan [s] | median cycle [s] | grip relaxed over |", "|---" * 11 + "|"]
+    today = ExecutionConfig().release_ramp_s
     for run in runs:
         name = run.object or "default-box"
         box = catalogue_box(name)
@@ -289,14 +292,18 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
         planned = [r for r in rows if r.solved]
         ups = sum(r.sim_success == "true" for r in rows)
         lo, hi = wilson_interval(ups, len(rows))
+        ramp = read_run_info(results / run.name).get("release_ramp_s", EARLIER_RELEASE_RAMP_S)
         lines.append(
             f"| `{name}` ({box.describe()}) | {run.flip or 'quarter'} | [{run.name}](#{_anchor(run.title)}) | "
             f"{top:.1f} deg | "
             f"{len(planned)}/{len(rows)} | **{ups}/{len(rows)}** | {100 * lo:.1f}-{100 * hi:.1f} % | "
             f"{np.median([r.release_spin for r in planned]):.2f} | {np.median([r.plan_time_s for r in planned]):.3f} | "
-            f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} |")
-    return lines + ["", "Written from each run's results.csv; why the objects that fall short do: "
-                    "[objects.md](objects.md).", ""]
+            f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} | "
+            f"{ramp * 1e3:.0f} ms{'' if ramp == today else ' (an older run)'} |")
+    return lines + ["", "Written from each run's results.csv and run.json; why the objects that fall short do: "
+                    f"[objects.md](objects.md). The cell now relaxes the grip over {today * 1e3:.0f} ms; a row "
+                    "marked as an older run was measured with the earlier 5 ms (`docs/simulation.md`, "
+                    '"Why 80 ms, not 5").', ""]
 
 
 def _envelope_table(data: dict) -> list[str]:

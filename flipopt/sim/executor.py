@@ -178,6 +178,7 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
     dt = scene.config.time_step_s
     scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
     scene.place_box(box_pose)
+    scene.hold_contacts(True)  # until the box leaves the fingers (a cylinder's cached contacts, SimConfig)
     release = trajectory._require_release()
     opening = release + config.release_delay_s
     relaxing, closed = opening - config.release_ramp_s, _grip_closed_time(trajectory, release)
@@ -248,6 +249,7 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
         touching = scene.box_touches("robot")
         if release_state is None and not touching:
             separation, release_state = t_next, scene.box_state()
+            scene.hold_contacts(False)  # out of the hand: the landing's contacts as always
         if k % record_every == 0:
             state = scene.box_state()
             track_t.append(t_next)

@@ -83,6 +83,13 @@ class SimConfig:
         solver_iterations: PyBullet's constraint solver iterations per step.
         table_friction: Coulomb coefficient of the table [-]; table_restitution [-].
         overhead, side: the cameras.
+        contact_breaking_threshold_m: how far apart Bullet keeps a cached contact point before dropping
+            it [m] (Bullet's own default, 0.02, set explicitly).
+        held_cylinder_breaking_threshold_m: the same while a cylinder is in the hand, from the start of a
+            run until it leaves the fingers [m]; None: the default throughout. Bullet meets a curved shape
+            and a pad through cached points, and kept ones whose normals lie along the can's axis (a
+            curved surface has none), which held the pads on the can as they opened and kicked it off
+            its spin; with 1 mm they are dropped (docs/objects.md, "Why the soup can stood 35 of 100").
     """
 
     time_step_s: float = 1e-3
@@ -91,12 +98,18 @@ class SimConfig:
     table_restitution: float = 0.0
     overhead: CameraConfig = OVERHEAD_CAMERA
     side: CameraConfig = SIDE_CAMERA
+    contact_breaking_threshold_m: float = 0.02
+    held_cylinder_breaking_threshold_m: float | None = 0.001
 
     def __post_init__(self) -> None:
         if not 0 < self.time_step_s <= 0.01:
             raise InvalidValueError(f"SimConfig.time_step_s must lie in (0, 0.01] s, got {self.time_step_s}")
         if not 0 < self.table_friction <= 2:
             raise InvalidValueError(f"SimConfig.table_friction must lie in (0, 2], got {self.table_friction}")
+        for name in ("contact_breaking_threshold_m", "held_cylinder_breaking_threshold_m"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and 0 < value <= 0.05):
+                raise InvalidValueError(f"SimConfig.{name} must lie in (0, 0.05] m, got {value}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +169,7 @@ class Scene:
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setTimeStep(config.time_step_s, physicsClientId=c)
         pb.setPhysicsEngineParameter(numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1,
-                                     physicsClientId=c)
+                                     contactBreakingThreshold=config.contact_breaking_threshold_m, physicsClientId=c)
         table = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=TABLE_HALF_EXTENTS_M, physicsClientId=c)
         self.table_id = pb.createMultiBody(0, table, basePosition=(0, 0, table_height - TABLE_HALF_EXTENTS_M[2]),
                                            physicsClientId=c)
@@ -250,6 +263,7 @@ class Scene:
         its y axis at ``pose.yaw`` from world x; e.g. a can standing upright)."""
         from flipopt.physics import BoxState
 
+        self.hold_contacts(False)  # a box just placed is not in the hand
         T = pose.transform(self.box, self.table_height)
         if standing:
             up = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])  # box x along world z
@@ -292,6 +306,16 @@ class Scene:
         """Whether the box touches ``"table"`` or ``"robot"`` now."""
         body = {"table": self.table_id, "robot": self.robot_id}[other]
         return bool(self.pb.getContactPoints(self.box_id, body, physicsClientId=self.client))
+
+    def hold_contacts(self, held: bool) -> None:
+        """Whether the box is in the hand: a cylinder's cached contacts are then dropped beyond
+        ``config.held_cylinder_breaking_threshold_m`` instead of the default (no change for a box, or
+        when that setting is None)."""
+        tight = self.config.held_cylinder_breaking_threshold_m
+        if not self.box.is_cylinder or tight is None:
+            return
+        threshold = tight if held else self.config.contact_breaking_threshold_m
+        self.pb.setPhysicsEngineParameter(contactBreakingThreshold=threshold, physicsClientId=self.client)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps."""
