@@ -85,11 +85,13 @@ class SimConfig:
         overhead, side: the cameras.
         contact_breaking_threshold_m: how far apart Bullet keeps a cached contact point before dropping
             it [m] (Bullet's own default, 0.02, set explicitly).
-        held_cylinder_breaking_threshold_m: the same while a cylinder is in the hand, from the start of a
-            run until it leaves the fingers [m]; None: the default throughout. Bullet meets a curved shape
-            and a pad through cached points, and kept ones whose normals lie along the can's axis (a
-            curved surface has none), which held the pads on the can as they opened and kicked it off
-            its spin; with 1 mm they are dropped (docs/objects.md, "Why the soup can stood 35 of 100").
+        held_cylinder_breaking_threshold_m: the same for the contacts a cylinder makes with the robot in a
+            run [m]: set after the run's first step (the can's contact with the table keeps the default)
+            until the can leaves the fingers; None: the default throughout. Bullet fixes a contact
+            manifold's threshold when the pair first meets, and met the pads and a can through cached
+            points, some with normals along the can's axis (a curved surface has none), which held the
+            pads on the can as they opened and kicked it off its spin; with 1 mm there are none
+            (docs/objects.md, "The soup can: stale contacts in the hand").
     """
 
     time_step_s: float = 1e-3
