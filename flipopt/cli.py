@@ -394,7 +394,6 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
     out = Path(args.out)
-
     write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=True, perceive=True,
                    executor=executor.name, workers=args.workers, wall_s=wall, poses=args.poses,
                    machine=machine_summary(), release_ramp_s=ExecutionConfig().release_ramp_s)
