@@ -251,6 +251,15 @@ EARLIER_RELEASE_RAMP_S = 0.005
 before the slower default of :class:`flipopt.sim.executor.ExecutionConfig`)."""
 
 
+def _release_ramp(info: dict) -> tuple[float, bool]:
+    """A run's grip relaxation before the release [s] (``run.json``; the earlier 5 ms where it does not
+    say) and whether that is today's default."""
+    from flipopt.sim.executor import ExecutionConfig
+
+    ramp = float(info.get("release_ramp_s", EARLIER_RELEASE_RAMP_S))
+    return ramp, ramp == ExecutionConfig().release_ramp_s
+
+
 def _grip_text(info: dict) -> str:
     """For a simulated run: how long the grip relaxed before the release, flagged when the run was
     made with the earlier 5 ms relaxation (runs from before ``run.json`` recorded it)."""
@@ -258,9 +267,9 @@ def _grip_text(info: dict) -> str:
         return ""
     from flipopt.sim.executor import ExecutionConfig
 
-    ramp = info.get("release_ramp_s", EARLIER_RELEASE_RAMP_S)
+    ramp, current = _release_ramp(info)
     text = f" The grip relaxed over the last {ramp * 1e3:.0f} ms before the release"
-    if ramp != ExecutionConfig().release_ramp_s:
+    if not current:
         text += (f" (not today's {ExecutionConfig().release_ramp_s * 1e3:.0f} ms: this run is older than that "
                  "default; `flipopt report --run` makes it again)")
     return text + "."
@@ -292,14 +301,14 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
         planned = [r for r in rows if r.solved]
         ups = sum(r.sim_success == "true" for r in rows)
         lo, hi = wilson_interval(ups, len(rows))
-        ramp = read_run_info(results / run.name).get("release_ramp_s", EARLIER_RELEASE_RAMP_S)
+        ramp, current = _release_ramp(read_run_info(results / run.name))
         lines.append(
             f"| `{name}` ({box.describe()}) | {run.flip or 'quarter'} | [{run.name}](#{_anchor(run.title)}) | "
             f"{top:.1f} deg | "
             f"{len(planned)}/{len(rows)} | **{ups}/{len(rows)}** | {100 * lo:.1f}-{100 * hi:.1f} % | "
             f"{np.median([r.release_spin for r in planned]):.2f} | {np.median([r.plan_time_s for r in planned]):.3f} | "
             f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} | "
-            f"{ramp * 1e3:.0f} ms{'' if ramp == today else ' (an older run)'} |")
+            f"{ramp * 1e3:.0f} ms{'' if current else ' (an older run)'} |")
     return lines + ["", "Written from each run's results.csv and run.json; why the objects that fall short do: "
                     f"[objects.md](objects.md). The cell now relaxes the grip over {today * 1e3:.0f} ms; a row "
                     "marked as an older run was measured with the earlier 5 ms (`docs/simulation.md`, "

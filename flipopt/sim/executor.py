@@ -198,7 +198,6 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
     times, q_act, q_plan = [], [], []
     track_t, track_states, on_table, on_robot = [], [], [], []
     separation, release_state = math.nan, None
-    held = False  # from the first step (the box's contact with the table made) until it leaves the fingers
     worst = worst_command = 0.0
     rest_since = None
     for k in range(n_steps):
@@ -217,9 +216,8 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
                                  targetPosition=0.5 * _gripper_command(trajectory, t, release, config.release_delay_s),
                                  force=_grip_force(scene, config, t, opening),
                                  maxVelocity=scene.finger_speed, physicsClientId=c)
-        if not held and release_state is None and k >= 1:
+        if k == 1:  # the box's contact with the table is made: in the hand from here until it leaves the fingers
             scene.hold_contacts(True)
-            held = True
         scene.step()
         t_next = (k + 1) * dt
         if on_step is not None:
