@@ -9,6 +9,13 @@ lies on its curved side. Everything that sees the object only in the plane norma
 axis (the release, the landing window, the edge impact) sees the same D x L rectangle as for a box;
 what differs is the inertia, the lowest point off that plane (:meth:`Box.extent_along`), the
 footprint on the table and the collision shape in the engines.
+
+Non-uniform density (``com_offset``): the centre of mass lies ``com_offset`` from the centre (box
+frame) [m]. The body's second moments about its centre are taken as the uniform body's, so its
+inertia about the centre of mass is the uniform one moved there by the parallel-axis theorem (exact
+for contents settled in one half of a box, and for any offset along one axis of a body whose mass
+spreads along that axis as a uniform one's would). Everything that flies or lands the object uses
+the centre of mass; everything that sees its shape (grasp, perception, contact) the centre.
 """
 
 from __future__ import annotations
@@ -30,7 +37,8 @@ SHAPES = ("box", "cylinder")
 
 @dataclass(frozen=True)
 class Box:
-    """A rigid object of uniform density: a box, or the cylinder inscribed in it along its x axis.
+    """A rigid object: a box, or the cylinder inscribed in it along its x axis; of uniform density unless
+    its centre of mass is offset.
 
     Attributes:
         size: edge lengths along the box frame's x, y, z [m]; a cylinder's (length, diameter, diameter).
@@ -38,6 +46,8 @@ class Box:
         friction: Coulomb friction coefficient against table and pads [-], in (0, 2].
         restitution: coefficient of restitution on impact [-], in [0, 1].
         shape: ``"box"`` or ``"cylinder"`` (:data:`SHAPES`).
+        com_offset: the centre of mass from the centre, box frame [m], shape (3,); (0, 0, 0) for uniform
+            density. It must lie inside the body and leave a realisable inertia (:attr:`inertia`).
     """
 
     size: tuple[float, float, float] = (0.20, 0.05, 0.08)
@@ -45,6 +55,7 @@ class Box:
     friction: float = 0.8
     restitution: float = 0.0
     shape: str = "box"
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         size = tuple(float(s) for s in self.size)
@@ -73,13 +84,61 @@ class Box:
             )
         if not (0 <= self.restitution <= 1):
             raise InvalidValueError(f"Box.restitution must lie in [0, 1], got {self.restitution!r}")
+        self._check_com_offset()
+
+    def _check_com_offset(self) -> None:
+        try:
+            offset = tuple(float(c) for c in self.com_offset)
+        except (TypeError, ValueError):
+            offset = ()
+        if len(offset) != 3 or not all(math.isfinite(c) for c in offset):
+            raise InvalidValueError(
+                f"Box.com_offset must be three finite lengths [m] (box frame), got {self.com_offset!r}")
+        object.__setattr__(self, "com_offset", tuple(0.0 if c == 0 else c for c in offset))
+        c = np.asarray(offset)
+        if self.is_cylinder:
+            inside = abs(c[0]) < 0.5 * self.size[0] and math.hypot(c[1], c[2]) < 0.5 * self.size[1]
+        else:
+            inside = bool(np.all(np.abs(c) < self.half_extents))
+        if not inside:
+            raise InvalidValueError(
+                f"Box.com_offset {_mm(offset)} mm puts the centre of mass outside the {self.describe()}: "
+                "give an offset inside the body (box frame, from its centre)")
+        moments = np.linalg.eigvalsh(self.inertia)
+        realisable = moments[0] > 0 and moments[0] + moments[1] >= moments[2] * (1 - 1e-9)
+        if not realisable:
+            raise InvalidValueError(
+                f"Box.com_offset {_mm(offset)} mm is too far from the centre for flipopt's inertia model (the "
+                "uniform body's second moments about its centre, moved to the centre of mass) to stay a "
+                f"rigid body's (principal moments {', '.join(f'{v:.3g}' for v in moments)} kg m^2): give a "
+                "smaller offset")
+
+    @property
+    def has_com_offset(self) -> bool:
+        """Whether the centre of mass is off the centre (non-uniform density)."""
+        return any(c != 0.0 for c in self.com_offset)
+
+    def seen_from_above(self) -> Box:
+        """The object as a plan from the overhead camera's estimate may take it: without the horizontal part
+        of its centre-of-mass offset. The camera sees a lying object's yaw only to a half turn (its two ends
+        look alike), which turns an offset along box x or y end for end; along z (up) it is unchanged."""
+        if not (self.com_offset[0] or self.com_offset[1]):
+            return self
+        from dataclasses import replace
+
+        return replace(self, com_offset=(0.0, 0.0, self.com_offset[2]))
+
+    @property
+    def com(self) -> np.ndarray:
+        """The centre of mass in the box frame [m], shape (3,) (:attr:`com_offset`)."""
+        return np.asarray(self.com_offset, dtype=float)
 
     @classmethod
     def cylinder(cls, diameter: float, length: float, mass: float, friction: float = 0.8,
-                 restitution: float = 0.0) -> Box:
+                 restitution: float = 0.0, com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Box:
         """A cylinder ``diameter`` across and ``length`` long [m] of ``mass`` [kg], lying on its side:
         its axis is the box frame's x axis (size (length, diameter, diameter))."""
-        return cls((length, diameter, diameter), mass, friction, restitution, "cylinder")
+        return cls((length, diameter, diameter), mass, friction, restitution, "cylinder", com_offset)
 
     @property
     def is_cylinder(self) -> bool:
@@ -93,10 +152,19 @@ class Box:
 
     @property
     def inertia(self) -> np.ndarray:
-        """Rotational inertia about the centre in the box frame [kg m^2], shape (3, 3), diagonal.
+        """Rotational inertia about the centre of mass in the box frame [kg m^2], shape (3, 3).
 
-        A box: m (b^2 + c^2) / 12 about each axis. A cylinder of radius r and length L: m r^2 / 2 about
-        its axis (x), m (3 r^2 + L^2) / 12 about each transverse axis."""
+        Uniform density: diagonal, about the centre; a box: m (b^2 + c^2) / 12 about each axis; a
+        cylinder of radius r and length L: m r^2 / 2 about its axis (x), m (3 r^2 + L^2) / 12 about each
+        transverse axis. With a centre-of-mass offset c: that inertia moved to the centre of mass,
+        ``I - m (|c|^2 1 - c c^T)`` (products of inertia where c has two non-zero components)."""
+        uniform = self._uniform_inertia()
+        if not self.has_com_offset:
+            return uniform
+        c = self.com
+        return uniform - self.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+
+    def _uniform_inertia(self) -> np.ndarray:
         k = self.mass / 12.0
         if self.is_cylinder:
             length, diameter = self.size[0], self.size[1]
@@ -131,11 +199,16 @@ class Box:
         return float(2.0 * sum(self.half_extents[j] * abs(d @ R[:, j]) for j in range(3) if j != upright_axis))
 
     def describe(self) -> str:
-        """The shape and size in words: "box 200 x 50 x 80 mm, 200 g", "cylinder 66 mm across, 101 mm long, 349 g"."""
+        """The shape and size in words: "box 200 x 50 x 80 mm, 200 g", "cylinder 66 mm across, 101 mm long,
+        349 g"; an offset centre of mass adds ", centre of mass at (15, 0, 0) mm"."""
         if self.is_cylinder:
-            return (f"cylinder {self.size[1] * 1e3:.0f} mm across, {self.size[0] * 1e3:.0f} mm long, "
+            text = (f"cylinder {self.size[1] * 1e3:.0f} mm across, {self.size[0] * 1e3:.0f} mm long, "
                     f"{self.mass * 1e3:.0f} g")
-        return f"box {' x '.join(f'{s * 1e3:.0f}' for s in self.size)} mm, {self.mass * 1e3:.0f} g"
+        else:
+            text = f"box {' x '.join(f'{s * 1e3:.0f}' for s in self.size)} mm, {self.mass * 1e3:.0f} g"
+        if self.has_com_offset:
+            text += f", centre of mass at {_mm(self.com_offset)} mm"
+        return text
 
     @property
     def longest_axis(self) -> int:
@@ -146,6 +219,11 @@ class Box:
         """The eight corners in the box frame [m], shape (8, 3); a cylinder's are its box's (they bound it)."""
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
         return signs * self.half_extents
+
+
+def _mm(offset: tuple[float, ...]) -> str:
+    """An offset [m] in millimetres: "(15, 0, 0)"."""
+    return "(" + ", ".join(f"{c * 1e3:.3g}" for c in offset) + ")"
 
 
 @dataclass(frozen=True)

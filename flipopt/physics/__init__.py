@@ -28,6 +28,7 @@ from flipopt.physics.landing import (
     resolve_spin_axis,
     support_width,
     window_top_for_spin,
+    window_top_upright,
 )
 from flipopt.physics.paper import (
     centre_above_lowest_point,
@@ -60,7 +61,7 @@ __all__ = [
     "matrix_from_quaternion", "quaternion_from_matrix", "rotation_about_axis", "simulate_flight",
     "DEFAULT_AIM", "DEFAULT_TURN", "HALF_FLIP_AIM", "TURNS_TO_UPRIGHT", "FlipSpec", "Landing", "default_aim",
     "default_spin_axis", "evaluate_landing",
-    "resolve_spin_axis", "support_width", "window_top_for_spin",
+    "resolve_spin_axis", "support_width", "window_top_for_spin", "window_top_upright",
     "centre_above_lowest_point", "fall_time", "general_delta_h", "general_required_spin", "paper_delta_h",
     "paper_delta_theta", "paper_follow_through_angle", "paper_required_omega", "paper_t_fall_from_height",
     "paper_t_fall_from_spin", "paper_theta0", "paper_throw_duration",

@@ -1,10 +1,12 @@
-"""Free flight of a rigid box: ballistic centre, torque-free rotation, first contact with the table.
+"""Free flight of a rigid box: ballistic centre of mass, torque-free rotation, first contact with the table.
 
 World frame: z up, the table plane at ``z = table_height`` [m], gravity ``GRAVITY`` [m/s^2] along -z.
 The box frame has its origin at the box's centre and its axes along the box's edges (see
 :mod:`flipopt.box`). Rotations are ``R_world_box`` (columns: the box axes in world coordinates).
 
-The centre moves in closed form (no drag). The rotation obeys Euler's equations in the box frame,
+The centre of mass moves in closed form (no drag); for a box of uniform density it is the centre, and
+with a centre-of-mass offset ``c`` (:attr:`flipopt.box.Box.com_offset`) the centre is the centre of mass
+less ``R c``. The rotation obeys Euler's equations about the centre of mass in the box frame,
 
     I w_dot = -(w x I w),     q_dot = q (x) (0, w) / 2,
 
@@ -76,12 +78,29 @@ class BoxState:
         """The eight corners in the world frame [m], shape (8, 3), in :meth:`Box.corners` order."""
         return self.position + box.corners() @ self.R_world_box.T
 
+    def com_world(self, box: Box) -> np.ndarray:
+        """The centre of mass, world frame [m], shape (3,): the centre plus ``R c``."""
+        return self.position + self.R_world_box @ box.com
+
+    def com_velocity(self, box: Box) -> np.ndarray:
+        """The centre of mass's velocity, world frame [m/s], shape (3,): ``v + w x R c``."""
+        return self.velocity + np.cross(self.omega_world, self.R_world_box @ box.com)
+
+    @classmethod
+    def from_com(cls, box: Box, com: np.ndarray, R_world_box: np.ndarray, com_velocity: np.ndarray,
+                 omega_world: np.ndarray) -> BoxState:
+        """The state whose centre of mass is at ``com`` [m] moving at ``com_velocity`` [m/s] (world frame)."""
+        arm = np.asarray(R_world_box, dtype=float) @ box.com
+        omega = np.asarray(omega_world, dtype=float)
+        return cls(np.asarray(com, dtype=float) - arm, R_world_box, np.asarray(com_velocity, dtype=float)
+                   - np.cross(omega, arm), omega)
+
     def angular_momentum_world(self, box: Box) -> np.ndarray:
-        """Angular momentum about the centre, world frame [kg m^2/s], shape (3,)."""
+        """Angular momentum about the centre of mass, world frame [kg m^2/s], shape (3,)."""
         return self.R_world_box @ (box.inertia @ self.omega_body)
 
     def rotational_energy(self, box: Box) -> float:
-        """Rotational kinetic energy about the centre [J]."""
+        """Rotational kinetic energy about the centre of mass [J]."""
         w = self.omega_body
         return 0.5 * float(w @ box.inertia @ w)
 
@@ -158,6 +177,26 @@ def rotation_about_axis(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
+def _euler_rhs_full(inertia: np.ndarray) -> Callable:
+    """:func:`_euler_rhs` for an inertia with products (a centre of mass off two axes), body frame."""
+    tensor = np.asarray(inertia, dtype=float)
+    tensor_inv = np.linalg.inv(tensor)
+
+    def rhs(_t: float, y: np.ndarray) -> list[float]:
+        qw, qx, qy, qz, wx, wy, wz = y
+        w = np.array([wx, wy, wz])
+        w_dot = tensor_inv @ -np.cross(w, tensor @ w)
+        return [
+            0.5 * (-qx * wx - qy * wy - qz * wz),
+            0.5 * (qw * wx + qy * wz - qz * wy),
+            0.5 * (qw * wy + qz * wx - qx * wz),
+            0.5 * (qw * wz + qx * wy - qy * wx),
+            *w_dot.tolist(),
+        ]
+
+    return rhs
+
+
 def _euler_rhs(principal_inertia: tuple[float, float, float]) -> Callable:
     """Right-hand side of the torque-free rotation, state (q_w, q_x, q_y, q_z, w_x, w_y, w_z), body frame."""
     Ix, Iy, Iz = principal_inertia
@@ -206,19 +245,22 @@ class Flight:
             raise InvalidValueError(
                 f"Flight.state_at: t must lie in [0, {self.contact_time:.6g}] s (release to first contact), got {t!r}"
             )
-        y = self._rotation(t)
-        R = matrix_from_quaternion(y[:4])
-        s0 = self.release_state
-        return BoxState(
-            position=ballistic_position(s0.position, s0.velocity, t, self.g),
-            R_world_box=R,
-            velocity=ballistic_velocity(s0.velocity, t, self.g),
-            omega_world=R @ y[4:],
-        )
+        return _state(self.box, self.release_state, self._rotation(t), t, self.g)
 
     def sample(self, times: ArrayLike) -> list[BoxState]:
         """States at each of ``times`` [s] (each in [0, contact_time])."""
         return [self.state_at(float(t)) for t in np.asarray(times, dtype=float).ravel()]
+
+
+def _state(box: Box, release: BoxState, y: np.ndarray, t: float, g: float) -> BoxState:
+    """The state ``t`` [s] after ``release``, turned to the rotation state ``y`` (quaternion, body rates)."""
+    R = matrix_from_quaternion(y[:4])
+    omega = R @ y[4:]
+    if not box.has_com_offset:
+        return BoxState(ballistic_position(release.position, release.velocity, t, g), R,
+                        ballistic_velocity(release.velocity, t, g), omega)
+    com = ballistic_position(release.com_world(box), release.com_velocity(box), t, g)
+    return BoxState.from_com(box, com, R, ballistic_velocity(release.com_velocity(box), t, g), omega)
 
 
 def _check_release_above_table(box: Box, state: BoxState, table_height: float) -> None:
@@ -231,9 +273,11 @@ def _check_release_above_table(box: Box, state: BoxState, table_height: float) -
 
 
 def _contact_time_bound(box: Box, state: BoxState, table_height: float, g: float) -> float:
-    """Time by which the centre is within the smallest half extent of the table [s]: contact happened."""
-    drop = state.position[2] - table_height - float(np.min(box.half_extents))
-    vz = state.velocity[2]
+    """Time by which the centre of mass is within the smallest half extent (less its offset) of the table
+    [s]: contact happened."""
+    reach = max(float(np.min(box.half_extents)) - float(np.linalg.norm(box.com)), 0.0)
+    drop = state.com_world(box)[2] - table_height - reach
+    vz = state.com_velocity(box)[2]
     return (vz + math.sqrt(vz * vz + 2.0 * g * max(drop, 0.0))) / g
 
 
@@ -264,13 +308,16 @@ def simulate_flight(
     if not (math.isfinite(g) and g > 0):
         raise InvalidValueError(f"simulate_flight: g must be positive and finite [m/s^2], got {g!r}")
     _check_release_above_table(box, state, table_height)
-    Ix, Iy, Iz = (float(v) for v in np.diag(box.inertia))
-    principal = (Ix, Iy, Iz)
-    p0, v0 = state.position, state.velocity
+    inertia = box.inertia
+    diagonal = not np.any(inertia - np.diag(np.diag(inertia)))
+    ix, iy, iz = (float(v) for v in np.diag(inertia))
+    rhs = _euler_rhs((ix, iy, iz)) if diagonal else _euler_rhs_full(inertia)
+    p0, v0 = state.com_world(box), state.com_velocity(box)
+    c = box.com
 
     def lowest_height(t: float, y: np.ndarray) -> float:
         R = matrix_from_quaternion(y[:4])
-        centre_z = p0[2] + v0[2] * t - 0.5 * g * t * t
+        centre_z = p0[2] + v0[2] * t - 0.5 * g * t * t - float(R[2] @ c)
         return centre_z + box.lowest_offset(R) - table_height
 
     lowest_height.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads events' options as attributes
@@ -282,7 +329,7 @@ def simulate_flight(
     # that no brief dip of a corner below the table can hide between two steps.
     max_step = max(t_bound / 20.0, 1e-4)
     solution = solve_ivp(
-        _euler_rhs(principal), (0.0, t_bound), y0, method="DOP853", rtol=rtol, atol=atol,
+        rhs, (0.0, t_bound), y0, method="DOP853", rtol=rtol, atol=atol,
         events=lowest_height, dense_output=True, max_step=max_step,
     )
     if solution.status != 1 or len(solution.t_events[0]) == 0:
@@ -291,14 +338,7 @@ def simulate_flight(
             f"{solution.message})"
         )
     contact_time = float(solution.t_events[0][0])
-    y_contact = solution.y_events[0][0]
-    R_contact = matrix_from_quaternion(y_contact[:4])
-    contact_state = BoxState(
-        position=ballistic_position(p0, v0, contact_time, g),
-        R_world_box=R_contact,
-        velocity=ballistic_velocity(v0, contact_time, g),
-        omega_world=R_contact @ y_contact[4:],
-    )
+    contact_state = _state(box, state, solution.y_events[0][0], contact_time, g)
     _, corner = lowest_corner(box, contact_state, table_height)
     return Flight(
         box=box, release_state=state, contact_time=contact_time, contact_state=contact_state,

@@ -16,6 +16,9 @@ Definitions used here, for a box whose ``upright_axis`` (default: the longest) s
 * the *tipping plane* is spanned by ``a`` and z; ``d = k x a`` is the direction in it perpendicular to ``a``;
   ``W`` is the box's extent along ``d`` (``2 sum_j h_j |d . e_j|`` over the two other axes), ``H`` its extent
   along ``a``; the window's top is ``atan(W/H)``: up to that tilt the centre lies over the support corner.
+  With a centre-of-mass offset ``c`` (:attr:`flipopt.box.Box.com_offset`) it is the tilt at which the
+  centre of mass lies over the support edge, ``atan2(W/2 - c.d, H/2 + c.a)`` (``c`` in world axes): the
+  window of each end and edge differs, widest on the heavy end.
 
 For spin about box y with box x upright, ``d`` is +-box z and W is ``size[2]``.
 """
@@ -96,11 +99,41 @@ def resolve_spin_axis(box: Box, spin_axis: int | None, upright_axis: int | None 
 
 
 def window_top_for_spin(box: Box, spin_axis: int | None = None, upright_axis: int | None = None) -> float:
-    """atan(W/H) [rad] for a flip about box axis ``spin_axis``: W is the third axis's size, H the upright's."""
+    """atan(W/H) [rad] for a flip about box axis ``spin_axis``: W is the third axis's size, H the upright's.
+
+    With a centre-of-mass offset, the narrowest of the four windows (two ends, two edges of each;
+    :func:`window_top_upright` gives each)."""
     u = resolve_upright_axis(box, upright_axis)
     s = resolve_spin_axis(box, spin_axis, u)
     w_axis = 3 - u - s
-    return math.atan2(box.size[w_axis], box.size[u])
+    if not box.has_com_offset:
+        return math.atan2(box.size[w_axis], box.size[u])
+    c = box.com
+    return min(_offset_window_top(0.5 * box.size[w_axis] - edge * c[w_axis], 0.5 * box.size[u] + up * c[u])
+               for up in (1, -1) for edge in (1, -1))
+
+
+def _offset_window_top(edge_to_com: float, com_height: float) -> float:
+    return math.atan2(edge_to_com, com_height)
+
+
+def window_top_upright(box: Box, R_upright: np.ndarray, spin_axis_world: np.ndarray,
+                       upright_axis: int | None = None) -> float:
+    """The window's top [rad] of the box arriving at ``R_upright`` (standing, box axis ``upright_axis``
+    along +-z) while spinning positively about the horizontal world axis ``spin_axis_world``: the tilt
+    at which its centre of mass is over the edge it lands on (the one leading, along ``-(n x a)`` for
+    the up-pointing upright axis ``a``); atan(W/H) for uniform density."""
+    u = resolve_upright_axis(box, upright_axis)
+    R = np.asarray(R_upright, dtype=float)
+    a = R[:, u] * (1.0 if R[2, u] >= 0 else -1.0)
+    n = np.asarray(spin_axis_world, dtype=float)
+    d = -np.cross(n, a)
+    d /= np.linalg.norm(d)
+    width = box.support_width(R, d, u)
+    if not box.has_com_offset:
+        return math.atan2(width, box.size[u])
+    c = R @ box.com
+    return _offset_window_top(0.5 * width - float(c @ d), 0.5 * box.size[u] + float(c @ a))
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,7 +143,7 @@ class Landing:
     Attributes:
         tilt: angle between the upright direction and world +z [rad], in [0, pi/2].
         tilt_rate: d(tilt)/dt [rad/s]; negative means turning towards upright.
-        window_top: atan(W/H) [rad], the largest tilt at which the centre is over the support corner.
+        window_top: atan(W/H) [rad], the largest tilt at which the centre (of mass) is over the support edge.
         width: W, the box's extent along the tipping plane's horizontal direction [m].
         height: H, the box's extent along the upright axis [m].
         upright_axis: the box axis that should stand vertical (0, 1, 2).
@@ -198,8 +231,13 @@ def evaluate_landing(box: Box, state: BoxState, upright_axis: int | None = None)
     d = np.cross(k, a)
     width = support_width(box, state.R_world_box, d, u)
     height = box.size[u]
+    if box.has_com_offset:
+        c = state.R_world_box @ box.com
+        top = _offset_window_top(0.5 * width - float(c @ d), 0.5 * height + float(c @ a))
+    else:
+        top = math.atan2(width, height)
     return Landing(
-        tilt=tilt, tilt_rate=rate, window_top=math.atan2(width, height), width=width, height=height,
+        tilt=tilt, tilt_rate=rate, window_top=top, width=width, height=height,
         upright_axis=u, bottom_sign=bottom_sign, tipping_axis_world=k,
     )
 

@@ -32,6 +32,7 @@ from flipopt.physics.landing import (
     resolve_spin_axis,
     resolve_upright_axis,
     window_top_for_spin,
+    window_top_upright,
 )
 from flipopt.physics.paper import centre_above_lowest_point
 
@@ -145,7 +146,8 @@ def nominal_release_orientation(
 
 @dataclass(frozen=True)
 class _SteadyFlight:
-    """Ballistic centre plus steady spin about unit world axis ``n`` at ``spin`` [rad/s]."""
+    """Ballistic centre of mass plus steady spin about unit world axis ``n`` at ``spin`` [rad/s]; ``position``
+    and ``velocity`` are the centre's at release."""
 
     box: Box
     position: np.ndarray
@@ -156,8 +158,23 @@ class _SteadyFlight:
     table_height: float
     g: float
 
+    @property
+    def _arm(self) -> np.ndarray:
+        """The centre of mass from the centre at release, world [m]."""
+        return self.R0 @ self.box.com
+
+    @property
+    def com(self) -> np.ndarray:
+        """The centre of mass at release, world [m]."""
+        return self.position + self._arm
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """The centre of mass's velocity at release, world [m/s] (the centre's plus the spin's share)."""
+        return self.velocity + self.spin * np.cross(self.n, self._arm)
+
     def _corner_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        v = self.box.corners() @ self.R0.T  # corners relative to the centre, world, at release
+        v = (self.box.corners() - self.box.com) @ self.R0.T  # corners relative to the centre of mass, world
         n = self.n
         along = v @ n
         a = v[:, 2] - n[2] * along
@@ -171,12 +188,13 @@ class _SteadyFlight:
         a, b, c = self._corner_coefficients()
         angle = self.spin * t
         z = np.cos(angle)[:, None] * a + np.sin(angle)[:, None] * b + c
-        centre = self.position[2] + self.velocity[2] * t - 0.5 * self.g * t * t
-        return centre + z.min(axis=1) - self.table_height
+        com = self.com[2] + self.com_velocity[2] * t - 0.5 * self.g * t * t
+        return com + z.min(axis=1) - self.table_height
 
     def time_bound(self) -> float:
-        drop = self.position[2] - self.table_height - float(np.min(self.box.half_extents))
-        vz = self.velocity[2]
+        reach = max(float(np.min(self.box.half_extents)) - float(np.linalg.norm(self.box.com)), 0.0)
+        drop = self.com[2] - self.table_height - reach
+        vz = self.com_velocity[2]
         return (vz + math.sqrt(vz * vz + 2.0 * self.g * max(drop, 0.0))) / self.g * 1.001 + 1e-6
 
     def contact_time(self) -> float:
@@ -193,9 +211,11 @@ class _SteadyFlight:
 
     def state_at(self, t: float) -> BoxState:
         R = rotation_about_axis(self.n, self.spin * t) @ self.R0
-        position = self.position + self.velocity * t + np.array([0.0, 0.0, -0.5 * self.g * t * t])
-        velocity = self.velocity + np.array([0.0, 0.0, -self.g * t])
-        return BoxState(position, R, velocity, self.spin * self.n)
+        com = self.com + self.com_velocity * t + np.array([0.0, 0.0, -0.5 * self.g * t * t])
+        velocity = self.com_velocity + np.array([0.0, 0.0, -self.g * t])
+        if not self.box.has_com_offset:
+            return BoxState(com, R, velocity, self.spin * self.n)
+        return BoxState.from_com(self.box, com, R, velocity, self.spin * self.n)
 
 
 @dataclass(frozen=True)
@@ -386,9 +406,11 @@ def solve_release(
             f"(z = {table_height} m); every corner must be above it"
         )
     R0 = at_rest.R_world_box
-    top = window_top_for_spin(box, s, u)
-    target = spec.aimed_tilt(top)
     n, alpha_up, residual = _spin_direction(R0, s, u, spec)
+    top = window_top_for_spin(box, s, u)
+    if box.has_com_offset:  # the window of the end and edge this release lands on
+        top = window_top_upright(box, rotation_about_axis(n, alpha_up) @ R0, n, u)
+    target = spec.aimed_tilt(top)
     _check_orientation(alpha_up, residual, spec, target)
     alpha_target = alpha_up - target
     base = _SteadyFlight(box, position, R0, velocity, n, 1.0, float(table_height), float(g))
