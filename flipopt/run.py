@@ -101,7 +101,9 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
             its children from planning.
 
     Args:
-        perceive: estimate the pose from the overhead depth camera (else plan for the true pose).
+        perceive: estimate the pose from the overhead depth camera (else plan for the true pose). The
+            camera's yaw is known only to a half turn, so a plan from it drops the horizontal part of
+            ``box``'s centre-of-mass offset (:meth:`flipopt.box.Box.seen_from_above`; the cell keeps it).
         estimator, noise_sigma, seed: perception's estimator (None: the shape's default), depth noise [m]
             and its seed.
         out_dir: where to write flip.csv and flip.json (with ``sim`` and ``timings``); None: nowhere.
@@ -144,7 +146,8 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         check_target(target, box, truth, (float(robot.T_world_base[0, 3]), float(robot.T_world_base[1, 3])))
     started = time.perf_counter()
     own = scene is None
-    scene = scene or Scene(sim_box or box, table_height=table_height)
+    scene_box = sim_box or box
+    scene = scene or Scene(scene_box, table_height=table_height)
     try:
         estimate = None
         pose = truth
@@ -156,15 +159,16 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
             estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
                                     table_height=table_height, shape=box.shape)
             pose = estimate.pose_for(box)
+        planned = box.seen_from_above() if perceive else box
         if grasp_offset_m:
             pose = pose.shifted_along(box, grasp_offset_m)
         t_perceived = time.perf_counter()
-        plan = plan_flip(pose, box=box, planner=planner, flip=flip, table_height=table_height, land_at=target)
+        plan = plan_flip(pose, box=planned, planner=planner, flip=flip, table_height=table_height, land_at=target)
         t_planned = time.perf_counter()
         plan = with_tolerance(shared_planner(planner).robot, plan)
         on_step = recorder.around_release(plan.release_time) if recorder is not None else None
         execution = execute(scene, plan.trajectory, truth, execution_config or ExecutionConfig(), on_step=on_step)
-        verdict = judge(sim_box or box, execution, math.degrees(plan.landing.window_top))
+        verdict = judge(scene_box, execution, math.degrees(plan.landing.window_top))
         t_done = time.perf_counter()
     finally:
         if own:
@@ -177,7 +181,8 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
 
         config = execution_config or ExecutionConfig()
         sim = {**run.sim_record(), "cell": {"release_delay_s": config.release_delay_s, "grasp_offset_m": grasp_offset_m,
-                                            "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s}}
+                                            "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s,
+                                            "com_offset_m": list(scene_box.com_offset)}}
         record = replace(plan.record(), box_pose=truth, sim=sim, timings=timings)
         run = replace(run, files=tuple(write_flip(Path(out_dir), plan.trajectory, record)))
     return run

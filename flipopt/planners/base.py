@@ -476,7 +476,7 @@ def check_contract(robot: RobotModel, request: PlanRequest, grasp: Grasp, trajec
     checks.append(_within("spin axis", float(np.linalg.norm(np.cross(w, n))) / max(spin, 1e-300),
                           tol.spin_alignment, "-", f"spin {spin:.4g} rad/s off the grip axis"))
     checks.append(_within("grip axis horizontal", abs(float(n[2])), tol.grip_axis_vertical, "-"))
-    checks.append(_within("horizontal speed", float(np.abs(state.velocity[:2]).max()),
+    checks.append(_within("horizontal speed", float(np.abs(state.com_velocity(request.box)[:2]).max()),
                           MAX_HORIZONTAL_SPEED_M_S + tol.horizontal_speed_slack_m_s, "m/s"))
     flight = simulate_flight(request.box, state, table_height=request.table_height)
     landing = evaluate_landing(request.box, flight.contact_state)

@@ -41,7 +41,7 @@ from flipopt.grasp import Grasp
 from flipopt.interrupts import raise_if_interrupted
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
-from flipopt.release.condition import LaunchGeometry, add_launch_constraints, rest_point
+from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
 from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, add_release_window
 from flipopt.release.brake import (
@@ -228,7 +228,8 @@ class FlipProgramme:
             miss = rest_point(launch, self.geometry) - self.p_land
             opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
         # the release window: hold_in is its part before the release, at its one acceleration
-        self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.p_T_link7_box, lo, hi, vmax,
+        self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K],
+                                         com_frame(self.p_T_link7_box, self.geometry), lo, hi, vmax,
                                          amax * (1.0 - 1e-6), lim.jerk)
         opti.subject_to(t.A[:, 0] == self.window.qdd)
         # the held box and the wrist above the table from the lift to the release (a straight low swing

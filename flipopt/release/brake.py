@@ -295,8 +295,15 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
         _finger_clearance(opti, kin, brake, launch, box, spin_axis)
 
 
+def _bounding_radius(box) -> float:
+    """Radius of a sphere about the box's centre of mass that holds the box [m]: its half diagonal plus
+    the centre of mass's offset."""
+    return 0.5 * float(np.linalg.norm(box.size)) + float(np.linalg.norm(box.com))
+
+
 def _centre_at(launch, t):
-    """The box centre ``t`` after the release on its ballistic flight (symbolic) [m]."""
+    """The box's centre of mass ``t`` after the release on its ballistic flight (symbolic) [m] (its
+    centre for uniform density)."""
     import casadi as ca
 
     return launch.centre + launch.centre_velocity * t + 0.5 * ca.DM(GRAVITY) * t**2
@@ -319,7 +326,8 @@ def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
         p, R = kin.frame_pose(brake.arm_at(t), tcp)
         z = R[:, 2]
         Rt = (ca.DM.eye(3) + ca.sin(s * t) * K + (1 - ca.cos(s * t)) * (K @ K)) @ launch.R_world_box
-        extent = ca.sum1(half * ca.sqrt((Rt.T @ z) ** 2 + 1e-8))  # the box's half-extent along z
+        # the box's half-extent along z (from its centre of mass: plus the offset's length)
+        extent = ca.sum1(half * ca.sqrt((Rt.T @ z) ** 2 + 1e-8)) + float(np.linalg.norm(box.com))
         gap = ca.dot(_centre_at(launch, t) - (p - palm_behind * z), z) - extent
         opti.subject_to(gap >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
 
@@ -337,6 +345,7 @@ def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: i
     n = launch.spin_axis
     width = float(box.size[spin_axis])
     closed, opened = width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
+    com_along_n = abs(float(box.com[spin_axis]))  # the slab's middle is the centre, the flight the centre of mass's
     tcp = robot.description.tcp_frame
     # the tcp frame's y axis is the closing axis, +-n (sign fixed by the grasp)
     for t in FINGER_CHECK_S:
@@ -349,7 +358,7 @@ def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: i
                 for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
                     point = p + R @ ca.DM([x, y, z])
                     s_n = ca.dot(point - centre, n) * side * (1 if y > 0 else -1)
-                    opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
+                    opti.subject_to(s_n >= 0.5 * width + com_along_n + FINGER_MARGIN_M)
 
 
 def hand_points(kin, qk) -> tuple:
@@ -369,7 +378,7 @@ def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None
     (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
     import casadi as ca
 
-    radius = 0.5 * float(np.linalg.norm(box.size)) + FALL_CLEARANCE_M
+    radius = _bounding_radius(box) + FALL_CLEARANCE_M
     t0, tf = LATE_FLIGHT_FROM_S, launch.flight_time
     for j in range(1, LATE_FLIGHT_SAMPLES + 1):
         t = t0 + (tf - t0) * j / LATE_FLIGHT_SAMPLES
@@ -382,6 +391,6 @@ def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
     """The hand at rest after the brake stands clear of the box's fall column."""
     import casadi as ca
 
-    radius = 0.5 * float(np.linalg.norm(box.size)) + FALL_CLEARANCE_M
+    radius = _bounding_radius(box) + FALL_CLEARANCE_M
     for point in hand_points(kin, brake.q_rest):
         opti.subject_to(ca.sumsqr(point[:2] - launch.centre[:2]) >= radius**2)

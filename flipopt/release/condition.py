@@ -14,6 +14,13 @@ touches down at ``phi = k pi - theta`` with ``theta = aim * atan(W/H)``, when it
 ``z + vz t_f - g t_f^2 / 2 = table + h_c`` and ``phi_0 + s t_f = k pi - theta``. The centre's horizontal
 speed is cancelled (at most ``max_horizontal_speed``). The full flight simulation checks every plan.
 
+Non-uniform density (:attr:`flipopt.box.Box.com_offset` ``c``): the point that flies ballistically is the
+centre of mass, so ``z``, ``vz``, the horizontal speed and the landing radius are the centre of mass's,
+and the aimed contact is the centre of mass's height there, ``(H/2 + c_a) cos(theta) + (W/2 - c_p)
+sin(theta)`` with ``c_a`` its offset along the up-pointing upright axis and ``c_p`` towards the landing
+edge; ``theta = aim * atan2(W/2 - c_p, H/2 + c_a)``, so the two ends differ (:meth:`LaunchGeometry.at_end`).
+The model stays exact while ``c`` has no component along the grip axis (the spin axis stays principal).
+
 Both ends: the box is symmetric end to end and the judge accepts either end standing, so the angle is
 measured on ``a = end * (box upright axis)`` with ``end`` in :data:`LANDING_ENDS`. The two values land
 opposite ends of the box for the same k; with ``s > 0`` about the
@@ -27,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -69,6 +76,8 @@ class LaunchGeometry:
         third_axis: the remaining box axis (its size is W, the width in the tipping plane).
         aim_tilt: impact tilt aimed at [rad]; window_top: atan(W/H) [rad].
         contact_height: centre height above the table at the aimed contact [m].
+        (These three are landing end +1's; with a centre-of-mass offset the ends differ,
+        :attr:`end_values`, and the contact height is the centre of mass's.)
         k: number of half turns to upright; phi0: nominal release angle [rad] (``k pi - turn``).
         table_height: [m]; min_centre_height: least centre height at release [m].
         rest_offset: how far the centre moves along the lean direction from the aimed contact to rest,
@@ -87,6 +96,29 @@ class LaunchGeometry:
     table_height: float
     min_centre_height: float
     rest_offset: float = 0.0
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The box's centre of mass from its centre, box frame [m] (:attr:`flipopt.box.Box.com_offset`)."""
+    end_values: tuple[tuple[float, float], tuple[float, float]] | None = None
+    """Per landing end (+1, -1), (aimed tilt [rad], centre-of-mass height at the aimed contact [m]);
+    None: both ends are :attr:`aim_tilt`, :attr:`contact_height` (uniform density)."""
+
+    def at_end(self, end) -> tuple[Any, Any]:
+        """(aimed tilt [rad], contact height [m]) of landing ``end`` (+1 or -1, a number or a CasADi
+        parameter): the one pair for uniform density, else the blend that picks the end's pair."""
+        if self.end_values is None:
+            return self.aim_tilt, self.contact_height
+        (tilt_plus, height_plus), (tilt_minus, height_minus) = self.end_values
+        plus = 0.5 * (1 + end)
+        return tilt_minus + plus * (tilt_plus - tilt_minus), height_minus + plus * (height_plus - height_minus)
+
+    def end_tiers(self, ends: tuple[int, ...] = LANDING_ENDS) -> tuple[tuple[int, ...], ...]:
+        """The landing ``ends`` in the order to try them: all together (the cheaper release is kept) for
+        uniform density; with a centre-of-mass offset the end with the wider window alone first (it lands
+        the heavy end down, with more room for error), then the other."""
+        if self.end_values is None:
+            return (tuple(ends),)
+        tilt = dict(zip(LANDING_ENDS, (v[0] for v in self.end_values), strict=True))
+        return tuple((end,) for end in sorted(ends, key=lambda e: -tilt[e]))
 
     @classmethod
     def of(cls, box: Box, spec, T_link7_box: np.ndarray, spin_axis: int, table_height: float = 0.0):
@@ -101,18 +133,41 @@ class LaunchGeometry:
         k = max(1, math.ceil(turn / math.pi - 1e-12))
         from flipopt.physics.edge_impact import TippingBody, rest_offset
 
+        end_values = None
+        if box.has_com_offset:
+            plus, minus = (_offset_end(box, spec, spin_axis, u, third, (-1) ** k * end) for end in LANDING_ENDS)
+            end_values = (plus, minus)
+            (aim, contact), _ = end_values
+            top = aim / spec.aim
+        else:
+            contact = 0.5 * H * math.cos(aim) + 0.5 * W * math.sin(aim)
         return cls(
             T_link7_box=np.asarray(T_link7_box, dtype=float), spin_axis=spin_axis, upright_axis=u, third_axis=third,
-            aim_tilt=aim, window_top=top, contact_height=0.5 * H * math.cos(aim) + 0.5 * W * math.sin(aim),
+            aim_tilt=aim, window_top=top, contact_height=contact,
             k=k, phi0=k * math.pi - turn, table_height=table_height,
             min_centre_height=table_height + 0.5 * float(np.linalg.norm(box.size)) + MIN_CLEARANCE_M,
-            rest_offset=rest_offset(TippingBody.from_box(box, spin_axis, u), aim),
+            rest_offset=rest_offset(TippingBody.from_box(box, spin_axis, u), aim), com_offset=box.com_offset,
+            end_values=end_values,
         )
+
+
+def _offset_end(box: Box, spec, s: int, u: int, t: int, up: int) -> tuple[float, float]:
+    """(aimed tilt [rad], centre-of-mass height at the aimed contact [m]) of the landing whose upright
+    axis points ``up`` (+1 or -1) along box axis ``u`` (see the module docstring): the leading edge lies
+    along ``-(n x a)``, which is ``-up * handedness`` times box axis ``t`` (``handedness`` +1 when
+    (s, u, t) is a cyclic order of the axes)."""
+    handedness = 1 if (s, u, t) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1
+    c = box.com
+    com_height = 0.5 * box.size[u] + up * c[u]
+    edge_to_com = 0.5 * box.size[t] + up * handedness * c[t]
+    aim = spec.aimed_tilt(math.atan2(edge_to_com, com_height))
+    return aim, com_height * math.cos(aim) + edge_to_com * math.sin(aim)
 
 
 @dataclass(frozen=True)
 class LaunchExpressions:
-    """Symbolic quantities of the release: box centre position and velocity [m, m/s], box orientation,
+    """Symbolic quantities of the release: box centre (of mass, :attr:`flipopt.box.Box.com_offset`)
+    position and velocity [m, m/s], box orientation,
     spin axis (world), spin [rad/s], release angle phi [rad], flight time t_f [s] (a decision variable)
     and impact vertical speed [m/s]."""
 
@@ -144,6 +199,8 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     T = T if isinstance(T, (ca.SX, ca.MX)) else ca.DM(T)
     R_box = R7 @ T[:3, :3]
     centre = p7 + R7 @ T[:3, 3]
+    if any(geom.com_offset):  # the centre of mass flies ballistically
+        centre = centre + R_box @ ca.DM(geom.com_offset)
     vc = v7 + ca.cross(w7, centre - p7)
     n = R_box[:, geom.spin_axis]
     a = end * R_box[:, geom.upright_axis]
@@ -168,12 +225,27 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     opti.subject_to(opti.bounded(LANDING_RADIUS_M[0] ** 2, r2, LANDING_RADIUS_M[1] ** 2))
     # ballistic flight to the aimed contact, turning by the rotation asked for
     opti.subject_to(tf >= 0.05)
-    opti.subject_to(centre[2] + vc[2] * tf - 0.5 * g * tf**2 == geom.table_height + geom.contact_height)
+    aim_tilt, contact_height = geom.at_end(end)
+    opti.subject_to(centre[2] + vc[2] * tf - 0.5 * g * tf**2 == geom.table_height + contact_height)
     impact_vz = vc[2] - g * tf
     opti.subject_to(impact_vz <= -MIN_DESCENT_SPEED_M_S)
     opti.subject_to(opti.bounded(-angle_band, phi_rel, angle_band))
-    opti.subject_to(geom.phi0 + phi_rel + spin * tf == geom.k * math.pi - geom.aim_tilt)
+    opti.subject_to(geom.phi0 + phi_rel + spin * tf == geom.k * math.pi - aim_tilt)
     return LaunchExpressions(R_box, n, centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz)
+
+
+def com_frame(T_link7_box, geom: LaunchGeometry):
+    """The held box's frame moved to its centre of mass (4x4 of ``T_link7_box``'s type): the frame whose
+    free flight the release window matches (``T_link7_box`` itself for uniform density)."""
+    if not any(geom.com_offset):
+        return T_link7_box
+    shift = np.eye(4)
+    shift[:3, 3] = geom.com_offset
+    if isinstance(T_link7_box, np.ndarray):
+        return T_link7_box @ shift
+    import casadi as ca
+
+    return T_link7_box @ ca.DM(shift)
 
 
 def rest_point(launch: LaunchExpressions, geom: LaunchGeometry):

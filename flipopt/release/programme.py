@@ -35,7 +35,7 @@ import numpy as np
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
-from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, rest_point
+from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
 
 RUN_UP_SLACK = 1.15
@@ -225,8 +225,8 @@ class ReleaseProgramme:
         opti.subject_to(opti.bounded(-vmax, qd, vmax))
         opti.subject_to(opti.bounded(lo, q, hi))
         # the release window about the release, then the straight run-up from rest to its start
-        window = add_release_window(opti, kin, q, qd, T_link7_box, lo, hi, vmax, amax * (1.0 - VELOCITY_ROUND_OFF),
-                                    lim.jerk)
+        window = add_release_window(opti, kin, q, qd, com_frame(T_link7_box, self.geometry), lo, hi, vmax,
+                                    amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
         q_in, qd_in = window.start
         opti.subject_to(t_run * amax >= qd_in)
         opti.subject_to(t_run * amax >= -qd_in)
@@ -285,11 +285,22 @@ class ReleaseProgramme:
         With the in-flight clearances, in two stages: the seeded starts solve the programme without them
         (the core: launch, limits, run-up and brake above the table; a fifth of the cost), and the
         CANDIDATES best distinct core optima of each end start the full programme; seeded starts of the
-        full programme only if none of those converges.
+        full programme only if none of those converges. With a centre-of-mass offset the end with the
+        wider window is solved first and the other only if it has no release
+        (:meth:`flipopt.release.condition.LaunchGeometry.end_tiers`).
 
         Raises:
             InfeasibleFlipError: no start converged for any end; the message names the flip and the solver.
         """
+        tiers = self.geometry.end_tiers(ends)
+        for tier in tiers[:-1]:
+            try:
+                return self._solve_ends(tier, n_starts, seed)
+            except InfeasibleFlipError:
+                continue
+        return self._solve_ends(tiers[-1], n_starts, seed)
+
+    def _solve_ends(self, ends: tuple[int, ...], n_starts: int, seed: int) -> ReleaseTarget:
         statuses: list[str] = []
         best: ReleaseTarget | None = None
         relaxed_feasible = True

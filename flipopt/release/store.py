@@ -84,7 +84,8 @@ def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None,
     inputs = {
         "code": _code_fingerprint(),
         "robot": _description_fingerprint(str(description.urdf_path), str(description.limits_path)),
-        "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape],
+        "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape]
+        + ([list(box.com_offset)] if box.has_com_offset else []),
         "turn": turn if isinstance(turn, str) else float(turn),
         "aim": None if aim is None else float(aim),
         "T_link7_box": [float(v) for v in np.asarray(T_key, dtype=float).ravel()],

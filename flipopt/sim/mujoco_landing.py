@@ -2,8 +2,9 @@
 judge (:func:`flipopt.sim.judge.judge_track`) scores it.
 
 The MuJoCo world holds only what the landing meets: the table plane at ``table_height`` and a free
-box with the :class:`flipopt.box.Box`'s size, mass and inertia (uniform density, inertia about the
-centre along the box's edges). The arm is not in it: the box is handed over in the state PyBullet's
+box with the :class:`flipopt.box.Box`'s size, mass and inertia (about its centre of mass, which is its
+centre for uniform density and :attr:`flipopt.box.Box.com_offset` from it otherwise). The arm is not
+in it: the box is handed over in the state PyBullet's
 cell measured when the fingers let go (:attr:`flipopt.sim.executor.Execution.release_state`), or in
 the plan's ideal release state (:attr:`flipopt.planners.base.FlipPlan.box_state`), and from then on
 the two engines fly and land the same box independently. Each parameter of the model and the
@@ -112,7 +113,14 @@ def mjcf(box: Box, table_height: float = 0.0, table_friction: float = 0.6,
     if not 0 < table_friction <= 2:
         raise InvalidValueError(f"table_friction must lie in (0, 2], got {table_friction!r}")
     hx, hy, hz = (float(v) for v in box.half_extents)
-    ix, iy, iz = (float(v) for v in np.diag(box.inertia))
+    inertia = box.inertia
+    if box.has_com_offset:  # about the centre of mass, box axes: MuJoCo's order xx yy zz xy xz yz
+        values = " ".join(repr(float(inertia[i, j])) for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))
+        com = " ".join(repr(float(v)) for v in box.com)
+        inertial = f'<inertial pos="{com}" mass="{box.mass!r}" fullinertia="{values}"/>'
+    else:
+        ix, iy, iz = (float(v) for v in np.diag(inertia))
+        inertial = f'<inertial pos="0 0 0" mass="{box.mass!r}" diaginertia="{ix!r} {iy!r} {iz!r}"/>'
     mu = box.friction * table_friction
     if box.is_cylinder:  # MuJoCo's cylinder stands along its z: turn it onto the box frame's x axis
         half_turn = math.sqrt(0.5)
@@ -125,7 +133,7 @@ def mjcf(box: Box, table_height: float = 0.0, table_friction: float = 0.6,
     <geom name="table" type="plane" size="0 0 1" pos="0 0 {float(table_height)!r}"/>
     <body name="box">
       <freejoint name="box"/>
-      <inertial pos="0 0 0" mass="{box.mass!r}" diaginertia="{ix!r} {iy!r} {iz!r}"/>
+      {inertial}
       {geom}
     </body>
   </worldbody>

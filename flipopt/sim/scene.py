@@ -234,13 +234,23 @@ class Scene:
             col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
             vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.65, 0.35, 1),
                                        physicsClientId=c)
-        self.box_id = pb.createMultiBody(box.mass, col, vis, basePosition=(0, 0, -10), physicsClientId=c)
+        # Bullet's base frame is the body's inertial frame: at the centre of mass, along the principal axes
+        self._R_box_inertial, principal = _principal_axes(box)
+        inertial = {}
+        if box.has_com_offset:
+            from scipy.spatial.transform import Rotation
+
+            inertial = dict(baseInertialFramePosition=box.com.tolist(),
+                            baseInertialFrameOrientation=Rotation.from_matrix(self._R_box_inertial).as_quat().tolist())
+        self.box_id = pb.createMultiBody(box.mass, col, vis, basePosition=(0, 0, -10), physicsClientId=c, **inertial)
         pb.changeDynamics(self.box_id, -1, lateralFriction=box.friction, restitution=box.restitution,
                           linearDamping=0, angularDamping=0, rollingFriction=0, spinningFriction=0,
                           physicsClientId=c)
+        if box.is_cylinder or box.has_com_offset:
+            # a turned shape is a compound one, whose inertia Bullet takes from its bounding box, and an
+            # offset centre of mass moves it: set it
+            pb.changeDynamics(self.box_id, -1, localInertiaDiagonal=principal.tolist(), physicsClientId=c)
         if box.is_cylinder:
-            # a turned shape is a compound one, whose inertia Bullet takes from its bounding box: set it
-            pb.changeDynamics(self.box_id, -1, localInertiaDiagonal=np.diag(box.inertia).tolist(), physicsClientId=c)
             # Bullet meets a cylinder and a pad in one point, which holds no torque about the pad's normal:
             # the can turned in the hand (60 deg from pick to release in a probe). A rubber pad pressed on a
             # can meets it along a line PAD_LINE_M long, whose friction holds up to mu N l / 4 (uniform
@@ -279,10 +289,11 @@ class Scene:
         """Teleport the box to a :class:`flipopt.physics.BoxState` (pose and velocities, world frame)."""
         from scipy.spatial.transform import Rotation
 
-        pb, c = self.pb, self.client
-        quat = Rotation.from_matrix(state.R_world_box).as_quat()
-        pb.resetBasePositionAndOrientation(self.box_id, state.position.tolist(), quat.tolist(), physicsClientId=c)
-        pb.resetBaseVelocity(self.box_id, state.velocity.tolist(), state.omega_world.tolist(), physicsClientId=c)
+        pb, c, box = self.pb, self.client, self.box
+        quat = Rotation.from_matrix(state.R_world_box @ self._R_box_inertial).as_quat()
+        pb.resetBasePositionAndOrientation(self.box_id, state.com_world(box).tolist(), quat.tolist(), physicsClientId=c)
+        pb.resetBaseVelocity(self.box_id, state.com_velocity(box).tolist(), state.omega_world.tolist(),
+                             physicsClientId=c)
 
     def box_state(self) -> BoxState:
         """The box's :class:`flipopt.physics.BoxState` now (world frame)."""
@@ -292,7 +303,10 @@ class Scene:
         pos, quat = pb.getBasePositionAndOrientation(self.box_id, physicsClientId=c)
         v, w = pb.getBaseVelocity(self.box_id, physicsClientId=c)
         R = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        return BoxState(np.array(pos), _orthonormal(R), np.array(v), np.array(w))
+        if not self.box.has_com_offset:
+            return BoxState(np.array(pos), _orthonormal(R), np.array(v), np.array(w))
+        R_box = _orthonormal(R @ self._R_box_inertial.T)
+        return BoxState.from_com(self.box, np.array(pos), R_box, np.array(v), np.array(w))
 
     def arm_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, qd) of the arm now [rad, rad/s]."""
@@ -355,6 +369,19 @@ class Scene:
 PAD_LINE_M = 0.025
 """Length of the line along which a WSG-50 pad meets a can lying across the fingers [m]: the pad's
 width along the can's axis (the finger's 25 mm collision box, ``robots/iiwa14_wsg50``)."""
+
+
+def _principal_axes(box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """The box's principal axes of inertia about its centre of mass as the columns of a rotation in the box
+    frame, and its principal moments [kg m^2]: the box frame and the diagonal when it has no products of
+    inertia."""
+    inertia = box.inertia
+    if not np.any(inertia - np.diag(np.diag(inertia))):
+        return np.eye(3), np.diag(inertia).copy()
+    moments, axes = np.linalg.eigh(inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] = -axes[:, 2]
+    return axes, moments
 
 
 def _orthonormal(R: np.ndarray) -> np.ndarray:

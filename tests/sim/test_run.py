@@ -29,7 +29,7 @@ def test_flip_command_with_sim(tmp_path, capsys):
     doc = json.loads((tmp_path / "flip.json").read_text())
     assert doc["sim"]["upright"] is True and doc["timings"]["total_s"] > 0
     assert doc["sim"]["cell"] == {"release_delay_s": 0.0, "grasp_offset_m": 0.0, "tracking": "ideal",
-                                  "release_ramp_s": 0.08}
+                                  "release_ramp_s": 0.08, "com_offset_m": [0.0, 0.0, 0.0]}
 
 
 @pytest.mark.parametrize("estimator", ["min-area-rect", "corners"])
