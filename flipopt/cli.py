@@ -73,13 +73,16 @@ def _cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
     return delay, offset, args.tracking or "ideal"
 
 
-def _cell_errors_text(delay: float, offset: float, tracking: str, jitter: float = 0.0) -> str:
+def _cell_errors_text(delay: float, offset: float, tracking: str, jitter: float = 0.0,
+                      com_offset: tuple[float, ...] | None = None) -> str:
     """The cell's errors in words, for summaries."""
     when = ("on time" if delay == 0 else f"{abs(delay) * 1e3:g} ms {'late' if delay > 0 else 'early'}")
     if jitter:
         when += f" +- up to {jitter * 1e3:g} ms (uniform per pose)"
+    mass = ("" if com_offset is None else ", the box's centre of mass at ("
+            + ", ".join(f"{c * 1e3:g}" for c in com_offset) + ") mm from its centre (the plan assumes its own)")
     return (f"Cell: release {when}, grasp {'centred' if offset == 0 else f'{offset * 1e3:g} mm off centre'}, "
-            f"{tracking} tracking (docs/simulation.md).")
+            f"{tracking} tracking{mass} (docs/simulation.md).")
 
 
 def _cell_error_arguments(parser: argparse.ArgumentParser) -> None:
@@ -292,7 +295,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     if not args.sim:
         _refuse_unused(args, "--sim", {"no_perception": "--no-perception", "engine": "--engine",
-                                       "release_jitter": "--release-jitter", **CELL_ERROR_OPTIONS})
+                                       "release_jitter": "--release-jitter", "cell_com_offset": "--cell-com-offset",
+                                       **CELL_ERROR_OPTIONS})
     args.no_perception = bool(args.no_perception)
     delay, offset, tracking = _cell_errors(args)
     jitter = 0.0 if args.release_jitter is None else args.release_jitter
@@ -302,8 +306,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if abs(delay) + jitter >= 0.1:
         raise InvalidValueError(f"--release-delay {delay:g} with --release-jitter {jitter:g}: together they must stay "
                                 "under 0.1 s")
+    cell_com = None if args.cell_com_offset is None else tuple(args.cell_com_offset)
     perturbation = Perturbation(release_delay_s=delay, grasp_offset_m=offset, tracking=tracking,
-                                release_jitter_s=jitter)
+                                release_jitter_s=jitter, com_offset_m=cell_com)
     from flipopt.bench.tasks import ENGINES
 
     engine = args.engine or "pybullet"
@@ -313,7 +318,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(_turn(args.flip))
-    box = _object_of(args)
+    box = _object_of(args, problems.base.box)
     if box is not None:
         problems = problems.with_box(box)
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
@@ -334,10 +339,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                        + ([f"--cylinder={','.join(map(str, args.cylinder))}"] if args.cylinder is not None else [])
                        + ([f"--mass={args.mass}"] if args.mass is not None else [])
                        + ([f"--friction={args.friction}"] if args.friction is not None else [])
+                       + ([f"--com-offset={','.join(map(str, args.com_offset))}"] if args.com_offset is not None
+                          else [])
                        + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
                        + [f"{flag}={getattr(args, dest)}" for dest, flag in CELL_ERROR_OPTIONS.items()
                           if getattr(args, dest) is not None]
                        + ([f"--release-jitter={args.release_jitter}"] if args.release_jitter is not None else [])
+                       + ([f"--cell-com-offset={','.join(map(str, cell_com))}"] if cell_com is not None else [])
                        + (["--engine", engine] if engine != "pybullet" else [])
                        + ["--workers", str(args.workers), "--out", str(args.out)])
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
@@ -345,15 +353,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sim:
         from flipopt.sim.executor import ExecutionConfig
 
-        run_info += " " + _cell_errors_text(delay, offset, tracking, jitter)
+        run_info += " " + _cell_errors_text(delay, offset, tracking, jitter, cell_com)
         cell = {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking, "release_jitter_s": jitter,
-                "release_ramp_s": ExecutionConfig().release_ramp_s}
+                "release_ramp_s": ExecutionConfig().release_ramp_s,
+                **({"cell_com_offset_m": list(cell_com)} if cell_com is not None else {})}
     single = args.sim and not jitter  # the predictions are checked against one error at a time
     summary = summarise(rows, problems, perceive=not args.no_perception, run_info=run_info, first_plans=firsts,
                         release_delay_s=delay if single else 0.0, grasp_offset_m=offset if single else 0.0)
-    if args.sim and (delay, offset, tracking, jitter) != (0.0, 0.0, "ideal", 0.0):  # a perturbed cell says so
+    if args.sim and (delay, offset, tracking, jitter, cell_com) != (0.0, 0.0, "ideal", 0.0, None):  # a perturbed cell
         title, rest = summary.split("\n", 1)
-        summary = f"{title}\n\n{_cell_errors_text(delay, offset, tracking, jitter)}\n{rest}"
+        summary = f"{title}\n\n{_cell_errors_text(delay, offset, tracking, jitter, cell_com)}\n{rest}"
     (out / "summary.md").write_text(summary)
     write_run_info(out, command=command, problems=str(args.problems), planners=names, simulate=args.sim, flip=args.flip,
                    perceive=not args.no_perception, executor=executor.name, workers=args.workers, wall_s=wall,
@@ -575,8 +584,20 @@ def _lengths(count: int) -> Any:
     return parse
 
 
+def _offsets(count: int) -> Any:
+    """An argparse type: ``count`` finite lengths of either sign joined by commas [m], e.g. ``0.02,0,0``."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = text.split(",")
+        if len(parts) != count:
+            raise argparse.ArgumentTypeError(f"must be {count} lengths [m] joined by commas, got {text!r}")
+        return tuple(_finite_float(part) for part in parts)
+
+    return parse
+
+
 def _add_object_arguments(parser: argparse.ArgumentParser, default: str | None) -> None:
-    """--object NAME, or a custom --box L,W,H / --cylinder D,L with --mass M (and --friction F)."""
+    """--object NAME, or a custom --box L,W,H / --cylinder D,L with --mass M (and --friction F); --com-offset."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--object", default=None,
                        help="the object to flip, by catalogue name (default: "
@@ -589,11 +610,15 @@ def _add_object_arguments(parser: argparse.ArgumentParser, default: str | None) 
                         help="the custom object's mass [kg] (with --box or --cylinder)")
     parser.add_argument("--friction", type=_finite_float, default=None,
                         help="the custom object's Coulomb friction (with --box or --cylinder; default 0.8)")
+    parser.add_argument("--com-offset", type=_offsets(3), default=None, metavar="X,Y,Z",
+                        help="the object's centre of mass off its centre, box frame [m] (non-uniform density; "
+                        "any object; write --com-offset=-0.02,0,0 for a negative first; docs/objects.md)")
     parser.set_defaults(default_object=default)
 
 
-def _object_of(args: argparse.Namespace) -> Box | None:
-    """The object the arguments of :func:`_add_object_arguments` name (None: none named, no default)."""
+def _object_of(args: argparse.Namespace, base: Box | None = None) -> Box | None:
+    """The object the arguments of :func:`_add_object_arguments` name (None: none named, no default);
+    ``base``: the object --com-offset alone moves (a problem set's)."""
     from flipopt.box import Box
     from flipopt.objects import catalogue_box
 
@@ -603,14 +628,25 @@ def _object_of(args: argparse.Namespace) -> Box | None:
             raise InvalidValueError("--mass and --friction describe a custom object: give them with --box L,W,H or "
                                     "--cylinder D,L (a catalogue --object has its own)")
         name = args.object or args.default_object
-        return None if name is None else catalogue_box(name)
+        if name is None:
+            return None if base is None or args.com_offset is None else _with_com_offset(base, args.com_offset)
+        return _with_com_offset(catalogue_box(name), args.com_offset)
     if args.mass is None:
         raise InvalidValueError(f"--{'box' if args.box is not None else 'cylinder'} needs --mass KG, the object's mass")
     friction = 0.8 if args.friction is None else args.friction
     if args.box is not None:
-        return Box(size=args.box, mass=args.mass, friction=friction)
+        return _with_com_offset(Box(size=args.box, mass=args.mass, friction=friction), args.com_offset)
     diameter, length = args.cylinder
-    return Box.cylinder(diameter, length, args.mass, friction)
+    return _with_com_offset(Box.cylinder(diameter, length, args.mass, friction), args.com_offset)
+
+
+def _with_com_offset(box: Box, offset: tuple[float, ...] | None) -> Box:
+    import dataclasses
+
+    if offset is None:
+        return box
+    x, y, z = offset
+    return dataclasses.replace(box, com_offset=(x, y, z))
 
 
 def _add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
@@ -687,6 +723,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--release-jitter", type=_finite_float, default=None, metavar="SECONDS",
                        help="with --sim: each flip's fingers open a further delay drawn uniformly from [-S, S] (from a "
                        "stable hash of the pose id), e.g. 0.005; the plan is not told (default 0)")
+    bench.add_argument("--cell-com-offset", type=_offsets(3), default=None, metavar="X,Y,Z",
+                       help="with --sim: the box in the cell has its centre of mass here, from its centre, box frame "
+                       "[m]; the plan is not told (it plans for --com-offset, default the object's own)")
     bench.add_argument("--engine", default=None,
                        help="with --sim: who judges the landing (default: pybullet): pybullet, mujoco (PyBullet's "
                        "cell still plays the arm; MuJoCo flies and lands the box from the state PyBullet measured "

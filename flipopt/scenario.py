@@ -159,6 +159,7 @@ _KEYS: dict[str, dict[str, _Key]] = {
         "mass": _Key((float,), _REQUIRED, "mass = 0.2  # kg"),
         "friction": _Key((float,), _REQUIRED, "friction = 0.8  # Coulomb coefficient, in (0, 2]"),
         "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
+        "com_offset": _Key((list,), (0.0, 0.0, 0.0), "com_offset = [0.02, 0.0, 0.0]  # m, box frame"),
     },
     "object": {
         "name": _Key((str,), None, 'name = "ycb-sugar-box"  # a catalogue object (docs/objects.md), alone'),
@@ -169,6 +170,7 @@ _KEYS: dict[str, dict[str, _Key]] = {
         "mass": _Key((float,), None, "mass = 0.349  # kg"),
         "friction": _Key((float,), 0.8, "friction = 0.8  # Coulomb coefficient, in (0, 2]"),
         "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
+        "com_offset": _Key((list,), (0.0, 0.0, 0.0), "com_offset = [0.02, 0.0, 0.0]  # m, box frame"),
     },
     "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
     "flip": {
@@ -260,7 +262,7 @@ class _Reader:
         table = self._table("object", required=False)
         values = {k: self._value("object", None, table, k) for k in _KEYS["object"]}
         if values["name"] is not None:
-            extra = [k for k in table if k != "name"]
+            extra = [k for k in table if k not in ("name", "com_offset")]
             if extra:
                 raise self._error(self._line("object", None, extra[0]),
                                   f"[object]: a catalogue object (name = {values['name']!r}) has its own figures; drop "
@@ -268,9 +270,15 @@ class _Reader:
             from flipopt.objects import catalogue_box
 
             try:
-                return catalogue_box(values["name"])
+                named = catalogue_box(values["name"])
             except UnknownNameError as exc:
                 raise self._error(self._line("object", None, "name"), f"[object]: {exc}") from exc
+            if "com_offset" not in table:
+                return named
+            import dataclasses
+
+            return self._build("object", None, lambda **changes: dataclasses.replace(named, **changes),
+                               com_offset=values["com_offset"])
         shape = values["shape"]
         wanted = {"box": ("size", "mass"), "cylinder": ("diameter", "length", "mass")}
         if shape not in wanted:
@@ -285,7 +293,7 @@ class _Reader:
         if unused:
             raise self._error(self._line("object", None, unused[0]),
                               f"[object]: a {shape} has no {unused[0]}; give {', '.join(wanted[shape])}")
-        common = {k: values[k] for k in ("mass", "friction", "restitution")}
+        common = {k: values[k] for k in ("mass", "friction", "restitution", "com_offset")}
         if shape == "cylinder":
             return self._build("object", None, Box.cylinder, diameter=values["diameter"], length=values["length"],
                                **common)

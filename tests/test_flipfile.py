@@ -136,11 +136,30 @@ def test_a_version_2_file_without_a_target_or_a_rest_point_still_reads(tmp_path)
     assert old.land_at is None and old.predicted_landing.rest_xy is None
 
 
+def test_a_centre_of_mass_offset_round_trips_and_a_version_4_file_reads_as_uniform(tmp_path):
+    heavy = Box((0.2, 0.05, 0.08), 0.2, com_offset=(0.02, 0.0, -0.01))
+    write_flip(tmp_path, make_trajectory(), replace(make_record(), box=heavy))
+    doc = json.loads((tmp_path / "flip.json").read_text())
+    assert doc["box"]["com_offset"] == [0.02, 0.0, -0.01]
+    _, back = read_flip(tmp_path)
+    assert back.box == heavy
+    doc["schema"] = "flipopt.flip/4"
+    del doc["box"]["com_offset"]
+    (tmp_path / "flip.json").write_text(json.dumps(doc))
+    _, old = read_flip(tmp_path)
+    assert not old.box.has_com_offset
+    doc["schema"] = "flipopt.flip/5"
+    doc["box"]["com_offset"] = [0.5, 0.0, 0.0]
+    (tmp_path / "flip.json").write_text(json.dumps(doc))
+    with pytest.raises(TrajectoryFormatError, match="outside the box"):
+        read_flip(tmp_path)
+
+
 def test_a_cylinder_round_trips_and_a_version_3_file_reads_as_a_box(tmp_path):
     can = Box.cylinder(0.066, 0.101, 0.349)
     write_flip(tmp_path, make_trajectory(), replace(make_record(), box=can))
     doc = json.loads((tmp_path / "flip.json").read_text())
-    assert doc["schema"] == "flipopt.flip/4" and doc["box"]["shape"] == "cylinder"
+    assert doc["schema"] == "flipopt.flip/5" and doc["box"]["shape"] == "cylinder"
     _, back = read_flip(tmp_path)
     assert back.box == can
     doc["schema"] = "flipopt.flip/3"
@@ -443,7 +462,7 @@ def test_missing_json_key_is_named(tmp_path, key):
         (("planner",), 3, r"key 'planner' must be a string"),
         (("schema",), "flipopt.flip/9",
          r"key 'schema' is 'flipopt.flip/9'; this flipopt reads 'flipopt.flip/1' or 'flipopt.flip/2' or "
-         r"'flipopt.flip/3' or 'flipopt.flip/4'"),
+         r"'flipopt.flip/3' or 'flipopt.flip/4' or 'flipopt.flip/5'"),
         (("table_height",), "0.7", r"key 'table_height' must be a number"),
         (("table_height",), True, r"key 'table_height' must be a number"),
         (("robot",), [], r"key 'robot' must be an object"),

@@ -3,6 +3,7 @@ each shape, and the objects refused by name (issue 13)."""
 
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -103,6 +104,23 @@ def test_the_flip_command_takes_an_object_by_name(tmp_path, capsys):
     assert json.loads((tmp_path / "flip.json").read_text())["box"]["size"] == [0.175, 0.038, 0.089]
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--object", "ycb-soup", "--out", str(tmp_path)]) == 2
     assert "object 'ycb-soup' does not exist" in capsys.readouterr().err
+
+
+def test_the_flip_command_moves_the_centre_of_mass_of_any_object(tmp_path, capsys):
+    from flipopt.cli import _object_of, build_parser
+
+    def parsed(*extra):
+        return _object_of(build_parser().parse_args(["flip", "--x", "0.6", "--y", "0.05", *extra]))
+
+    assert parsed("--com-offset=-0.02,0,-0.01").com_offset == (-0.02, 0.0, -0.01)  # the default box
+    assert parsed("--object", "ycb-sugar-box", "--com-offset", "0.02,0,0") == replace(
+        catalogue_box("ycb-sugar-box"), com_offset=(0.02, 0.0, 0.0))
+    assert parsed("--box", "0.2,0.05,0.08", "--mass", "0.3", "--com-offset", "0,0,0.01").has_com_offset
+    assert main(["flip", "--x", "0.6", "--y", "0.05", "--com-offset", "0.3,0,0", "--out", str(tmp_path)]) == 2
+    assert "puts the centre of mass outside the box 200 x 50 x 80 mm" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["flip", "--x", "0.6", "--y", "0.05", "--com-offset", "0.02,0"])
+    assert "must be 3 lengths" in capsys.readouterr().err
 
 
 def test_the_flip_command_takes_a_custom_box_or_cylinder(tmp_path, capsys):

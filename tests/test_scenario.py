@@ -244,6 +244,12 @@ def test_a_problem_set_with_another_flip_takes_that_flips_default_aim():
      Box.cylinder(0.066, 0.101, 0.349)),
     ('[object]\nshape = "box"\nsize = [0.1, 0.04, 0.06]\nmass = 0.15\nfriction = 0.7\n',
      Box((0.1, 0.04, 0.06), 0.15, 0.7)),
+    ('[object]\nshape = "box"\nsize = [0.1, 0.04, 0.06]\nmass = 0.15\ncom_offset = [0.01, 0.0, -0.005]\n',
+     Box((0.1, 0.04, 0.06), 0.15, com_offset=(0.01, 0.0, -0.005))),
+    ('[object]\nname = "ycb-sugar-box"\ncom_offset = [0.02, 0.0, 0.0]\n',
+     Box((0.175, 0.038, 0.089), 0.514, com_offset=(0.02, 0.0, 0.0))),
+    ('[box]\nsize = [0.2, 0.05, 0.08]\nmass = 0.2\nfriction = 0.8\ncom_offset = [0.0, 0.0, 0.01]\n',
+     Box(com_offset=(0.0, 0.0, 0.01))),
 ])
 def test_an_object_table_names_a_catalogue_object_a_box_or_a_cylinder(tmp_path, table, expected):
     path = tmp_path / "s.toml"

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -46,6 +46,9 @@ class SuiteRun:
             (``flipopt bench --release-delay/--grasp-offset/--release-jitter/--tracking``; 0 and
             "ideal": none); engine: who judges the landings (``--engine``).
         object: a catalogue object instead of the set's box (``--object``, :mod:`flipopt.objects`).
+        perceive: with ``simulate``, perception in the loop (else ``--no-perception``: the true pose).
+        com_offset: the planned-for object's centre of mass off its centre, box frame [m] (``--com-offset``);
+            cell_com_offset: the cell's box's, which the plan is not told (``--cell-com-offset``).
     """
 
     name: str
@@ -63,7 +66,14 @@ class SuiteRun:
     tracking: str = "ideal"
     engine: str = "pybullet"
     object: str | None = None
+    perceive: bool = True
+    com_offset: tuple[float, float, float] | None = None
+    cell_com_offset: tuple[float, float, float] | None = None
 
+
+HEAVY_END_OFFSET_M = (0.025, 0.0, 0.0)
+"""The suite's non-uniform box: the default box with its centre of mass 25 mm towards one end face (an
+eighth of its length: three quarters of its mass in that half), :attr:`flipopt.box.Box.com_offset`."""
 
 ENVELOPE_MARGINS = ("1.0", "0.95", "0.9")
 """The velocity margins of the suite's envelope run."""
@@ -103,6 +113,11 @@ SUITE = (
                f"Simulated half flips of the YCB {name[4:].replace('-', ' ')}: the default planner, its own poses",
                object_set_name(name), ("auto",), simulate=True, flip="half", object=name)
       for name in OBJECT_SETS),
+    SuiteRun("random100-sim-com-offset", "Simulated flips of a box heavy at one end, planned for it from its true "
+             "pose: the default planner", "random100", ("auto",), simulate=True, perceive=False,
+             com_offset=HEAVY_END_OFFSET_M),
+    SuiteRun("random100-sim-cell-com-offset", "Simulated flips of a box heavy at one end, planned as uniform: the "
+             "default planner", "random100", ("auto",), simulate=True, cell_com_offset=HEAVY_END_OFFSET_M),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
     SuiteRun("axis-aligned-sim", "Axis-aligned boxes (where the paper's perception failed)", "axis_aligned",
              ("auto",), simulate=True),
@@ -172,6 +187,8 @@ def suite_commands(results: Path, workers: int, drake: bool,
             args += ["--flip", run.flip]
         if run.object is not None:
             args += ["--object", run.object]
+        if run.com_offset is not None:
+            args.append(f"--com-offset={','.join(f'{c:g}' for c in run.com_offset)}")
         if run.study:
             args += ["--poses", str(run.poses)]
         elif run.simulate:
@@ -186,6 +203,10 @@ def suite_commands(results: Path, workers: int, drake: bool,
                 args += ["--tracking", run.tracking]
             if run.engine != "pybullet":
                 args += ["--engine", run.engine]
+            if not run.perceive:
+                args.append("--no-perception")
+            if run.cell_com_offset is not None:
+                args.append(f"--cell-com-offset={','.join(f'{c:g}' for c in run.cell_com_offset)}")
         out.append((run, args))
     return out
 
@@ -229,6 +250,8 @@ def write_page(results: Path, page: Path) -> Path:
             from flipopt.objects import catalogue_box
 
             problems = problems.with_box(catalogue_box(run.object))
+        if run.com_offset is not None:
+            problems = problems.with_box(replace(problems.base.box, com_offset=run.com_offset))
         rows = read_results(folder / "results.csv")
         lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True),
                                          first_plans=first_plans_of(info),

@@ -51,6 +51,8 @@ class Perturbation:
             drawn from a stable hash of the pose id (:meth:`BenchTask.release_jitter_s`), so the same
             pose meets the same fraction of the jitter at every level and in every process.
         tracking: how the arm follows the plan: ``"ideal"`` or ``"lag"`` (:mod:`flipopt.sim.tracking`).
+        com_offset_m: the box's centre of mass in the cell, from its centre, box frame [m]
+            (:attr:`flipopt.box.Box.com_offset`); None: the box's own.
     """
 
     noise_sigma_m: float = DEFAULT_NOISE_SIGMA_M
@@ -60,6 +62,7 @@ class Perturbation:
     mass_kg: float | None = None
     release_jitter_s: float = 0.0
     tracking: str = "ideal"
+    com_offset_m: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         from flipopt.errors import UnknownNameError
@@ -82,9 +85,10 @@ class Perturbation:
             raise UnknownNameError("tracking model", self.tracking, TRACKING_NAMES)
 
     def sim_box(self, box: Box) -> Box:
-        """The box as it is in the cell: ``box`` with this friction and mass."""
+        """The box as it is in the cell: ``box`` with this friction, mass and centre of mass."""
         return replace(box, friction=box.friction if self.friction is None else self.friction,
-                       mass=box.mass if self.mass_kg is None else self.mass_kg)
+                       mass=box.mass if self.mass_kg is None else self.mass_kg,
+                       com_offset=box.com_offset if self.com_offset_m is None else self.com_offset_m)
 
 
 @dataclass(frozen=True)

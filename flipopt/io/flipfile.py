@@ -33,13 +33,14 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, TrajectoryFormatError
 from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
 
-SCHEMA = "flipopt.flip/4"
+SCHEMA = "flipopt.flip/5"
 """The ``schema`` value written to ``flip.json`` (version 2 added ``predicted_landing.tolerance``, version 3
-``land_at`` and ``predicted_landing.rest_xy``, version 4 ``box.shape``)."""
+``land_at`` and ``predicted_landing.rest_xy``, version 4 ``box.shape``, version 5 ``box.com_offset``)."""
 
-READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", "flipopt.flip/3", SCHEMA)
+READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", "flipopt.flip/3", "flipopt.flip/4", SCHEMA)
 """The ``schema`` values this flipopt reads (version 1 files have no tolerance, versions 1-2 no target and
-no point at rest, versions 1-3 no shape: their objects are boxes)."""
+no point at rest, versions 1-3 no shape: their objects are boxes; versions 1-4 no centre-of-mass offset:
+their objects are uniform)."""
 CSV_NAME = "flip.csv"
 JSON_NAME = "flip.json"
 CSV_HEADER: tuple[str, ...] = (*NUMERIC_COLUMNS, "phase")
@@ -479,6 +480,7 @@ def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
         "box": {
             "shape": record.box.shape, "size": list(record.box.size), "mass": float(record.box.mass),
             "friction": float(record.box.friction), "restitution": float(record.box.restitution),
+            "com_offset": [float(c) for c in record.box.com_offset],
         },
         "box_pose": {"x": record.box_pose.x, "y": record.box_pose.y, "yaw": record.box_pose.yaw},
         "land_at": None if record.land_at is None else list(record.land_at),
@@ -607,9 +609,10 @@ def _box_of(reader: _JsonReader, doc: dict) -> Box:
     friction = reader.number(box, "friction", "box.")
     restitution = reader.number(box, "restitution", "box.", default=0.0)
     shape = reader.string(box, "shape", "box.") if "shape" in box else "box"  # schema 4 on
+    offset = reader.numbers(box, "com_offset", 3, "box.") if "com_offset" in box else (0.0, 0.0, 0.0)
     with reader.building("box"):
         return Box(size=(size[0], size[1], size[2]), mass=mass, friction=friction, restitution=restitution,
-                   shape=shape)
+                   shape=shape, com_offset=(offset[0], offset[1], offset[2]))
 
 
 def _box_pose_of(reader: _JsonReader, doc: dict) -> BoxPose:
