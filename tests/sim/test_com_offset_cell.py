@@ -125,3 +125,18 @@ def test_a_flip_from_the_cameras_estimate_plans_without_the_unseen_offset_and_th
     doc = json.loads((tmp_path / "flip.json").read_text())
     assert doc["box"]["com_offset"] == [0.0, 0.0, 0.005]
     assert doc["sim"]["cell"]["com_offset_m"] == [0.025, 0.0, 0.005]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", ["ik", "opt"])
+def test_a_box_heavy_at_one_end_planned_for_it_lands_that_end_at_its_aim_and_stands(planner):
+    """From the true pose (no camera), the plan lands the heavy end at 0.9 of its 28 deg window; the cell
+    shows that first contact and the box standing."""
+    from flipopt.box import BoxPose
+    from flipopt.run import run_flip
+
+    heavy = Box(SIZE, MASS, com_offset=(0.025, 0.0, 0.0))
+    run = run_flip(BoxPose(0.435172, -0.496473, -1.871333), box=heavy, planner=planner, perceive=False)  # r000
+    assert run.plan.predicted_landing.window_deg[1] == pytest.approx(math.degrees(math.atan2(0.04, 0.075)), abs=1e-6)
+    assert run.verdict.first_contact_tilt_deg == pytest.approx(run.plan.predicted_landing.tilt_deg, abs=1.0)
+    assert run.verdict.upright
