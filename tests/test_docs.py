@@ -152,6 +152,10 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     if (RESULTS / "random100-drake").exists():
         drake = _by_planner(_rows("random100-drake"))["drake-kto"]
         figures.append((f"{_solved(drake)}/{len(drake)} planned, {_upright(drake)} upright", "random100-drake"))
+    told = _rows("random100-sim-com-offset")
+    unaware = _rows("random100-sim-cell-com-offset")
+    figures.append((f"stood {_upright(told)} planned for it from the true pose", "random100-sim-com-offset"))
+    figures.append((f"the plan drops that offset and stood {_upright(unaware)}", "random100-sim-cell-com-offset"))
     wall = json.loads((RESULTS / "random200-sim-default" / "run.json").read_text())["wall_s"]
     figures.append((f"| {wall:.0f} s |", "random200-sim-default/run.json"))
 

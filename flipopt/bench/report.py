@@ -253,6 +253,11 @@ def write_page(results: Path, page: Path) -> Path:
         if run.com_offset is not None:
             problems = problems.with_box(replace(problems.base.box, com_offset=run.com_offset))
         rows = read_results(folder / "results.csv")
+        cell_com = info.get("cell_com_offset_m")
+        if cell_com is not None:
+            lines += ["The cell's box has its centre of mass at ("
+                      + ", ".join(f"{c * 1e3:g}" for c in cell_com) + ") mm from its centre (`--cell-com-offset`); "
+                      "the plan takes the box as uniform.", ""]
         lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True),
                                          first_plans=first_plans_of(info),
                                          release_delay_s=info.get("release_delay_s", 0.0),

@@ -92,6 +92,24 @@ def test_the_page_names_the_object_a_run_flew(tmp_path):
     assert "| 27.0 deg | 100/100 | **100/100** | 96.3-100.0 % |" in text
 
 
+def test_the_heavy_end_runs_plan_for_the_offset_or_only_the_cell_has_it(tmp_path):
+    import shutil
+
+    commands = dict((run.name, argv) for run, argv in suite_commands(Path("R"), 2, False))
+    told, unaware = commands["random100-sim-com-offset"], commands["random100-sim-cell-com-offset"]
+    assert "--com-offset=0.025,0,0" in told and "--no-perception" in told and "--cell-com-offset=0.025,0,0" not in told
+    assert "--cell-com-offset=0.025,0,0" in unaware and not any(a.startswith("--com-offset") for a in unaware)
+    results = Path(__file__).resolve().parents[2] / "docs" / "results"
+    for name in ("random100-sim-com-offset", "random100-sim-cell-com-offset"):
+        folder = tmp_path / "results" / name
+        folder.mkdir(parents=True)
+        for file in ("results.csv", "run.json"):
+            shutil.copy(results / name / file, folder / file)
+    text = write_page(tmp_path / "results", tmp_path / "results.md").read_text()
+    assert text.count("Box: 200 x 50 x 80 mm, 200 g, centre of mass at (25, 0, 0) mm, friction 0.8.") == 1
+    assert "The cell's box has its centre of mass at (25, 0, 0) mm from its centre" in text
+
+
 def test_the_page_says_how_long_the_grip_relaxed_and_flags_older_runs(tmp_path):
     import json
     import shutil
