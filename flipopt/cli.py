@@ -334,13 +334,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     firsts = first_plans(bench_tasks(problems, names))
     command = " ".join(["flipopt bench --problems", str(args.problems), "--planners", ",".join(names)]
                        + (["--flip", str(args.flip)] if args.flip is not None else [])
-                       + (["--object", str(args.object)] if args.object is not None else [])
-                       + ([f"--box={','.join(map(str, args.box))}"] if args.box is not None else [])
-                       + ([f"--cylinder={','.join(map(str, args.cylinder))}"] if args.cylinder is not None else [])
-                       + ([f"--mass={args.mass}"] if args.mass is not None else [])
-                       + ([f"--friction={args.friction}"] if args.friction is not None else [])
-                       + ([f"--com-offset={','.join(map(str, args.com_offset))}"] if args.com_offset is not None
-                          else [])
+                       + _object_flags(args)
                        + ["--sim"] * args.sim + ["--no-perception"] * args.no_perception
                        + [f"{flag}={getattr(args, dest)}" for dest, flag in CELL_ERROR_OPTIONS.items()
                           if getattr(args, dest) is not None]
@@ -393,12 +387,16 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(_turn(args.flip))
+    box = _object_of(args, problems.base.box)
+    if box is not None:
+        problems = problems.with_box(box)
     names = [n.strip() for n in args.planners.split(",") if n.strip()]
     executor = make_executor(args.executor, args.workers, args.scheduler)
     started = time.perf_counter()
     rows = run_study(problems, names, args.poses, executor=executor, progress=_progress_printer("flips"))
     command = (f"flipopt robustness --problems {args.problems} --planners {','.join(names)} "
                + (f"--flip {args.flip} " if args.flip is not None else "")
+               + "".join(f"{flag} " for flag in _object_flags(args))
                + f"--poses {args.poses} --workers {args.workers} --out {args.out}")
     wall = time.perf_counter() - started
     run_info = f"Run: `{command}` ({executor.name} executor): {wall:.0f} s wall time."
@@ -640,6 +638,16 @@ def _object_of(args: argparse.Namespace, base: Box | None = None) -> Box | None:
     return _with_com_offset(Box.cylinder(diameter, length, args.mass, friction), args.com_offset)
 
 
+def _object_flags(args: argparse.Namespace) -> list[str]:
+    """The object options given, as a command line quotes them (:func:`_add_object_arguments`)."""
+    return ((["--object", str(args.object)] if args.object is not None else [])
+            + ([f"--box={','.join(map(str, args.box))}"] if args.box is not None else [])
+            + ([f"--cylinder={','.join(map(str, args.cylinder))}"] if args.cylinder is not None else [])
+            + ([f"--mass={args.mass}"] if args.mass is not None else [])
+            + ([f"--friction={args.friction}"] if args.friction is not None else [])
+            + ([f"--com-offset={','.join(map(str, args.com_offset))}"] if args.com_offset is not None else []))
+
+
 def _with_com_offset(box: Box, offset: tuple[float, ...] | None) -> Box:
     import dataclasses
 
@@ -746,6 +754,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "rotation to upright [rad]")
     rob.add_argument("--poses", type=int, default=20, help="the set's first N poses (default 20)")
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
+    _add_object_arguments(rob, None)
     _add_executor_arguments(rob)
     rob.set_defaults(run=_cmd_robustness)
 

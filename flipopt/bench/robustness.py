@@ -63,7 +63,7 @@ FACTORS = (
     Factor("grasp offset", "grasp_offset_m", "mm along the long edge", 1e3, (0.0, 0.005, 0.01, 0.02)),
     Factor("friction", "friction", "coefficient, pads and table", 1.0, (0.4, 0.6, 0.8, 1.0)),
     Factor("late release", "release_delay_s", "ms", 1e3, (0.0, 0.002, 0.005, 0.01)),
-    Factor("box mass", "mass_kg", "kg (planned for 0.2)", 1.0, (0.1, 0.2, 0.3, 0.4)),
+    Factor("box mass", "mass_kg", "kg", 1.0, (0.1, 0.2, 0.3, 0.4)),
     Factor("early release", "release_delay_s", "ms", -1e3, (0.0, -0.002, -0.005, -0.01)),
     Factor("release jitter", "release_jitter_s", "ms, uniform +-", 1e3, (0.0, 0.002, 0.005, 0.01)),
     Factor("tracking lag", "tracking", "tracking model", 1.0, (0.0, 1.0), choices=("ideal", "lag")),
@@ -163,12 +163,14 @@ def summarise_study(rows: list[StudyRow], problems: ProblemSet, n_poses: int, ru
     """``robustness.md``'s text: per factor, success of each planner at each level."""
     table = success_table(rows)
     planners = list(dict.fromkeys(r.row.planner for r in rows))
+    box = problems.base.box
     lines = [f"# Robustness: {problems.name}, first {n_poses} poses, perception in the loop", "",
-             "One factor at a time moves from the nominal cell (1 mm depth noise, centred grasp, friction 0.8, "
-             "release on time without jitter, 0.2 kg, ideal tracking); the planners plan for the nominal box. "
-             "Upright / flown, and the Wilson 95 % interval.", ""]
+             f"One factor at a time moves from the nominal cell (1 mm depth noise, centred grasp, friction "
+             f"{box.friction:g}, release on time without jitter, {box.mass:g} kg, ideal tracking); the planners plan "
+             "for the nominal box. Upright / flown, and the Wilson 95 % interval.", ""]
     for factor in FACTORS:
-        lines += [f"## {factor.name} [{factor.unit}]", "",
+        unit = f"{factor.unit} (planned for {box.mass:g})" if factor.field == "mass_kg" else factor.unit
+        lines += [f"## {factor.name} [{unit}]", "",
                   "| level | " + " | ".join(planners) + " |", "|---" * (len(planners) + 1) + "|"]
         for level in factor.levels:
             cells = []

@@ -129,6 +129,16 @@ def test_study_outputs(tmp_path):
     assert path.read_text().splitlines()[0].startswith("factor,level,problem_id")
     assert read_study(path) == rows
     assert plot_sensitivity(rows, tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+    assert "## box mass [kg (planned for 0.2)]" in text and "friction 0.8, release on time" in text
+    sugar = problems.with_box(Box((0.175, 0.038, 0.089), 0.514))
+    text = summarise_study(run_study(sugar, ["ik"], n_poses=2, executor=RecordingExecutor()), sugar, 2)
+    assert "## box mass [kg (planned for 0.514)]" in text and ", 0.514 kg, ideal tracking" in text
+
+
+def test_a_cell_box_heavy_at_one_end_is_the_planned_box_with_its_centre_of_mass_moved():
+    box = Perturbation(com_offset_m=(0.025, 0.0, 0.0)).sim_box(Box())
+    assert box == Box(com_offset=(0.025, 0.0, 0.0))
+    assert Perturbation().sim_box(Box(com_offset=(0.0, 0.0, 0.01))).com_offset == (0.0, 0.0, 0.01)
 
 
 @pytest.mark.slow
