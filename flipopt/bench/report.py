@@ -115,7 +115,7 @@ SUITE = (
       for name in OBJECT_SETS),
     SuiteRun("random100-sim-com-offset", "Simulated flips of a box heavy at one end, planned for it from its true "
              "pose: the default planner", "random100", ("auto",), simulate=True, perceive=False,
-             com_offset=HEAVY_END_OFFSET_M),
+             com_offset=HEAVY_END_OFFSET_M, engine="both"),
     SuiteRun("random100-sim-cell-com-offset", "Simulated flips of a box heavy at one end, planned as uniform: the "
              "default planner", "random100", ("auto",), simulate=True, cell_com_offset=HEAVY_END_OFFSET_M),
     SuiteRun("paper-table1-sim", "The paper's Table I", "paper_table1", ("ik", "ruckig", "opt"), simulate=True),
