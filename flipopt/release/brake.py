@@ -345,12 +345,14 @@ def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: i
     n = launch.spin_axis
     width = float(box.size[spin_axis])
     closed, opened = width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
-    com_along_n = abs(float(box.com[spin_axis]))  # the slab's middle is the centre, the flight the centre of mass's
+    # the slab's middle is the box's centre, c_s behind the flying centre of mass along n (R c . n = c_s
+    # while the box turns about n)
+    com_along_n = float(box.com[spin_axis])
     tcp = robot.description.tcp_frame
     # the tcp frame's y axis is the closing axis, +-n (sign fixed by the grasp)
     for t in FINGER_CHECK_S:
         p, R = kin.frame_pose(brake.arm_at(t), tcp)
-        centre = _centre_at(launch, t)
+        centre = _centre_at(launch, t) - com_along_n * n if com_along_n else _centre_at(launch, t)
         half_gap = 0.5 * min(opened, closed + 2 * gripper.finger_speed * t)
         side = ca.sign(ca.dot(R[:, 1], n))
         for y in (half_gap, -half_gap):
@@ -358,7 +360,7 @@ def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: i
                 for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
                     point = p + R @ ca.DM([x, y, z])
                     s_n = ca.dot(point - centre, n) * side * (1 if y > 0 else -1)
-                    opti.subject_to(s_n >= 0.5 * width + com_along_n + FINGER_MARGIN_M)
+                    opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
 
 
 def hand_points(kin, qk) -> tuple:

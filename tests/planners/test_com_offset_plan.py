@@ -46,3 +46,14 @@ def test_a_plan_lands_the_heavy_end_at_the_aim_of_its_window(planner):
     assert np.abs(state.com_velocity(HEAVY)[:2]).max() <= 0.0105  # the centre of mass's speed is cancelled
     contact = simulate_flight(HEAVY, state).contact_state
     assert contact.R_world_box[2, 0] > 0.8  # box +x points up: the heavy -x end lands
+
+
+def test_an_offset_along_the_grip_axis_is_planned_the_fingers_clear_of_the_box_it_shifts():
+    """With the centre of mass 5 mm along the grip axis the box's slab between the fingers sits 5 mm off
+    the flying centre of mass (the brake's finger clearance takes it: a clearance widened by the offset
+    instead left no release at all), and the spin axis is no longer principal: the plan's full flight
+    still lands within the contract's aim."""
+    box = Box(SIZE, MASS, com_offset=(0.02, 0.005, 0.01))
+    plan = flipopt.plan_flip(BoxPose(0.6, 0.1, 0.3), box=box, planner="ik")
+    landing = plan.predicted_landing
+    assert landing.tilt_deg == pytest.approx(0.9 * landing.window_deg[1], abs=0.2)
