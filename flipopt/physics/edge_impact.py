@@ -184,7 +184,10 @@ def rest_point(box: Box, state: BoxState, spin_axis: int | None = None, upright_
     landing = evaluate_landing(box, state, upright_axis)
     body = TippingBody.from_box(box, spin_axis, upright_axis)
     lean = _lean_direction(landing.tipping_axis_world)
-    offset = rest_offset(body, min(landing.tilt, body.window_top))
+    # a landing past its window's top falls back: the tilt is kept within it (the window is the centre
+    # of mass's, wider than the shape's atan(W/H) on a heavy end)
+    top = landing.window_top if box.has_com_offset else body.window_top
+    offset = rest_offset(body, min(landing.tilt, top))
     return np.asarray(state.position[:2] + offset * lean[:2], dtype=float)
 
 

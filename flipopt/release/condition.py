@@ -98,18 +98,31 @@ class LaunchGeometry:
     rest_offset: float = 0.0
     com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """The box's centre of mass from its centre, box frame [m] (:attr:`flipopt.box.Box.com_offset`)."""
-    end_values: tuple[tuple[float, float], tuple[float, float]] | None = None
-    """Per landing end (+1, -1), (aimed tilt [rad], centre-of-mass height at the aimed contact [m]);
-    None: both ends are :attr:`aim_tilt`, :attr:`contact_height` (uniform density)."""
+    end_values: tuple[tuple[float, float, float, float], tuple[float, float, float, float]] | None = None
+    """Per landing end (+1, -1), (aimed tilt [rad], centre-of-mass height at the aimed contact [m], the
+    centre's move from contact to rest along the lean [m], the centre's horizontal offset from the centre
+    of mass at the aimed contact along ``n x z`` [m]); None: uniform density (:attr:`aim_tilt`,
+    :attr:`contact_height`, :attr:`rest_offset`, 0)."""
 
     def at_end(self, end) -> tuple[Any, Any]:
         """(aimed tilt [rad], contact height [m]) of landing ``end`` (+1 or -1, a number or a CasADi
         parameter): the one pair for uniform density, else the blend that picks the end's pair."""
         if self.end_values is None:
             return self.aim_tilt, self.contact_height
-        (tilt_plus, height_plus), (tilt_minus, height_minus) = self.end_values
-        plus = 0.5 * (1 + end)
-        return tilt_minus + plus * (tilt_plus - tilt_minus), height_minus + plus * (height_plus - height_minus)
+        return self._blend(end, 0), self._blend(end, 1)
+
+    def rest_at_end(self, end) -> tuple[Any, Any]:
+        """(the centre's move from the aimed contact to rest along the lean [m], the centre's offset from
+        the centre of mass there along ``n x z`` [m]) of landing ``end`` (a number or a parameter)."""
+        if self.end_values is None:
+            return self.rest_offset, 0.0
+        return self._blend(end, 2), self._blend(end, 3)
+
+    def _blend(self, end, i: int) -> Any:
+        """Item ``i`` of :attr:`end_values` for ``end``: +1's, -1's, or between for a symbolic end."""
+        assert self.end_values is not None
+        plus, minus = self.end_values[0][i], self.end_values[1][i]
+        return minus + 0.5 * (1 + end) * (plus - minus)
 
     def end_tiers(self, ends: tuple[int, ...] = LANDING_ENDS) -> tuple[tuple[int, ...], ...]:
         """The landing ``ends`` in the order to try them: all together (the cheaper release is kept) for
@@ -137,7 +150,7 @@ class LaunchGeometry:
         if box.has_com_offset:
             plus, minus = (_offset_end(box, spec, spin_axis, u, third, (-1) ** k * end) for end in LANDING_ENDS)
             end_values = (plus, minus)
-            (aim, contact), _ = end_values
+            aim, contact = plus[0], plus[1]
             top = aim / spec.aim
         else:
             contact = 0.5 * H * math.cos(aim) + 0.5 * W * math.sin(aim)
@@ -151,17 +164,22 @@ class LaunchGeometry:
         )
 
 
-def _offset_end(box: Box, spec, s: int, u: int, t: int, up: int) -> tuple[float, float]:
-    """(aimed tilt [rad], centre-of-mass height at the aimed contact [m]) of the landing whose upright
-    axis points ``up`` (+1 or -1) along box axis ``u`` (see the module docstring): the leading edge lies
-    along ``-(n x a)``, which is ``-up * handedness`` times box axis ``t`` (``handedness`` +1 when
-    (s, u, t) is a cyclic order of the axes)."""
+def _offset_end(box: Box, spec, s: int, u: int, t: int, up: int) -> tuple[float, float, float, float]:
+    """:attr:`LaunchGeometry.end_values` of the landing whose upright axis points ``up`` (+1 or -1) along
+    box axis ``u`` (see the module docstring): the leading edge lies along ``-(n x a)``, which is ``-up *
+    handedness`` times box axis ``t`` (``handedness`` +1 when (s, u, t) is a cyclic order of the axes).
+    At the aimed tilt the centre of mass lies ``c_a sin(theta) + c_p cos(theta)`` against the lean from
+    the centre (``c_a = up c_u`` along the up axis, ``c_p = -up handedness c_t`` towards the edge)."""
+    from flipopt.physics.edge_impact import TippingBody, rest_offset
+
     handedness = 1 if (s, u, t) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1
     c = box.com
-    com_height = 0.5 * box.size[u] + up * c[u]
-    edge_to_com = 0.5 * box.size[t] + up * handedness * c[t]
+    c_a, c_p = up * c[u], -up * handedness * c[t]
+    com_height = 0.5 * box.size[u] + c_a
+    edge_to_com = 0.5 * box.size[t] - c_p
     aim = spec.aimed_tilt(math.atan2(edge_to_com, com_height))
-    return aim, com_height * math.cos(aim) + edge_to_com * math.sin(aim)
+    return (aim, com_height * math.cos(aim) + edge_to_com * math.sin(aim),
+            rest_offset(TippingBody.from_box(box, s, u), aim), c_a * math.sin(aim) + c_p * math.cos(aim))
 
 
 @dataclass(frozen=True)
@@ -180,6 +198,7 @@ class LaunchExpressions:
     phi: ca.MX
     flight_time: ca.MX
     impact_vz: ca.MX
+    end: Any = 1
 
 
 def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,
@@ -231,7 +250,7 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     opti.subject_to(impact_vz <= -MIN_DESCENT_SPEED_M_S)
     opti.subject_to(opti.bounded(-angle_band, phi_rel, angle_band))
     opti.subject_to(geom.phi0 + phi_rel + spin * tf == geom.k * math.pi - aim_tilt)
-    return LaunchExpressions(R_box, n, centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz)
+    return LaunchExpressions(R_box, n, centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz, end)
 
 
 def com_frame(T_link7_box, geom: LaunchGeometry):
@@ -257,4 +276,9 @@ def rest_point(launch: LaunchExpressions, geom: LaunchGeometry):
 
     n = launch.spin_axis
     contact = launch.centre[:2] + launch.centre_velocity[:2] * launch.flight_time
-    return contact + geom.rest_offset * ca.vertcat(-n[1], n[0])
+    if geom.end_values is None:
+        return contact + geom.rest_offset * ca.vertcat(-n[1], n[0])
+    # the centre of mass flew: its centre lies shift along n x z and -c_s along n from it at the contact
+    offset, shift = geom.rest_at_end(launch.end)
+    along_n = geom.com_offset[geom.spin_axis]
+    return contact + shift * ca.vertcat(n[1], -n[0]) - along_n * n[:2] + offset * ca.vertcat(-n[1], n[0])

@@ -94,6 +94,9 @@ class ReleaseTarget:
         window: the release window about the release (:class:`flipopt.release.window.ReleaseWindow`).
         rest_offset: how far the centre moves along the lean direction from the aimed contact to rest
             [m] (:attr:`flipopt.release.condition.LaunchGeometry.rest_offset`).
+        rest_shift, rest_along_n: with a centre-of-mass offset, the centre's offset from the centre of mass
+            (which :attr:`centre` is then) at the aimed contact, along ``n x z`` and along ``n`` [m]
+            (:meth:`flipopt.release.condition.LaunchGeometry.rest_at_end`); 0 for uniform density.
     """
 
     q: np.ndarray
@@ -115,6 +118,8 @@ class ReleaseTarget:
     brake: Brake | None = None
     window: ReleaseWindow | None = None
     rest_offset: float = 0.0
+    rest_shift: float = 0.0
+    rest_along_n: float = 0.0
 
     @property
     def rest_xy(self) -> np.ndarray:
@@ -123,6 +128,8 @@ class ReleaseTarget:
         (:func:`flipopt.release.condition.rest_point`)."""
         n = self.omega / np.linalg.norm(self.omega)
         contact = self.centre[:2] + self.centre_velocity[:2] * self.flight_time
+        if self.rest_shift or self.rest_along_n:
+            contact = contact + self.rest_shift * np.array([n[1], -n[0]]) - self.rest_along_n * n[:2]
         return contact + self.rest_offset * np.array([-n[1], n[0]])
 
     def turned(self, delta: float) -> ReleaseTarget:
@@ -427,5 +434,12 @@ class ReleaseProgramme:
             impact_speed=impact, spin=float(sol.value(L.spin)),
             velocity_ratio=float(np.max(np.abs(qd) / self._lim.velocity)),
             iterations=int(stats["iter_count"]), status=str(stats["return_status"]), end=int(end),
-            cost=float(sol.value(self._opti.f)), half_turns=self.geometry.k, rest_offset=self.geometry.rest_offset,
+            cost=float(sol.value(self._opti.f)), half_turns=self.geometry.k, **self._rest_terms(int(end)),
         )
+
+    def _rest_terms(self, end: int) -> dict[str, float]:
+        """:class:`ReleaseTarget`'s rest fields for landing ``end``."""
+        geometry = self.geometry
+        offset, shift = geometry.rest_at_end(end)
+        return {"rest_offset": float(offset), "rest_shift": float(shift),
+                "rest_along_n": float(geometry.com_offset[geometry.spin_axis])}

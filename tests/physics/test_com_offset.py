@@ -164,3 +164,20 @@ def test_seen_from_above_the_ends_of_a_lying_box_look_alike():
     assert Box(SIZE, MASS, com_offset=(0.0, 0.0, 0.01)).seen_from_above().com_offset == (0.0, 0.0, 0.01)
     uniform = Box(SIZE, MASS)
     assert uniform.seen_from_above() is uniform
+
+
+@pytest.mark.parametrize("up", [1, -1])
+def test_the_point_at_rest_is_where_the_centre_stands_after_turning_about_the_landing_edge(up):
+    """A box heavy at one end touching down tilted 25 deg (past the shape's 21.8 deg, inside the heavy end's
+    window) and turning about the edge to stand: its centre ends over the face's middle."""
+    from flipopt.physics.edge_impact import rest_point
+
+    box = Box(SIZE, MASS, com_offset=(0.03 * -up, 0.0, 0.0))  # heavy at the end that lands
+    R_up = _standing(up)
+    standing = np.array([0.6, 0.2, 0.5 * SIZE[0]])
+    edge = standing + np.array([-0.5 * SIZE[2], 0.0, -0.5 * SIZE[0]])  # the leading edge, world -x side
+    tilt = math.radians(25.0)
+    turn = rotation_about_axis(Y, -tilt)
+    contact = BoxState(edge + turn @ (standing - edge), turn @ R_up, omega_world=Y * 3.0)
+    assert evaluate_landing(box, contact).inside
+    assert rest_point(box, contact, 1) == pytest.approx(standing[:2], abs=1e-12)

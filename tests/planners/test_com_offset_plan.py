@@ -57,3 +57,12 @@ def test_an_offset_along_the_grip_axis_is_planned_the_fingers_clear_of_the_box_i
     plan = flipopt.plan_flip(BoxPose(0.6, 0.1, 0.3), box=box, planner="ik")
     landing = plan.predicted_landing
     assert landing.tilt_deg == pytest.approx(0.9 * landing.window_deg[1], abs=0.2)
+
+
+@pytest.mark.parametrize("planner", ["ik", "opt"])
+def test_a_flip_to_a_place_of_a_box_heavy_at_one_end_comes_to_rest_at_the_target(planner):
+    """The launch condition flies the centre of mass; the point at rest is the centre's (its offset from
+    the centre of mass at the contact, and the heavy end's tilt past the shape's atan(W/H), taken in)."""
+    box = Box(SIZE, MASS, com_offset=(0.025, 0.0, 0.0))
+    plan = flipopt.plan_flip(BoxPose(0.6, 0.1, 0.3), box=box, planner=planner, land_at=(0.55, 0.3))
+    assert np.hypot(*(plan.predicted_landing.rest_xy - np.array([0.55, 0.3]))) < 2e-3
