@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco  # a dependency of flipopt: these tests never skip
 import numpy as np
 import pytest
 
@@ -14,8 +15,6 @@ from flipopt.physics import BoxState, rotation_about_axis, simulate_flight, wind
 from flipopt.sim.judge import tilt_deg
 from flipopt.sim.mujoco_landing import box_state, build_model, set_box_state
 from flipopt.sim.scene import Scene
-
-mujoco = pytest.importorskip("mujoco")
 
 SIZE, MASS = (0.20, 0.05, 0.08), 0.2
 OFFSET = (0.02, 0.005, 0.01)  # a product of inertia on each pair of axes but one
