@@ -126,11 +126,12 @@ class LaunchGeometry:
 
     def end_tiers(self, ends: tuple[int, ...] = LANDING_ENDS) -> tuple[tuple[int, ...], ...]:
         """The landing ``ends`` in the order to try them: all together (the cheaper release is kept) for
-        uniform density; with a centre-of-mass offset the end with the wider window alone first (it lands
-        the heavy end down, with more room for error), then the other."""
-        if self.end_values is None:
+        uniform density and an offset that leaves both ends' windows alike (along the grip axis); else the
+        end with the wider window alone first (it lands the heavy end down, with more room for error),
+        then the other."""
+        tilt = dict(zip(LANDING_ENDS, (v[0] for v in self.end_values or ((self.aim_tilt,),) * 2), strict=True))
+        if abs(tilt[1] - tilt[-1]) < 1e-12:
             return (tuple(ends),)
-        tilt = dict(zip(LANDING_ENDS, (v[0] for v in self.end_values), strict=True))
         return tuple((end,) for end in sorted(ends, key=lambda e: -tilt[e]))
 
     @classmethod

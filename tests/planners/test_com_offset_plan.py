@@ -30,6 +30,8 @@ def test_the_ends_differ_by_where_the_centre_of_mass_lies_and_the_wider_is_tried
     assert windows == pytest.approx([math.atan2(0.03, 0.12), math.atan2(0.05, 0.08)])
     wide = max(tilts, key=lambda e: tilts[e])
     assert geometry.end_tiers() == ((wide,), (-wide,))
+    along_grip = LaunchGeometry.of(Box(SIZE, MASS, com_offset=(0.0, 0.01, 0.0)), spec, np.eye(4), spin_axis=1)
+    assert along_grip.end_tiers() == (LANDING_ENDS,)  # both ends alike: solved together, the cheaper kept
     aim, height = geometry.at_end(wide)
     assert height == pytest.approx(0.08 * math.cos(aim) + 0.05 * math.sin(aim))  # the centre of mass's
     blend = geometry.at_end(0.0)  # a symbolic end's blend, half-way
