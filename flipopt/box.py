@@ -102,13 +102,13 @@ class Box:
             inside = bool(np.all(np.abs(c) < self.half_extents))
         if not inside:
             raise InvalidValueError(
-                f"Box.com_offset {_mm(offset)} mm puts the centre of mass outside the {self.describe()}: "
+                f"Box.com_offset {offset_mm(offset)} mm puts the centre of mass outside the {self.describe()}: "
                 "give an offset inside the body (box frame, from its centre)")
         moments = np.linalg.eigvalsh(self.inertia)
         realisable = moments[0] > 0 and moments[0] + moments[1] >= moments[2] * (1 - 1e-9)
         if not realisable:
             raise InvalidValueError(
-                f"Box.com_offset {_mm(offset)} mm is too far from the centre for flipopt's inertia model (the "
+                f"Box.com_offset {offset_mm(offset)} mm is too far from the centre for flipopt's inertia model (the "
                 "uniform body's second moments about its centre, moved to the centre of mass) to stay a "
                 f"rigid body's (principal moments {', '.join(f'{v:.3g}' for v in moments)} kg m^2): give a "
                 "smaller offset")
@@ -127,6 +127,13 @@ class Box:
         from dataclasses import replace
 
         return replace(self, com_offset=(0.0, 0.0, self.com_offset[2]))
+
+    @property
+    def has_products_of_inertia(self) -> bool:
+        """Whether :attr:`inertia` has off-diagonal terms (a centre of mass off two axes): the box frame's
+        axes are then not its principal axes."""
+        inertia = self.inertia
+        return bool(np.any(inertia - np.diag(np.diag(inertia))))
 
     @property
     def com(self) -> np.ndarray:
@@ -207,7 +214,7 @@ class Box:
         else:
             text = f"box {' x '.join(f'{s * 1e3:.0f}' for s in self.size)} mm, {self.mass * 1e3:.0f} g"
         if self.has_com_offset:
-            text += f", centre of mass at {_mm(self.com_offset)} mm"
+            text += f", centre of mass at {offset_mm(self.com_offset)} mm"
         return text
 
     @property
@@ -221,9 +228,9 @@ class Box:
         return signs * self.half_extents
 
 
-def _mm(offset: tuple[float, ...]) -> str:
-    """An offset [m] in millimetres: "(15, 0, 0)"."""
-    return "(" + ", ".join(f"{c * 1e3:.3g}" for c in offset) + ")"
+def offset_mm(offset: tuple[float, ...] | list[float]) -> str:
+    """An offset [m] (three lengths) in millimetres, for messages and pages: "(15, 0, 0)"."""
+    return "(" + ", ".join(f"{float(c) * 1e3:g}" for c in offset) + ")"
 
 
 @dataclass(frozen=True)

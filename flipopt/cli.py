@@ -76,11 +76,13 @@ def _cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
 def _cell_errors_text(delay: float, offset: float, tracking: str, jitter: float = 0.0,
                       com_offset: tuple[float, ...] | None = None) -> str:
     """The cell's errors in words, for summaries."""
+    from flipopt.box import offset_mm
+
     when = ("on time" if delay == 0 else f"{abs(delay) * 1e3:g} ms {'late' if delay > 0 else 'early'}")
     if jitter:
         when += f" +- up to {jitter * 1e3:g} ms (uniform per pose)"
-    mass = ("" if com_offset is None else ", the box's centre of mass at ("
-            + ", ".join(f"{c * 1e3:g}" for c in com_offset) + ") mm from its centre (the plan assumes its own)")
+    mass = ("" if com_offset is None else f", the box's centre of mass at {offset_mm(com_offset)} mm from its centre "
+            "(the plan assumes its own)")
     return (f"Cell: release {when}, grasp {'centred' if offset == 0 else f'{offset * 1e3:g} mm off centre'}, "
             f"{tracking} tracking{mass} (docs/simulation.md).")
 
@@ -571,10 +573,7 @@ def _lengths(count: int) -> Any:
     """An argparse type: ``count`` positive finite lengths joined by commas [m], e.g. ``0.2,0.05,0.08``."""
 
     def parse(text: str) -> tuple[float, ...]:
-        parts = text.split(",")
-        if len(parts) != count:
-            raise argparse.ArgumentTypeError(f"must be {count} lengths [m] joined by commas, got {text!r}")
-        values = tuple(_finite_float(part) for part in parts)
+        values = _offsets(count)(text)
         if not all(v > 0 for v in values):
             raise argparse.ArgumentTypeError(f"lengths must be positive [m], got {text!r}")
         return values

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flipopt.bench.summary import read_results, summarise, wilson_interval
+from flipopt.box import offset_mm
 from flipopt.errors import ResultsFileError
 from flipopt.problemsets import OBJECT_SETS, object_set_name
 
@@ -255,9 +256,8 @@ def write_page(results: Path, page: Path) -> Path:
         rows = read_results(folder / "results.csv")
         cell_com = info.get("cell_com_offset_m")
         if cell_com is not None:
-            lines += ["The cell's box has its centre of mass at ("
-                      + ", ".join(f"{c * 1e3:g}" for c in cell_com) + ") mm from its centre (`--cell-com-offset`); "
-                      "the plan takes the box as uniform.", ""]
+            lines += [f"The cell's box has its centre of mass at {offset_mm(cell_com)} mm from its centre "
+                      "(`--cell-com-offset`); the plan takes the box as uniform.", ""]
         lines += _demote(_body(summarise(rows, problems, perceive=info.get("perceive", True),
                                          first_plans=first_plans_of(info),
                                          release_delay_s=info.get("release_delay_s", 0.0),

@@ -19,6 +19,7 @@ import numpy as np
 
 from flipopt.bench.first_plan import FirstPlan
 from flipopt.bench.tasks import BenchRow
+from flipopt.box import offset_mm
 from flipopt.errors import ResultsFileError
 from flipopt.scenario import ProblemSet
 
@@ -123,7 +124,7 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
     described = (f"Box: {size} mm, {box.mass * 1000:.0f} g" if not box.is_cylinder
                  else f"Object: a {box.describe()} (lying on its side)")
     if box.has_com_offset and not box.is_cylinder:  # a cylinder's describe() says it already
-        described += ", centre of mass at (" + ", ".join(f"{c * 1e3:g}" for c in box.com_offset) + ") mm"
+        described += f", centre of mass at {offset_mm(box.com_offset)} mm"
     lines = [f"# Benchmark: {problems.name} ({len(problems.poses)} poses, {problems.base.turn} flip)", "",
              f"{described}, friction {box.friction:g}.", "",
              "| planner | solved | median plan time [s] | p95 plan time [s] | first plan, fresh process [s] | "

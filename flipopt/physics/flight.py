@@ -183,18 +183,21 @@ def _euler_rhs_full(inertia: np.ndarray) -> Callable:
     tensor_inv = np.linalg.inv(tensor)
 
     def rhs(_t: float, y: np.ndarray) -> list[float]:
-        qw, qx, qy, qz, wx, wy, wz = y
-        w = np.array([wx, wy, wz])
-        w_dot = tensor_inv @ -np.cross(w, tensor @ w)
-        return [
-            0.5 * (-qx * wx - qy * wy - qz * wz),
-            0.5 * (qw * wx + qy * wz - qz * wy),
-            0.5 * (qw * wy + qz * wx - qx * wz),
-            0.5 * (qw * wz + qx * wy - qy * wx),
-            *w_dot.tolist(),
-        ]
+        w = np.asarray(y[4:])
+        return [*_quaternion_rate(y), *(tensor_inv @ -np.cross(w, tensor @ w)).tolist()]
 
     return rhs
+
+
+def _quaternion_rate(y: np.ndarray) -> list[float]:
+    """q_dot = q (x) (0, w) / 2 for the state (q_w, q_x, q_y, q_z, w_x, w_y, w_z), body rates."""
+    qw, qx, qy, qz, wx, wy, wz = y
+    return [
+        0.5 * (-qx * wx - qy * wy - qz * wz),
+        0.5 * (qw * wx + qy * wz - qz * wy),
+        0.5 * (qw * wy + qz * wx - qx * wz),
+        0.5 * (qw * wz + qx * wy - qy * wx),
+    ]
 
 
 def _euler_rhs(principal_inertia: tuple[float, float, float]) -> Callable:
@@ -309,9 +312,8 @@ def simulate_flight(
         raise InvalidValueError(f"simulate_flight: g must be positive and finite [m/s^2], got {g!r}")
     _check_release_above_table(box, state, table_height)
     inertia = box.inertia
-    diagonal = not np.any(inertia - np.diag(np.diag(inertia)))
     ix, iy, iz = (float(v) for v in np.diag(inertia))
-    rhs = _euler_rhs((ix, iy, iz)) if diagonal else _euler_rhs_full(inertia)
+    rhs = _euler_rhs_full(inertia) if box.has_products_of_inertia else _euler_rhs((ix, iy, iz))
     p0, v0 = state.com_world(box), state.com_velocity(box)
     c = box.com
 

@@ -376,7 +376,7 @@ def _principal_axes(box: Box) -> tuple[np.ndarray, np.ndarray]:
     frame, and its principal moments [kg m^2]: the box frame and the diagonal when it has no products of
     inertia."""
     inertia = box.inertia
-    if not np.any(inertia - np.diag(np.diag(inertia))):
+    if not box.has_products_of_inertia:
         return np.eye(3), np.diag(inertia).copy()
     moments, axes = np.linalg.eigh(inertia)
     if np.linalg.det(axes) < 0:

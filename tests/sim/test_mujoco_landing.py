@@ -4,6 +4,7 @@ range of first-contact tilt against PyBullet's."""
 
 import math
 
+import mujoco  # a dependency of flipopt: these tests never skip
 import numpy as np
 import pytest
 
@@ -21,7 +22,6 @@ from flipopt.sim.mujoco_landing import (
     set_box_state,
 )
 
-mujoco = pytest.importorskip("mujoco")
 
 BOX = Box()
 
