@@ -205,12 +205,9 @@ def _euler_rhs(principal_inertia: tuple[float, float, float]) -> Callable:
     Ix, Iy, Iz = principal_inertia
 
     def rhs(_t: float, y: np.ndarray) -> list[float]:
-        qw, qx, qy, qz, wx, wy, wz = y
+        wx, wy, wz = y[4:]
         return [
-            0.5 * (-qx * wx - qy * wy - qz * wz),
-            0.5 * (qw * wx + qy * wz - qz * wy),
-            0.5 * (qw * wy + qz * wx - qx * wz),
-            0.5 * (qw * wz + qx * wy - qy * wx),
+            *_quaternion_rate(y),
             (Iy - Iz) * wy * wz / Ix,
             (Iz - Ix) * wz * wx / Iy,
             (Ix - Iy) * wx * wy / Iz,
