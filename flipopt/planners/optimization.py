@@ -44,6 +44,7 @@ from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, regist
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
 from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, add_release_window
+from flipopt.solver_threads import limit_solver_threads
 from flipopt.release.brake import (
     BRAKE_TIME_S,
     COAST_S,
@@ -253,6 +254,7 @@ class FlipProgramme:
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
                       + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
+        limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
         opti.solver("ipopt", dict(NLPSOL_OPTIONS),
                     {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration

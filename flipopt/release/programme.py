@@ -37,6 +37,7 @@ from flipopt.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
+from flipopt.solver_threads import limit_solver_threads
 
 RUN_UP_SLACK = 1.15
 """Run-up and follow-through are this much longer than uniform acceleration at the limit needs."""
@@ -264,6 +265,7 @@ class ReleaseProgramme:
         else:
             opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + window.cost
                           + regulariser)
+        limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
         opti.solver("ipopt", {"print_time": False, "expand": True}, {"print_level": 0, "sb": "yes", "max_iter": 400})
         self._opti, self._q, self._qd, self._t_run, self._launch, self._end = opti, q, qd, t_run, launch, end
         self._lim = lim
