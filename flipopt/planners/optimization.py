@@ -104,6 +104,14 @@ bounds on single variables (joint positions, velocities and accelerations at the
 brake's ratio) passed to IPOPT as variable bounds instead of constraint rows (1365 constraints instead of
 2143 on 736 variables): fewer and cheaper iterations (docs/planners.md, "Speed")."""
 
+EXACT_HESSIAN = False
+"""Whether IPOPT's Hessian of the Lagrangian includes the curvature of the clearance constraints (the held
+box above the table, the hand clear of the flying box: :func:`flipopt.release.brake.add_brake`'s
+``clearance_rows``). Their rows made 80 % of the exact Hessian's instructions (760 000 of 950 000) and
+are rarely active (the palm's and the table's never or almost never on 10 poses of random200), so by
+default their multipliers enter every other derivative but not the Hessian: the same optima, about 1.5x
+less time per solve (docs/planners.md, "How fast `opt` plans"). True gives the exact Hessian."""
+
 IPOPT_OPTIONS: dict[str, str | int] = {"mu_strategy": "adaptive", "mumps_pivot_order": 0}
 """IPOPT's algorithm options: the adaptive barrier update, and MUMPS with the approximate minimum degree
 ordering (AMD; 14 % less time per iteration than its default ordering here, docs/planners.md)."""
@@ -138,11 +146,12 @@ class FlipProgramme:
         grasp_dwell_s: how long the gripper closes at the pick [s].
         land_at: a flip to a place: the box comes to rest standing at a target (a parameter,
             :meth:`set_problem`) within :data:`LAND_AT_TOL_M` per axis (:func:`flipopt.release.condition.rest_point`).
+        exact_hessian: IPOPT's Hessian with the clearance constraints' curvature (:data:`EXACT_HESSIAN`).
     """
 
     def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,
                  velocity_margin: float = 0.9, acceleration_margin: float = 0.9, grasp_dwell_s: float = 0.3,
-                 land_at: bool = False):
+                 land_at: bool = False, exact_hessian: bool = EXACT_HESSIAN):
         import casadi as ca
 
         from flipopt.robot.symbolic import SymbolicKinematics
@@ -229,24 +238,28 @@ class FlipProgramme:
             miss = rest_point(launch, self.geometry) - self.p_land
             opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
         # the release window: hold_in is its part before the release, at its one acceleration
+        clearance_rows: list[range] = []  # rows whose curvature IPOPT's Hessian leaves out (EXACT_HESSIAN)
+        self.clearance_rows = clearance_rows
         self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K],
                                          com_frame(self.p_T_link7_box, self.geometry), lo, hi, vmax,
                                          amax * (1.0 - 1e-6), lim.jerk)
         opti.subject_to(t.A[:, 0] == self.window.qdd)
         # the held box and the wrist above the table from the lift to the release (a straight low swing
         # dragged half flips' boxes across the table)
+        first = opti.ng
         for ph in (t_throw, t):
             h = ph.T / ph.K
             for k in range(ph.K):
                 middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
                 for qk in (middle, ph.Q[:, k + 1]):
                     add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
+        clearance_rows.append(range(first, opti.ng))
         # after the release: the release programme's brake, to rest clear of the flying box
         q_out, qd_out = self.window.end
         self.brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=AFTER_S)
         add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
                   BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
-                              table_height), min_duration_s=BRAKE_MIN_S)
+                              table_height), min_duration_s=BRAKE_MIN_S, clearance_rows=clearance_rows)
         impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         W = COST_WEIGHTS
         duration = sum(ph.T for ph in phases.values()) + AFTER_S + self.brake.total
@@ -255,7 +268,10 @@ class FlipProgramme:
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
                       + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
         limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
-        opti.solver("ipopt", dict(NLPSOL_OPTIONS),
+        nlpsol_options: dict = dict(NLPSOL_OPTIONS)
+        if not exact_hessian:
+            nlpsol_options["hess_lag"] = hessian_without(opti, clearance_rows)
+        opti.solver("ipopt", nlpsol_options,
                     {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration
 
@@ -324,6 +340,25 @@ class FlipProgramme:
         out += [seg for seg in self.window.value(sol).segments() if seg.phase == "brake"]  # after the release
         out.append(brake_segment(self.brake.value(sol)))
         return out
+
+
+def hessian_without(opti: ca.Opti, rows: list[range]) -> ca.Function:
+    """IPOPT's ``hess_lag`` for ``opti`` solved with :data:`NLPSOL_OPTIONS` (expanded, simple bounds as
+    variable bounds): the upper triangle of the Hessian of the Lagrangian, without the curvature of the
+    constraint rows ``rows`` of ``opti.g`` (ranges). IPOPT's multipliers index the rows that are not simple
+    bounds (``casadi.detect_simple_bounds``, as the solver itself finds them)."""
+    import casadi as ca
+
+    X, P = ca.SX.sym("x", opti.nx), ca.SX.sym("p", opti.np)
+    f, g, lbg, ubg = ca.Function("nlp", [opti.x, opti.p], [opti.f, opti.g, opti.lbg, opti.ubg]).expand()(X, P)
+    kept = [int(i) for i in ca.detect_simple_bounds(X, P, g, lbg, ubg)[0]]
+    flat = set().union(*rows) if rows else set()
+    curved = [j for j, i in enumerate(kept) if i not in flat]
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", len(kept))
+    lagrangian = lam_f * f + ca.dot(lam_g[curved], g[[kept[j] for j in curved]])
+    hessian = ca.triu(ca.hessian(lagrangian, X)[0])
+    return ca.Function("nlp_hess_l", [X, P, lam_f, lam_g], [hessian], ["x", "p", "lam_f", "lam_g"],
+                       ["triu_hess_gamma_x_x"])
 
 
 def _replace_last(seg: Segment, q: np.ndarray) -> Segment:

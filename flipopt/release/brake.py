@@ -172,6 +172,7 @@ def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0
     and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
     import casadi as ca
 
+
     T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
     half = ca.DM(box.half_extents)
     p7, R7 = kin.frame_pose(qk, kin.robot.description.link7_frame)
@@ -266,14 +267,17 @@ class BrakeLimits:
 
 
 def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
-              in_flight_clearance: bool = True, min_duration_s: float = BRAKE_TIME_S[0]) -> None:
+              in_flight_clearance: bool = True, min_duration_s: float = BRAKE_TIME_S[0],
+              clearance_rows: list[range] | None = None) -> None:
     """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
     limits and above the table along it, at rest at its end, and (``in_flight_clearance``) the hand clear
     of the box in flight (``launch``: the launch condition's expressions,
     :func:`flipopt.release.condition.add_launch_constraints`). ``spin_axis``: the box axis it spins
     about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter).
     ``min_duration_s``: the Hermite's least duration [s] (BRAKE_TIME_S's unless a programme has
-    measured a shorter one safe)."""
+    measured a shorter one safe). ``clearance_rows``: where given, the rows in ``opti.g`` of the table's and
+    the flying box's clearance constraints are appended to it (ranges; ``opt`` leaves their curvature out
+    of IPOPT's Hessian, :data:`flipopt.planners.optimization.EXACT_HESSIAN`)."""
     if not 0.0 < min_duration_s < BRAKE_TIME_S[1]:
         raise InvalidValueError(f"add_brake: min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s (the Hermite's "
                                 f"longest), got {min_duration_s}")
@@ -281,18 +285,25 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     opti.subject_to(opti.bounded(min_duration_s, brake.duration, BRAKE_TIME_S[1]))
     opti.subject_to(opti.bounded(0.0, brake.line_ratio, 1.0))
     opti.subject_to(opti.bounded(-amax, (1 - brake.line_ratio) / LINE_BRAKE_S * brake.qd, amax))
-    for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES):
-        qk, _, ak = brake.hermite(float(tau))
+    samples = [brake.hermite(float(tau)) for tau in np.linspace(0.0, 1.0, BRAKE_SAMPLES)]
+    for qk, _, ak in samples:
         opti.subject_to(opti.bounded(lo, qk, hi))
         opti.subject_to(opti.bounded(-amax, ak, amax))  # linear in tau: its ends bound it
+    first = opti.ng if clearance_rows is not None else 0  # (opti.ng costs milliseconds: asked rarely)
+    for qk, _, _ in samples:
         add_table_clearance(opti, kin, qk, T_link7_box, box, limits.table_height)
+    if clearance_rows is not None:
+        clearance_rows.append(range(first, opti.ng))
     for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
         opti.subject_to(opti.bounded(-vmax, brake.hermite(float(tau))[1], vmax))
     if in_flight_clearance:
+        first = opti.ng if clearance_rows is not None else 0
         _fall_clearance(opti, kin, brake, launch, box)
         _palm_clearance(opti, kin, brake, launch, box)
         _late_flight_clearance(opti, kin, brake, launch, box)
         _finger_clearance(opti, kin, brake, launch, box, spin_axis)
+        if clearance_rows is not None:
+            clearance_rows.append(range(first, opti.ng))
 
 
 def _bounding_radius(box) -> float:
