@@ -105,12 +105,23 @@ brake's ratio) passed to IPOPT as variable bounds instead of constraint rows (13
 2143 on 736 variables): fewer and cheaper iterations (docs/planners.md, "Speed")."""
 
 EXACT_HESSIAN = False
-"""Whether IPOPT's Hessian of the Lagrangian includes the curvature of the clearance constraints (the held
-box above the table, the hand clear of the flying box: :func:`flipopt.release.brake.add_brake`'s
-``clearance_rows``). Their rows made 80 % of the exact Hessian's instructions (760 000 of 950 000) and
-are rarely active (the palm's and the table's never or almost never on 10 poses of random200), so by
+"""Whether IPOPT's Hessian of the Lagrangian includes the curvature of the :data:`FLAT_CLEARANCES`. Their
+rows made 80 % of the exact Hessian's instructions (750 000 of 950 000) and most are inactive, so by
 default their multipliers enter every other derivative but not the Hessian: the same optima, about 1.5x
-less time per solve (docs/planners.md, "How fast `opt` plans"). True gives the exact Hessian."""
+less time per solve (docs/planners.md, "How fast `opt` plans"). True: the exact Hessian. A solve without
+that curvature that fails is tried again with the exact Hessian (:data:`PARTIAL_HESSIAN_MAX_ITERATIONS`)."""
+
+FLAT_CLEARANCES = ("palm", "late flight", "fingers")
+"""The clearance constraints (:data:`flipopt.release.brake.CLEARANCES`) whose curvature IPOPT's Hessian
+leaves out unless :data:`EXACT_HESSIAN`: the hand's clearance from the flying box along the brake. Not
+the table's (its lowest corner is a smoothed absolute value, sharply curved where a box face turns
+level) nor the fall column's: without either, a box heavy at (-20, 0, -10) mm planned at (0.6, 0.1, 0.3)
+did not solve in 300 iterations (the exact Hessian: 56; with both kept: 144)."""
+
+PARTIAL_HESSIAN_MAX_ITERATIONS = 300
+"""Iteration limit of a solve without the flat clearances' curvature; one that does not converge is solved
+again with the exact Hessian, from the same warm start (the exact Hessian's solves on random200 take 34
+iterations in the median and under 190 at most)."""
 
 IPOPT_OPTIONS: dict[str, str | int] = {"mu_strategy": "adaptive", "mumps_pivot_order": 0}
 """IPOPT's algorithm options: the adaptive barrier update, and MUMPS with the approximate minimum degree
@@ -238,7 +249,7 @@ class FlipProgramme:
             miss = rest_point(launch, self.geometry) - self.p_land
             opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
         # the release window: hold_in is its part before the release, at its one acceleration
-        clearance_rows: list[range] = []  # rows whose curvature IPOPT's Hessian leaves out (EXACT_HESSIAN)
+        clearance_rows: dict[str, list[range]] = {}  # rows of each kind of clearance (EXACT_HESSIAN)
         self.clearance_rows = clearance_rows
         self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K],
                                          com_frame(self.p_T_link7_box, self.geometry), lo, hi, vmax,
@@ -253,7 +264,7 @@ class FlipProgramme:
                 middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
                 for qk in (middle, ph.Q[:, k + 1]):
                     add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
-        clearance_rows.append(range(first, opti.ng))
+        clearance_rows.setdefault("table", []).append(range(first, opti.ng))
         # after the release: the release programme's brake, to rest clear of the flying box
         q_out, qd_out = self.window.end
         self.brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=AFTER_S)
@@ -269,10 +280,14 @@ class FlipProgramme:
                       + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
         limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
         nlpsol_options: dict = dict(NLPSOL_OPTIONS)
+        max_iterations = MAX_ITERATIONS
         if not exact_hessian:
-            nlpsol_options["hess_lag"] = hessian_without(opti, clearance_rows)
+            flat = [rows for kind in FLAT_CLEARANCES for rows in clearance_rows.get(kind, [])]
+            nlpsol_options["hess_lag"] = hessian_without(opti, flat)
+            max_iterations = PARTIAL_HESSIAN_MAX_ITERATIONS
+        self.exact_hessian = exact_hessian
         opti.solver("ipopt", nlpsol_options,
-                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
+                    {"print_level": 0, "sb": "yes", "max_iter": max_iterations, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration
 
     # --- solving -----------------------------------------------------------------------------------
@@ -443,12 +458,12 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
 
 @functools.lru_cache(maxsize=8)
 def _programme(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
-               land_at=False):
+               land_at=False, exact_hessian=False):
     from flipopt.physics import FlipSpec
 
     return FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
                          velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
-                         grasp_dwell_s=dwell, land_at=land_at)
+                         grasp_dwell_s=dwell, land_at=land_at, exact_hessian=exact_hessian)
 
 
 @register_planner
@@ -470,14 +485,16 @@ class OptimizationPlanner(Planner):
         super().prepare(request, grasp)
         _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                    request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
-                   request.land_at is not None)
+                   request.land_at is not None, EXACT_HESSIAN)
 
-    def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1) -> FlipProgramme:
+    def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1,
+                  exact_hessian: bool | None = None) -> FlipProgramme:
         """The (cached) programme for this request's box, flip and margins (and whether it has a target),
-        with its parameters set."""
+        with its parameters set; ``exact_hessian``: :data:`EXACT_HESSIAN` unless given."""
+        exact = EXACT_HESSIAN if exact_hessian is None else exact_hessian
         prog = _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                           request.table_height, request.velocity_margin, request.acceleration_margin,
-                          request.grasp_dwell_s, request.land_at is not None)
+                          request.grasp_dwell_s, request.land_at is not None, exact)
         prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
         return prog
 
@@ -487,7 +504,9 @@ class OptimizationPlanner(Planner):
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         """Solve on the landing end of the best release (where the warm start lies), then, if IPOPT fails
-        there, on the other end from the same warm start; the error of the first is raised if both fail."""
+        there, on the other end from the same warm start; the error of the first is raised if both fail.
+        On each end a solve without the flat clearances' curvature that fails is solved again with the
+        exact Hessian (:data:`EXACT_HESSIAN`)."""
         from flipopt.release.targets import release_for_flip
 
         warm = self.warm_start(request, grasp)  # for a flip to a place, ik refuses a target out of reach
@@ -498,17 +517,23 @@ class OptimizationPlanner(Planner):
         guess, brake = knot_guess(warm)
         started = time.perf_counter()
         first_error: PlanningError | None = None
+        hessians = (True,) if EXACT_HESSIAN else (False, True)
+        iterations = 0
         for end in (preferred, -preferred):
-            prog = self.programme(request, grasp, end)
-            prog.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
-            try:
-                sol, stats = prog.solve()
-            except PlanningError as exc:
-                first_error = first_error or exc
-                continue
-            solve_s = time.perf_counter() - started
-            traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
-            return TrajectoryResult(traj, status=str(stats["return_status"]), iterations=int(stats["iter_count"]),
-                                    notes=(f"IPOPT {solve_s * 1000:.0f} ms, landing end {end:+d}",))
+            for exact in hessians:
+                prog = self.programme(request, grasp, end, exact_hessian=exact)
+                prog.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
+                try:
+                    sol, stats = prog.solve()
+                except PlanningError as exc:
+                    iterations += int(prog.opti.stats().get("iter_count", 0))
+                    first_error = first_error or exc
+                    continue
+                solve_s = time.perf_counter() - started
+                traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
+                hessian = "the exact Hessian" if exact else "the Hessian without the flat clearances' curvature"
+                return TrajectoryResult(traj, status=str(stats["return_status"]),
+                                        iterations=iterations + int(stats["iter_count"]),
+                                        notes=(f"IPOPT {solve_s * 1000:.0f} ms, landing end {end:+d}, {hessian}",))
         assert first_error is not None  # both ends were tried and failed
         raise first_error

@@ -167,6 +167,12 @@ class Brake:
         return q, qd, qdd
 
 
+CLEARANCES = ("table", "fall column", "palm", "late flight", "fingers")
+"""The kinds of clearance constraint, as :func:`add_brake` reports their rows: the held box and the wrist
+above the table (:func:`add_table_clearance`), the hand at rest beside the box's fall column, the palm
+plane, the late-flight sphere and the finger slab clear of the flying box."""
+
+
 def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0.0) -> None:
     """Constraints: at configuration ``qk`` (symbolic) the held box's lowest corner is TABLE_CLEARANCE_M
     and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
@@ -268,16 +274,16 @@ class BrakeLimits:
 
 def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
               in_flight_clearance: bool = True, min_duration_s: float = BRAKE_TIME_S[0],
-              clearance_rows: list[range] | None = None) -> None:
+              clearance_rows: dict[str, list[range]] | None = None) -> None:
     """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
     limits and above the table along it, at rest at its end, and (``in_flight_clearance``) the hand clear
     of the box in flight (``launch``: the launch condition's expressions,
     :func:`flipopt.release.condition.add_launch_constraints`). ``spin_axis``: the box axis it spins
     about (the grip axis); ``T_link7_box``: the held box in the link-7 frame (numeric or a parameter).
     ``min_duration_s``: the Hermite's least duration [s] (BRAKE_TIME_S's unless a programme has
-    measured a shorter one safe). ``clearance_rows``: where given, the rows in ``opti.g`` of the table's and
-    the flying box's clearance constraints are appended to it (ranges; ``opt`` leaves their curvature out
-    of IPOPT's Hessian, :data:`flipopt.planners.optimization.EXACT_HESSIAN`)."""
+    measured a shorter one safe). ``clearance_rows``: where given, the rows in ``opti.g`` of each kind of
+    clearance constraint are appended to it, as ranges under :data:`CLEARANCES`' names (``opt`` leaves
+    some kinds' curvature out of IPOPT's Hessian, :data:`flipopt.planners.optimization.EXACT_HESSIAN`)."""
     if not 0.0 < min_duration_s < BRAKE_TIME_S[1]:
         raise InvalidValueError(f"add_brake: min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s (the Hermite's "
                                 f"longest), got {min_duration_s}")
@@ -293,17 +299,16 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     for qk, _, _ in samples:
         add_table_clearance(opti, kin, qk, T_link7_box, box, limits.table_height)
     if clearance_rows is not None:
-        clearance_rows.append(range(first, opti.ng))
+        clearance_rows.setdefault("table", []).append(range(first, opti.ng))
     for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
         opti.subject_to(opti.bounded(-vmax, brake.hermite(float(tau))[1], vmax))
     if in_flight_clearance:
-        first = opti.ng if clearance_rows is not None else 0
-        _fall_clearance(opti, kin, brake, launch, box)
-        _palm_clearance(opti, kin, brake, launch, box)
-        _late_flight_clearance(opti, kin, brake, launch, box)
-        _finger_clearance(opti, kin, brake, launch, box, spin_axis)
-        if clearance_rows is not None:
-            clearance_rows.append(range(first, opti.ng))
+        for kind, add in zip(CLEARANCES[1:], (_fall_clearance, _palm_clearance, _late_flight_clearance,
+                                              _finger_clearance), strict=True):
+            first = opti.ng if clearance_rows is not None else 0
+            add(opti, kin, brake, launch, box, spin_axis)
+            if clearance_rows is not None:
+                clearance_rows.setdefault(kind, []).append(range(first, opti.ng))
 
 
 def _bounding_radius(box) -> float:
@@ -320,7 +325,7 @@ def _centre_at(launch, t):
     return launch.centre + launch.centre_velocity * t + 0.5 * ca.DM(GRAVITY) * t**2
 
 
-def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
     """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at
     PALM_CHECK_S after the release, the arm on its brake."""
     import casadi as ca
@@ -386,7 +391,7 @@ def hand_points(kin, qk) -> tuple:
     return (p7, 0.5 * (p7 + palm), palm, p_tcp, p_tcp + gripper.fingertip_beyond_tcp * R_tcp[:, 2])
 
 
-def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
     """From LATE_FLIGHT_FROM_S to first contact, the hand stays clear of the box's bounding sphere.
     (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
     import casadi as ca
@@ -400,7 +405,7 @@ def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None
             opti.subject_to(ca.sumsqr(point - centre) - radius**2 + 10.0 * ca.fmax(0, t0 - t) >= 0)
 
 
-def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
     """The hand at rest after the brake stands clear of the box's fall column."""
     import casadi as ca
 
