@@ -157,7 +157,7 @@ class FlipProgramme:
         grasp_dwell_s: how long the gripper closes at the pick [s].
         land_at: a flip to a place: the box comes to rest standing at a target (a parameter,
             :meth:`set_problem`) within :data:`LAND_AT_TOL_M` per axis (:func:`flipopt.release.condition.rest_point`).
-        exact_hessian: IPOPT's Hessian with the clearance constraints' curvature (:data:`EXACT_HESSIAN`).
+        exact_hessian: IPOPT's Hessian with the flat clearances' curvature too (:data:`EXACT_HESSIAN`).
     """
 
     def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,

@@ -178,7 +178,6 @@ def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0
     and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
     import casadi as ca
 
-
     T = T_link7_box if isinstance(T_link7_box, (ca.SX, ca.MX)) else ca.DM(T_link7_box)
     half = ca.DM(box.half_extents)
     p7, R7 = kin.frame_pose(qk, kin.robot.description.link7_frame)
@@ -303,10 +302,15 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     for tau in np.linspace(0.0, 1.0, BRAKE_VELOCITY_SAMPLES)[:-1]:  # at rest at the end
         opti.subject_to(opti.bounded(-vmax, brake.hermite(float(tau))[1], vmax))
     if in_flight_clearance:
-        for kind, add in zip(CLEARANCES[1:], (_fall_clearance, _palm_clearance, _late_flight_clearance,
-                                              _finger_clearance), strict=True):
+        in_flight = {
+            "fall column": lambda: _fall_clearance(opti, kin, brake, launch, box),
+            "palm": lambda: _palm_clearance(opti, kin, brake, launch, box),
+            "late flight": lambda: _late_flight_clearance(opti, kin, brake, launch, box),
+            "fingers": lambda: _finger_clearance(opti, kin, brake, launch, box, spin_axis),
+        }
+        for kind, add in in_flight.items():
             first = opti.ng if clearance_rows is not None else 0
-            add(opti, kin, brake, launch, box, spin_axis)
+            add()
             if clearance_rows is not None:
                 clearance_rows.setdefault(kind, []).append(range(first, opti.ng))
 
@@ -325,7 +329,7 @@ def _centre_at(launch, t):
     return launch.centre + launch.centre_velocity * t + 0.5 * ca.DM(GRAVITY) * t**2
 
 
-def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
+def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
     """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at
     PALM_CHECK_S after the release, the arm on its brake."""
     import casadi as ca
@@ -391,7 +395,7 @@ def hand_points(kin, qk) -> tuple:
     return (p7, 0.5 * (p7 + palm), palm, p_tcp, p_tcp + gripper.fingertip_beyond_tcp * R_tcp[:, 2])
 
 
-def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
+def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
     """From LATE_FLIGHT_FROM_S to first contact, the hand stays clear of the box's bounding sphere.
     (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
     import casadi as ca
@@ -405,7 +409,7 @@ def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_ax
             opti.subject_to(ca.sumsqr(point - centre) - radius**2 + 10.0 * ca.fmax(0, t0 - t) >= 0)
 
 
-def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
+def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
     """The hand at rest after the brake stands clear of the box's fall column."""
     import casadi as ca
 
