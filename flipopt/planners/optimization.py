@@ -285,7 +285,6 @@ class FlipProgramme:
             flat = [rows for kind in FLAT_CLEARANCES for rows in clearance_rows.get(kind, [])]
             nlpsol_options["hess_lag"] = hessian_without(opti, flat)
             max_iterations = PARTIAL_HESSIAN_MAX_ITERATIONS
-        self.exact_hessian = exact_hessian
         opti.solver("ipopt", nlpsol_options,
                     {"print_level": 0, "sb": "yes", "max_iter": max_iterations, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration
