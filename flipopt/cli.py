@@ -123,7 +123,7 @@ def _plan_line(plan: FlipPlan, load_s: float) -> str:
     once in a fresh process (docs/planners.md, "The first plan in a process"); then its predicted
     tolerances, where predicted."""
     d = plan.diagnostics
-    built = ", and opt's programme built" if d.planner == "opt" else ""
+    built = ", and opt's programme read from its store (or built)" if d.planner == "opt" else ""
     return (f"{plan.summary()} (the first plan in this process: the grasp, IK and the {d.planner} trajectory, "
             f"{d.setup_s * 1000:.0f} ms of it one-off work kept for later plans: the release target read from the "
             f"store (or solved if not stored){built}; not in it: loading the planner, {load_s:.2f} s of imports "

@@ -27,11 +27,12 @@ def test_the_users_setting_is_left_alone():
 
 def test_the_opt_programme_limits_the_threads_before_it_solves():
     code = ("import ctypes\n"
-            "from flipopt.planners.optimization import FlipProgramme\n"
+            "from flipopt.planners.optimization import FlipProgramme, FlipSolver\n"
             "from flipopt.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
             "from flipopt.planners.base import get_planner\n"
             "from flipopt import Box, FlipSpec\n"
-            "FlipProgramme(get_planner('ruckig')().robot, Box(), FlipSpec('quarter'), 1)\n"
+            "functions = FlipProgramme(get_planner('ruckig')().robot, Box(), FlipSpec('quarter'), 1).functions()\n"
+            "FlipSolver(functions, grasp_dwell_s=0.3, land_at=False, exact_hessian=False)\n"
             "print(limit_solver_threads.cache_info().currsize, "
             "ctypes.CDLL(limit_solver_threads()).openblas_get_num_threads())")
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}

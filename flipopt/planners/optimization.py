@@ -20,15 +20,20 @@ release; joint position, velocity (scaled by the planning margin) and accelerati
 and along the brake. Costs: total duration, smoothness (acceleration changes), impact speed, spin, the
 box's horizontal speed (landing margin) and the window's free-flight mismatch (release-time margin).
 
-Building the programme (:class:`FlipProgramme`) is separate from solving it: it is built once per box,
-flip and margins, with the start configuration, the key poses and the grasp frame as parameters, and
-can be inspected (``programme.opti``). IPOPT runs with CasADi's exact Hessian on an expanded (SX)
-graph, with the bounds on single variables as its variable bounds (:data:`NLPSOL_OPTIONS`).
+Building the programme is separate from solving it. :class:`FlipProgramme` builds it with CasADi's Opti
+(once per box, flip and margins; the start configuration, the key poses, the grasp frame and the landing
+end are parameters) and can be inspected (``programme.opti``); :meth:`FlipProgramme.functions` turns it
+into CasADi functions of numbers (:class:`flipopt.planners.nlp_functions.NlpFunctions`: the graph expanded
+to SX, the bounds on single variables as IPOPT's variable bounds, the derivatives IPOPT asks for), which are
+stored on disk, so a later process reads them back in about 0.5 s instead of building them in 1.7 s; and
+:class:`FlipSolver` solves them for a start, grasp and warm start, with no symbolic graph at run time.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -36,19 +41,23 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flipopt.disk_cache import files_fingerprint, source_fingerprint
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.interrupts import raise_if_interrupted
+from flipopt.planners import nlp_functions
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
-from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, add_release_window
+from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
 from flipopt.solver_threads import limit_solver_threads
 from flipopt.release.brake import (
     BRAKE_TIME_S,
     COAST_S,
     LINE_BRAKE_S,
+    Brake,
     BrakeLimits,
     SymbolicBrake,
     add_brake,
@@ -97,12 +106,6 @@ IPOPT_TOLERANCES = {"tol": 1e-6, "constr_viol_tol": 1e-7, "acceptable_tol": 1e-4
 """IPOPT's stopping tests: the optimality error 1e-6 with constraints met to 1e-7 (the pick's position
 tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6
 (why not tighter: docs/experiments.md)."""
-
-NLPSOL_OPTIONS: dict[str, bool] = {"print_time": False, "expand": True, "detect_simple_bounds": True}
-"""CasADi's options for the solver: the graph expanded to SX (exact Hessian, faster evaluation), and the
-bounds on single variables (joint positions, velocities and accelerations at the knots, the durations, the
-brake's ratio) passed to IPOPT as variable bounds instead of constraint rows (1365 constraints instead of
-2143 on 736 variables): fewer and cheaper iterations (docs/planners.md, "Speed")."""
 
 EXACT_HESSIAN = False
 """Whether IPOPT's Hessian of the Lagrangian includes the curvature of the :data:`FLAT_CLEARANCES`. Their
@@ -156,13 +159,13 @@ class FlipProgramme:
         table_height: [m]; velocity_margin, acceleration_margin: fractions of the limits planned for.
         grasp_dwell_s: how long the gripper closes at the pick [s].
         land_at: a flip to a place: the box comes to rest standing at a target (a parameter,
-            :meth:`set_problem`) within :data:`LAND_AT_TOL_M` per axis (:func:`flipopt.release.condition.rest_point`).
-        exact_hessian: IPOPT's Hessian with the flat clearances' curvature too (:data:`EXACT_HESSIAN`).
+            :meth:`FlipSolver.set_problem`) within :data:`LAND_AT_TOL_M` per axis
+            (:func:`flipopt.release.condition.rest_point`).
     """
 
     def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,
                  velocity_margin: float = 0.9, acceleration_margin: float = 0.9, grasp_dwell_s: float = 0.3,
-                 land_at: bool = False, exact_hessian: bool = EXACT_HESSIAN):
+                 land_at: bool = False):
         import casadi as ca
 
         from flipopt.robot.symbolic import SymbolicKinematics
@@ -278,101 +281,143 @@ class FlipProgramme:
         opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
                       + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
                       + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
-        limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
-        nlpsol_options: dict = dict(NLPSOL_OPTIONS)
-        max_iterations = MAX_ITERATIONS
-        if not exact_hessian:
-            flat = [rows for kind in FLAT_CLEARANCES for rows in clearance_rows.get(kind, [])]
-            nlpsol_options["hess_lag"] = hessian_without(opti, flat)
-            max_iterations = PARTIAL_HESSIAN_MAX_ITERATIONS
-        opti.solver("ipopt", nlpsol_options,
-                    {"print_level": 0, "sb": "yes", "max_iter": max_iterations, **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
         self.duration = duration
 
-    # --- solving -----------------------------------------------------------------------------------
+    def functions(self, exact_hessian: bool = EXACT_HESSIAN) -> NlpFunctions:
+        """The programme as CasADi functions of numbers (what :class:`FlipSolver` solves), IPOPT's
+        Hessian without the :data:`FLAT_CLEARANCES`' curvature unless ``exact_hessian``."""
+        flat = [] if exact_hessian else [rows for kind in FLAT_CLEARANCES for rows in self.clearance_rows.get(kind, [])]
+        variables = {f"{name}.{part}": getattr(ph, part) for name, ph in self.phases.items() for part in "TQVA"}
+        variables.update({"window.qdd": self.window.qdd, "flight_time": self.launch.flight_time,
+                          "brake.q_rest": self.brake.q_rest, "brake.duration": self.brake.duration,
+                          "brake.line_ratio": self.brake.line_ratio})
+        parameters = {"start": self.p_start, "above": self.p_above, "pick": self.p_pick, "closing": self.p_closing,
+                      "T_link7_box": self.p_T_link7_box, "end": self.p_end}
+        if self.p_land is not None:
+            parameters["land"] = self.p_land
+        readout = {f"{name}.{part}": getattr(ph, part) for name, ph in self.phases.items() for part in "TQVA"}
+        w, b = self.window, self.brake
+        readout.update({"window.q": w.q, "window.qd": w.qd, "window.qdd": w.qdd, "window.mismatch": w.mismatch,
+                        "brake.q": b.q, "brake.qd": b.qd, "brake.q_rest": b.q_rest, "brake.duration": b.duration,
+                        "brake.line_ratio": b.line_ratio, "duration": self.duration, "cost": self.opti.f})
+        return NlpFunctions.of_opti(self.opti, variables, parameters, readout, flat)
+
+
+@dataclass(frozen=True)
+class FlipSolution:
+    """A solved flip programme: ``values`` (the readout: each phase's ``T``, ``Q``, ``V``, ``A`` as
+    ``"<phase>.<part>"``, the window's and the brake's values, ``duration`` [s] and ``cost``), IPOPT's
+    ``stats`` and the solution vector ``x``."""
+
+    values: dict[str, np.ndarray]
+    stats: dict
+    x: np.ndarray
+
+    def value(self, name: str) -> float:
+        """A scalar of the readout (e.g. ``"duration"`` [s], ``"cost"``)."""
+        return float(np.asarray(self.values[name]).ravel()[0])
+
+
+class FlipSolver:
+    """``opt``'s programme ready to solve (:class:`flipopt.planners.nlp_functions.NlpFunctions`): set the
+    problem and the warm start, solve, read the segments.
+
+    Args:
+        functions: the programme's functions (:meth:`FlipProgramme.functions`, or read from the store).
+        grasp_dwell_s: the grasp dwell it was built with [s]; land_at: whether it has a target.
+        exact_hessian: whether its Hessian is the exact one (:data:`EXACT_HESSIAN`); the iteration limit
+            follows it (:data:`MAX_ITERATIONS`, else :data:`PARTIAL_HESSIAN_MAX_ITERATIONS`).
+    """
+
+    def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool):
+        self.functions = functions
+        self.grasp_dwell_s = grasp_dwell_s
+        self.land_at = land_at
+        self.exact_hessian = exact_hessian
+        self.intervals = {name: functions.variables[f"{name}.A"].shape[1] for name in INTERVALS}
+        self._x0 = functions.x0.copy()
+        self._p = np.zeros(sum(v.size for v in functions.parameters.values()))
+        self.last_stats: dict = {}
+        limit_solver_threads()  # MUMPS's BLAS: one thread, before the first solve (flipopt.solver_threads)
+
+    def exact(self) -> FlipSolver:
+        """The same programme with the exact Hessian (built from this one's functions, about 1 s)."""
+        return FlipSolver(self.functions.with_exact_hessian(), grasp_dwell_s=self.grasp_dwell_s,
+                          land_at=self.land_at, exact_hessian=True)
+
     def set_problem(self, start: np.ndarray, grasp: Grasp, end: int = 1,
                     land_at: tuple[float, float] | None = None) -> None:
-        """Set the parameters: start configuration, the grasp's key poses and frame, the landing end and,
-        for a programme built with ``land_at``, the target [m]."""
-        if (land_at is None) != (self.p_land is None):
-            raise InvalidValueError("FlipProgramme.set_problem: land_at must be given exactly when the programme "
+        """Set the parameters: start configuration [rad], the grasp's key poses and frame, the landing end
+        and, for a programme built with ``land_at``, the target [m]."""
+        if (land_at is None) == self.land_at:
+            raise InvalidValueError("FlipSolver.set_problem: land_at must be given exactly when the programme "
                                     "was built with land_at")
-        if self.p_land is not None:
-            self.opti.set_value(self.p_land, list(land_at or ()))
-        self.opti.set_value(self.p_end, end)
-        self.opti.set_value(self.p_start, start)
-        self.opti.set_value(self.p_above, grasp.T_world_tcp_above[:3, 3])
-        self.opti.set_value(self.p_pick, grasp.T_world_tcp_pick[:3, 3])
-        self.opti.set_value(self.p_closing, grasp.T_world_tcp_pick[:3, 1])
-        self.opti.set_value(self.p_T_link7_box, grasp.T_link7_box)
+        values: dict[str, np.ndarray | float] = {
+            "start": np.asarray(start, dtype=float), "above": grasp.T_world_tcp_above[:3, 3],
+            "pick": grasp.T_world_tcp_pick[:3, 3], "closing": grasp.T_world_tcp_pick[:3, 1],
+            "T_link7_box": grasp.T_link7_box, "end": float(end)}
+        if land_at is not None:
+            values["land"] = np.asarray(land_at, dtype=float)
+        for name, value in values.items():
+            index = self.functions.parameters[name]
+            self._p[index] = np.reshape(value, index.shape)
+
+    def _set(self, name: str, value) -> None:
+        index = self.functions.variables[name]
+        self._x0[index] = np.reshape(np.asarray(value, dtype=float), index.shape)
 
     def set_initial_guess(self, guess: dict[str, tuple[float, np.ndarray, np.ndarray]], flight_time: float = 0.3,
                           brake: BrakeGuess | None = None):
         """Warm start: per phase (duration [s], positions (K+1, 7), velocities (K+1, 7)) at its knots, the
-        flight time [s] and the brake."""
+        flight time [s] and the brake. What is not set keeps its last initial value."""
         for name, (T, Q, V) in guess.items():
-            ph = self.phases[name]
-            self.opti.set_initial(ph.T, T)
-            self.opti.set_initial(ph.Q, Q.T)
-            self.opti.set_initial(ph.V, V.T)
-            h = T / ph.K
-            self.opti.set_initial(ph.A, (np.diff(V, axis=0) / h).T)
+            self._set(f"{name}.T", T)
+            self._set(f"{name}.Q", Q.T)
+            self._set(f"{name}.V", V.T)
+            h = T / self.intervals[name]
+            self._set(f"{name}.A", (np.diff(V, axis=0) / h).T)
             if name == "hold_in":
-                self.opti.set_initial(self.window.qdd, (V[-1] - V[0]) / T)
-        self.opti.set_initial(self.launch.flight_time, flight_time)
+                self._set("window.qdd", (V[-1] - V[0]) / T)
+        self._set("flight_time", flight_time)
         if brake is not None:
-            self.brake.set_initial(brake.q_rest, brake.duration_s, brake.line_ratio)
+            self._set("brake.q_rest", brake.q_rest)
+            self._set("brake.duration", brake.duration_s)
+            self._set("brake.line_ratio", brake.line_ratio)
 
-    def solve(self):
-        """Run IPOPT; returns (solution, stats). Raises PlanningError with IPOPT's status on failure."""
+    def solve(self) -> FlipSolution:
+        """Run IPOPT. Raises PlanningError with IPOPT's status on failure."""
         raise_if_interrupted()  # one swallowed while the programme was built (see flipopt.interrupts)
-        try:
-            sol = self.opti.solve()
-        except RuntimeError as exc:
-            raise_if_interrupted()  # IPOPT reports Ctrl-C as a failed solve
-            stats = self.opti.stats()
+        max_iterations = MAX_ITERATIONS if self.exact_hessian else PARTIAL_HESSIAN_MAX_ITERATIONS
+        x, stats = self.functions.solve(self._x0, self._p, {"print_level": 0, "sb": "yes", "max_iter": max_iterations,
+                                                            **IPOPT_TOLERANCES, **IPOPT_OPTIONS})
+        self.last_stats = stats
+        raise_if_interrupted()  # IPOPT reports Ctrl-C as a failed solve
+        if not stats.get("success", False):
             status = str(stats.get("return_status", "unknown"))
             raise PlanningError(
                 f"opt: IPOPT did not solve the flip programme: {status} after {stats.get('iter_count', '?')} "
-                "iterations", kind="solver failure", status=status, binding=_binding_hint(self, status)) from exc
-        return sol, self.opti.stats()
+                "iterations", kind="solver failure", status=status, binding=_binding_hint(status))
+        return FlipSolution(self.functions.read(x, self._p), stats, x)
 
-    def segments(self, sol, grasp: Grasp) -> list[Segment]:
+    def segments(self, solution: FlipSolution, grasp: Grasp) -> list[Segment]:
         """The solution as sampled segments (exact piecewise-quadratic evaluation, <= SAMPLE_DT_S apart)."""
-        q_pick = np.asarray(sol.value(self.phases["descend"].Q))[:, -1]
+        v = solution.values
+        q_pick = v["descend.Q"][:, -1]
         out = []
         for name in INTERVALS:
-            ph = self.phases[name]
-            T = float(sol.value(ph.T))
-            Q = np.asarray(sol.value(ph.Q)).T
-            V = np.asarray(sol.value(ph.V)).T
-            A = np.asarray(sol.value(ph.A)).T.reshape(ph.K, 7)
-            out.append(_sample_phase(TRAJECTORY_PHASE.get(name, name), T, Q, V, A))
+            T = solution.value(f"{name}.T")
+            out.append(_sample_phase(TRAJECTORY_PHASE.get(name, name), T, v[f"{name}.Q"].T, v[f"{name}.V"].T,
+                                     v[f"{name}.A"].T.reshape(self.intervals[name], 7)))
             if name == "descend":
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
-        out += [seg for seg in self.window.value(sol).segments() if seg.phase == "brake"]  # after the release
-        out.append(brake_segment(self.brake.value(sol)))
+        window = ReleaseWindow(v["window.q"].ravel(), v["window.qd"].ravel(), v["window.qdd"].ravel(), BEFORE_S,
+                               AFTER_S, v["window.mismatch"].ravel())
+        out += [seg for seg in window.segments() if seg.phase == "brake"]  # after the release
+        brake = Brake(v["brake.q"].ravel(), v["brake.qd"].ravel(), v["brake.q_rest"].ravel(), COAST_S, LINE_BRAKE_S,
+                      solution.value("brake.line_ratio"), solution.value("brake.duration"), AFTER_S)
+        out.append(brake_segment(brake))
         return out
-
-
-def hessian_without(opti: ca.Opti, rows: list[range]) -> ca.Function:
-    """IPOPT's ``hess_lag`` for ``opti`` solved with :data:`NLPSOL_OPTIONS` (expanded, simple bounds as
-    variable bounds): the upper triangle of the Hessian of the Lagrangian, without the curvature of the
-    constraint rows ``rows`` of ``opti.g`` (ranges). IPOPT's multipliers index the rows that are not simple
-    bounds (``casadi.detect_simple_bounds``, as the solver itself finds them)."""
-    import casadi as ca
-
-    X, P = ca.SX.sym("x", opti.nx), ca.SX.sym("p", opti.np)
-    f, g, lbg, ubg = ca.Function("nlp", [opti.x, opti.p], [opti.f, opti.g, opti.lbg, opti.ubg]).expand()(X, P)
-    kept = [int(i) for i in ca.detect_simple_bounds(X, P, g, lbg, ubg)[0]]
-    flat = set().union(*rows) if rows else set()
-    curved = [j for j, i in enumerate(kept) if i not in flat]
-    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", len(kept))
-    lagrangian = lam_f * f + ca.dot(lam_g[curved], g[[kept[j] for j in curved]])
-    hessian = ca.triu(ca.hessian(lagrangian, X)[0])
-    return ca.Function("nlp_hess_l", [X, P, lam_f, lam_g], [hessian], ["x", "p", "lam_f", "lam_g"],
-                       ["triu_hess_gamma_x_x"])
 
 
 def _replace_last(seg: Segment, q: np.ndarray) -> Segment:
@@ -401,7 +446,7 @@ def _sample_phase(name: str, T: float, Q: np.ndarray, V: np.ndarray, A: np.ndarr
     return Segment(name, np.array(ts), np.array(qs), np.array(vs), np.array(acc))
 
 
-def _binding_hint(programme: FlipProgramme, status: str) -> str:
+def _binding_hint(status: str) -> str:
     if "Infeasible" in status:
         return ("the launch condition within the velocity limits (see docs/planners.md: the largest rotation "
                 "within the limits)")
@@ -455,14 +500,54 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 
+STORE_FORMAT = 1
+"""Version of the stored programmes' key (:func:`store_key`)."""
+
+_BUILD_SOURCE = ("planners/optimization.py", "planners/nlp_functions.py", "release", "physics", "robot")
+"""The source that builds ``opt``'s programme (its files' contents enter the store's key)."""
+
+
+def store_key(robot, box, turn, aim, spin_axis: int, table_height: float, velocity_margin: float,
+              acceleration_margin: float, dwell: float, land_at: bool) -> str:
+    """The hash naming a programme's entry in the store (:mod:`flipopt.planners.nlp_functions`): the
+    source that builds it, the CasADi and NumPy versions, the robot's description files and limits, and
+    every argument of :class:`FlipProgramme` (hex)."""
+    lim, description = robot.limits, robot.description
+    inputs = {
+        "code": source_fingerprint(f"opt-programmes {STORE_FORMAT} {nlp_functions.FORMAT_VERSION}", _BUILD_SOURCE),
+        "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
+        "limits": [np.asarray(getattr(lim, n), dtype=float).tolist()
+                   for n in ("lower", "upper", "velocity", "acceleration", "jerk")],
+        "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape,
+                list(map(float, box.com_offset))],
+        "turn": turn if isinstance(turn, str) else float(turn), "aim": None if aim is None else float(aim),
+        "spin_axis": int(spin_axis), "table_height": float(table_height),
+        "margins": [float(velocity_margin), float(acceleration_margin)], "dwell": float(dwell),
+        "land_at": bool(land_at), "exact_hessian": EXACT_HESSIAN, "flat": list(FLAT_CLEARANCES),
+    }
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
 @functools.lru_cache(maxsize=8)
-def _programme(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
-               land_at=False, exact_hessian=False):
+def _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
+            land_at=False, exact_hessian=False) -> FlipSolver:
+    """The programme for a box, flip and margins, ready to solve: read from the store, or built (and
+    stored); with the exact Hessian, built from the default one's functions."""
+    if exact_hessian and not EXACT_HESSIAN:
+        return _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
+                       land_at, False).exact()
     from flipopt.physics import FlipSpec
 
-    return FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
-                         velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
-                         grasp_dwell_s=dwell, land_at=land_at, exact_hessian=exact_hessian)
+    key = store_key(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
+                    land_at)
+    functions = nlp_functions.load(key)
+    if functions is None:
+        programme = FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
+                                  velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
+                                  grasp_dwell_s=dwell, land_at=land_at)
+        functions = programme.functions(EXACT_HESSIAN)
+        nlp_functions.save(key, functions)
+    return FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=EXACT_HESSIAN)
 
 
 @register_planner
@@ -480,18 +565,19 @@ class OptimizationPlanner(Planner):
         self._warm: Planner = warm
 
     def prepare(self, request: PlanRequest, grasp: Grasp) -> None:
-        """The release target, and the programme for this box, flip and margins built (once per process)."""
+        """The release target, and the programme for this box, flip and margins read from the store or
+        built (once per process)."""
         super().prepare(request, grasp)
-        _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
+        _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                    request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
                    request.land_at is not None, EXACT_HESSIAN)
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1,
-                  exact_hessian: bool | None = None) -> FlipProgramme:
+                  exact_hessian: bool | None = None) -> FlipSolver:
         """The (cached) programme for this request's box, flip and margins (and whether it has a target),
         with its parameters set; ``exact_hessian``: :data:`EXACT_HESSIAN` unless given."""
         exact = EXACT_HESSIAN if exact_hessian is None else exact_hessian
-        prog = _programme(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
+        prog = _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                           request.table_height, request.velocity_margin, request.acceleration_margin,
                           request.grasp_dwell_s, request.land_at is not None, exact)
         prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
@@ -523,13 +609,14 @@ class OptimizationPlanner(Planner):
                 prog = self.programme(request, grasp, end, exact_hessian=exact)
                 prog.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
                 try:
-                    sol, stats = prog.solve()
+                    solution = prog.solve()
                 except PlanningError as exc:
-                    iterations += int(prog.opti.stats().get("iter_count", 0))
+                    iterations += int(prog.last_stats.get("iter_count", 0))
                     first_error = first_error or exc
                     continue
+                stats = solution.stats
                 solve_s = time.perf_counter() - started
-                traj = assemble(prog.segments(sol, grasp), grasp, join_tol=1e-5)
+                traj = assemble(prog.segments(solution, grasp), grasp, join_tol=1e-5)
                 hessian = "the exact Hessian" if exact else "the Hessian without the flat clearances' curvature"
                 return TrajectoryResult(traj, status=str(stats["return_status"]),
                                         iterations=iterations + int(stats["iter_count"]),

@@ -9,13 +9,12 @@ changed is a different key, so an entry is never stale; an unreadable entry is s
 rewritten. Entries are JSON (floats written with full precision, so they read back bit for bit),
 written atomically.
 
-Where: ``$FLIPOPT_CACHE_DIR`` if set (``off`` or empty: no store), else ``$XDG_CACHE_HOME/flipopt``,
-else ``~/.cache/flipopt``; entries go under ``release-targets/``.
+Where: under :func:`flipopt.disk_cache.cache_root` (``$FLIPOPT_CACHE_DIR``, ``off`` for no store), in
+``release-targets/``.
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import os
@@ -26,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flipopt.disk_cache import CACHE_ENV, cache_root, files_fingerprint, source_fingerprint
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
 from flipopt.release.window import ReleaseWindow
@@ -34,8 +34,7 @@ if TYPE_CHECKING:
     from flipopt.box import Box
     from flipopt.robot.model import RobotModel
 
-CACHE_ENV = "FLIPOPT_CACHE_DIR"
-"""Environment variable naming the cache directory (``off`` or empty turns the store off)."""
+__all__ = ["CACHE_ENV", "cache_dir", "entry_key", "from_json", "load", "save", "to_json"]
 
 FORMAT_VERSION = 3
 """Version of an entry's layout; part of the key (2: the release window; 3: the rest offset)."""
@@ -46,33 +45,13 @@ _SOURCE_PACKAGES = ("release", "physics", "robot")
 
 def cache_dir() -> Path | None:
     """The directory release targets are stored in, or None when the store is off."""
-    value = os.environ.get(CACHE_ENV)
-    if value is not None:
-        return None if value.strip().lower() in ("", "off") else Path(value).expanduser() / "release-targets"
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "flipopt" / "release-targets"
+    root = cache_root()
+    return None if root is None else root / "release-targets"
 
 
-@functools.lru_cache(maxsize=1)
 def _code_fingerprint() -> str:
     """Hash of the source that builds and solves the programme, and of the solver's and NumPy's versions."""
-    from importlib.metadata import version
-
-    root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256(f"{FORMAT_VERSION} casadi {version('casadi')} numpy {np.__version__}".encode())
-    for package in _SOURCE_PACKAGES:
-        for path in sorted((root / package).glob("*.py")):
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
-@functools.lru_cache(maxsize=8)
-def _description_fingerprint(urdf_path: str, limits_path: str) -> str:
-    digest = hashlib.sha256()
-    for path in (urdf_path, limits_path):
-        digest.update(Path(path).read_bytes())
-    return digest.hexdigest()
+    return source_fingerprint(f"release-targets {FORMAT_VERSION}", _SOURCE_PACKAGES)
 
 
 def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None, T_key: tuple[float, ...],
@@ -83,7 +62,7 @@ def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None,
     description = robot.description
     inputs = {
         "code": _code_fingerprint(),
-        "robot": _description_fingerprint(str(description.urdf_path), str(description.limits_path)),
+        "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
         "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape]
         + ([list(box.com_offset)] if box.has_com_offset else []),
         "turn": turn if isinstance(turn, str) else float(turn),

@@ -56,7 +56,7 @@ def test_the_one_off_work_is_done_in_prepare_and_counted_within_the_plan_time():
     from flipopt.grasp import plan_grasp
     from flipopt.physics import FlipSpec
     from flipopt.planners.base import PlanRequest
-    from flipopt.planners.optimization import OptimizationPlanner, _programme
+    from flipopt.planners.optimization import OptimizationPlanner, _solver
     from flipopt.planners.ruckig_planner import RuckigPlanner
     from flipopt.release.targets import _cached_target
 
@@ -67,7 +67,7 @@ def test_the_one_off_work_is_done_in_prepare_and_counted_within_the_plan_time():
     opt = OptimizationPlanner()
     grasp = plan_grasp(request.box, request.box_pose, opt.robot)
     opt.prepare(request, grasp)
-    before = _programme.cache_info()
+    before = _solver.cache_info()
     opt.programme(request, grasp)  # what its solve uses: built already, by prepare
-    after = _programme.cache_info()
+    after = _solver.cache_info()
     assert (after.hits, after.misses) == (before.hits + 1, before.misses)

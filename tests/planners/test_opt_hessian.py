@@ -15,7 +15,7 @@ from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PlanRequest, get_planner
 import flipopt.planners.optimization as optimization
-from flipopt.planners.optimization import EXACT_HESSIAN, FLAT_CLEARANCES, FlipProgramme, hessian_without, knot_guess
+from flipopt.planners.optimization import EXACT_HESSIAN, FLAT_CLEARANCES, FlipProgramme, FlipSolver, knot_guess
 from flipopt.release.brake import CLEARANCES
 from flipopt.release.targets import release_for_flip
 
@@ -23,21 +23,26 @@ REQUEST = PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3), FlipSpec("quarter"))
 
 
 @pytest.fixture(scope="module")
-def solved(robot):
-    """The same request solved by the default programme and by one with the exact Hessian."""
-    planner = get_planner("opt")(robot)
+def programme(robot):
     grasp = plan_grasp(REQUEST.box, REQUEST.box_pose, robot, table_height=REQUEST.table_height)
+    return FlipProgramme(robot, REQUEST.box, REQUEST.flip, grasp.grip_axis), grasp
+
+
+@pytest.fixture(scope="module")
+def solved(robot, programme):
+    """The same request solved with the default Hessian and with the exact one."""
+    prog, grasp = programme
+    planner = get_planner("opt")(robot)
     target = release_for_flip(robot, REQUEST.box, REQUEST.flip, grasp.T_link7_box, grasp.grip_axis,
                               table_height=REQUEST.table_height, velocity_margin=REQUEST.velocity_margin,
                               acceleration_margin=REQUEST.acceleration_margin)
     guess, brake = knot_guess(planner.warm_start(REQUEST, grasp))
+    partial = FlipSolver(prog.functions(), grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
     out = {}
-    for exact in (False, True):
-        prog = FlipProgramme(robot, REQUEST.box, REQUEST.flip, grasp.grip_axis, exact_hessian=exact)
-        prog.set_problem(np.asarray(REQUEST.start), grasp, target.end)
-        prog.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
-        sol, stats = prog.solve()
-        out[exact] = (prog, sol, stats)
+    for exact, solver in ((False, partial), (True, partial.exact())):
+        solver.set_problem(np.asarray(REQUEST.start), grasp, target.end)
+        solver.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
+        out[exact] = (solver, solver.solve())
     return out
 
 
@@ -47,8 +52,8 @@ def test_the_default_leaves_the_hands_clearance_curvature_out():
     assert "table" not in FLAT_CLEARANCES and "fall column" not in FLAT_CLEARANCES
 
 
-def test_every_kind_of_clearance_reports_its_rows(solved):
-    prog = solved[True][0]
+def test_every_kind_of_clearance_reports_its_rows(programme):
+    prog = programme[0]
     assert set(prog.clearance_rows) == set(CLEARANCES)
     rows = sorted((r.start, r.stop) for ranges in prog.clearance_rows.values() for r in ranges)
     assert all(stop > start for start, stop in rows)
@@ -56,25 +61,35 @@ def test_every_kind_of_clearance_reports_its_rows(solved):
     assert sum(len(r) for r in prog.clearance_rows["table"]) == 2 * (2 * 13 + 9)  # the throw's 26, the brake's 9
 
 
-def test_the_hessian_handed_to_ipopt_is_the_exact_one_without_the_clearance_rows(solved):
-    prog, sol, _ = solved[True]
+def test_the_hessian_handed_to_ipopt_is_ipopts_own_exact_one_without_the_clearance_rows(programme, solved):
+    """Against IPOPT's exact Hessian as CasADi's Opti builds it for the same programme (its own map of which
+    rows are simple bounds)."""
+    prog, _ = programme
     opti = prog.opti
+    functions = solved[False][0].functions
+    p = solved[False][0]._p
+    symbols = {"start": prog.p_start, "above": prog.p_above, "pick": prog.p_pick, "closing": prog.p_closing,
+               "T_link7_box": prog.p_T_link7_box, "end": prog.p_end}
+    for name, symbol in symbols.items():
+        opti.set_value(symbol, p[functions.parameters[name]])
+    opti.set_initial(opti.x, solved[False][1].x)
+    opti.solver("ipopt", {"expand": True, "detect_simple_bounds": True}, {"max_iter": 0, "print_level": 0, "sb": "yes"})
+    opti.solve_limited()  # no iterations: what is wanted is the solver it builds
     exact = opti.debug.casadi_solver.get_function("nlp_hess_l")
-    flat_rows = [r for kind in FLAT_CLEARANCES for r in prog.clearance_rows[kind]]
-    partial = hessian_without(opti, flat_rows)
-    nothing_left_out = hessian_without(opti, [])
+    partial, nothing_left_out = functions.functions["hess_lag"], functions.with_exact_hessian().functions["hess_lag"]
     rng = np.random.default_rng(3)
-    x = np.asarray(sol.value(opti.x)).ravel() + 1e-3 * rng.standard_normal(opti.nx)
-    p = np.asarray(sol.value(opti.p)).ravel()
+    x = solved[False][1].x + 1e-3 * rng.standard_normal(opti.nx)
     n_rows = exact.sparsity_in(3).shape[0]  # IPOPT's rows: those that are not simple bounds
+    assert n_rows == functions.functions["nlp"].size1_out(1)
     lam = rng.standard_normal(n_rows)
-    # which of IPOPT's rows are clearance rows: the solver's own index map (known after a solve)
-    flat = set().union(*flat_rows)
+    # which of IPOPT's rows are clearance rows: Opti's own index map
+    flat = set().union(*(r for kind in FLAT_CLEARANCES for r in prog.clearance_rows[kind]))
     reduced = {opti.advanced.g_index_reduce_g(i): i for i in range(opti.ng)}
     reduced.pop(-1, None)
     assert sorted(reduced) == list(range(n_rows))
     is_clearance = np.array([reduced[j] in flat for j in range(n_rows)])
     assert 100 < is_clearance.sum() < n_rows  # the hand's clearance rows along the brake are there
+    assert tuple(np.flatnonzero(is_clearance)) == functions.flat_rows
     H_exact = np.asarray(exact(x, p, 1.3, lam).full())
     np.testing.assert_allclose(np.asarray(nothing_left_out(x, p, 1.3, lam).full()), H_exact, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(np.asarray(partial(x, p, 1.3, lam).full()),
@@ -84,16 +99,11 @@ def test_the_hessian_handed_to_ipopt_is_the_exact_one_without_the_clearance_rows
 
 
 def test_both_hessians_reach_the_same_optimum(solved):
-    (fast, sol_f, stats_f), (exact, sol_e, stats_e) = solved[False], solved[True]
-    assert stats_f["success"] and stats_e["success"]
-    assert float(sol_f.value(fast.opti.f)) == pytest.approx(float(sol_e.value(exact.opti.f)), rel=1e-6)
-    assert float(sol_f.value(fast.duration)) == pytest.approx(float(sol_e.value(exact.duration)), abs=1e-4)
-
-    def release(prog, sol):
-        phase = prog.phases["hold_in"]
-        return np.asarray(sol.value(phase.Q))[:, -1], np.asarray(sol.value(phase.V))[:, -1]
-
-    (q_f, qd_f), (q_e, qd_e) = release(fast, sol_f), release(exact, sol_e)
+    (_, fast), (_, exact) = solved[False], solved[True]
+    assert fast.stats["success"] and exact.stats["success"]
+    assert fast.value("cost") == pytest.approx(exact.value("cost"), rel=1e-6)
+    assert fast.value("duration") == pytest.approx(exact.value("duration"), abs=1e-4)
+    (q_f, qd_f), (q_e, qd_e) = ((s.values["hold_in.Q"][:, -1], s.values["hold_in.V"][:, -1]) for s in (fast, exact))
     # the optimum is flat along some joint motions: the same cost to 1e-6 leaves the release ~1e-3 rad apart
     np.testing.assert_allclose(q_f, q_e, atol=5e-3)
     np.testing.assert_allclose(qd_f, qd_e, atol=2e-2)
@@ -101,11 +111,8 @@ def test_both_hessians_reach_the_same_optimum(solved):
 
 @pytest.fixture
 def partial_solves_that_stop_early(monkeypatch):
-    """Programmes built while the solves without the flat clearances' curvature may take 3 iterations."""
+    """Solves without the flat clearances' curvature may take 3 iterations (read at each solve)."""
     monkeypatch.setattr(optimization, "PARTIAL_HESSIAN_MAX_ITERATIONS", 3)
-    optimization._programme.cache_clear()
-    yield
-    optimization._programme.cache_clear()
 
 
 def test_a_failed_solve_is_solved_again_with_the_exact_hessian(robot, partial_solves_that_stop_early):

@@ -1,0 +1,162 @@
+"""``opt``'s programme as stored functions (flipopt.planners.nlp_functions): they solve as CasADi's Opti
+solves the same programme, read back from disk they solve bit for bit as built, a new process plans from
+the store without building the programme, every input is in the key, a damaged entry is built again, and
+the store can be turned off."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flipopt.box import Box, BoxPose
+from flipopt.grasp import plan_grasp
+from flipopt.physics import FlipSpec
+from flipopt.planners import nlp_functions
+from flipopt.planners import optimization
+from flipopt.planners.base import PlanRequest, get_planner
+from flipopt.planners.nlp_functions import NlpFunctions
+from flipopt.planners.optimization import (
+    FlipProgramme,
+    FlipSolver,
+    IPOPT_OPTIONS,
+    IPOPT_TOLERANCES,
+    PARTIAL_HESSIAN_MAX_ITERATIONS,
+    knot_guess,
+    store_key,
+)
+from flipopt.release.targets import release_for_flip
+
+PROJECT = Path(__file__).resolve().parents[2]
+REQUEST = PlanRequest(Box(), BoxPose(0.55, -0.1, -0.4), FlipSpec("quarter"))
+
+
+@pytest.fixture(scope="module")
+def problem(robot):
+    """The programme, its functions, and a grasp, target and warm start for REQUEST."""
+    grasp = plan_grasp(REQUEST.box, REQUEST.box_pose, robot, table_height=REQUEST.table_height)
+    target = release_for_flip(robot, REQUEST.box, REQUEST.flip, grasp.T_link7_box, grasp.grip_axis)
+    guess, brake = knot_guess(get_planner("opt")(robot).warm_start(REQUEST, grasp))
+    programme = FlipProgramme(robot, REQUEST.box, REQUEST.flip, grasp.grip_axis)
+    return dict(programme=programme, functions=programme.functions(), grasp=grasp, target=target, guess=guess,
+                brake=brake)
+
+
+def _solve(functions: NlpFunctions, problem):
+    solver = FlipSolver(functions, grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
+    solver.set_problem(np.asarray(REQUEST.start), problem["grasp"], problem["target"].end)
+    solver.set_initial_guess(problem["guess"], flight_time=problem["target"].flight_time, brake=problem["brake"])
+    return solver, solver.solve()
+
+
+def test_the_functions_solve_as_opti_solves_the_same_programme(problem):
+    """CasADi's Opti, given the same Hessian, finds the same simple bounds and takes IPOPT along the same path."""
+    prog, functions = problem["programme"], problem["functions"]
+    solver, solution = _solve(functions, problem)
+    opti = prog.opti.copy()
+    for name, symbol in {"start": prog.p_start, "above": prog.p_above, "pick": prog.p_pick,
+                         "closing": prog.p_closing, "T_link7_box": prog.p_T_link7_box, "end": prog.p_end}.items():
+        opti.set_value(symbol, solver._p[functions.parameters[name]])
+    opti.set_initial(opti.x, solver._x0)
+    opti.solver("ipopt", {"expand": True, "detect_simple_bounds": True, "print_time": False,
+                          "hess_lag": functions.functions["hess_lag"]},
+                {"print_level": 0, "sb": "yes", "max_iter": PARTIAL_HESSIAN_MAX_ITERATIONS, **IPOPT_TOLERANCES,
+                 **IPOPT_OPTIONS})
+    sol = opti.solve()
+    assert solution.stats["iter_count"] == opti.stats()["iter_count"]
+    assert solution.value("cost") == pytest.approx(float(sol.value(opti.f)), rel=1e-9)
+    np.testing.assert_allclose(solution.x, np.asarray(sol.value(opti.x)).ravel(), atol=1e-7)
+    # the readout is what the symbols hold at the solution
+    np.testing.assert_allclose(solution.values["hold_in.V"], np.asarray(sol.value(prog.phases["hold_in"].V)),
+                               atol=1e-7)
+    assert solution.value("duration") == pytest.approx(float(sol.value(prog.duration)), abs=1e-7)
+
+
+def test_read_back_from_disk_they_solve_bit_for_bit_as_built(problem, tmp_path):
+    functions = problem["functions"]
+    functions.save(tmp_path / "entry")
+    loaded = NlpFunctions.load(tmp_path / "entry")
+    assert loaded.readout_names == functions.readout_names and loaded.flat_rows == functions.flat_rows
+    assert loaded.variables.keys() == functions.variables.keys()
+    for name, index in functions.variables.items():
+        np.testing.assert_array_equal(loaded.variables[name], index)
+    for name, index in functions.parameters.items():
+        np.testing.assert_array_equal(loaded.parameters[name], index)
+    np.testing.assert_array_equal(loaded.x0, functions.x0)
+    (_, built), (_, read) = _solve(functions, problem), _solve(loaded, problem)
+    assert built.stats["iter_count"] == read.stats["iter_count"]
+    np.testing.assert_array_equal(read.x, built.x)
+
+
+def _plan_in_a_new_process(extra_code: str = "") -> subprocess.CompletedProcess:
+    code = ("import flipopt.planners.optimization as o\n"
+            f"{extra_code}"
+            "from flipopt.box import Box, BoxPose\n"
+            "from flipopt.physics import FlipSpec\n"
+            "from flipopt.planners.base import PlanRequest, get_planner\n"
+            "plan = get_planner('opt')().plan(PlanRequest(Box(), BoxPose(0.55, -0.1, -0.4), FlipSpec('quarter')))\n"
+            "print(plan.diagnostics.iterations)")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={
+        **os.environ, "PYTHONPATH": str(PROJECT)}, timeout=600)
+
+
+def test_a_new_process_plans_from_the_store_without_building_the_programme(robot):
+    get_planner("opt")(robot).plan(REQUEST)  # stored now, if it was not (the tests' own store)
+    refuse = ("def refuse(*args, **kwargs):\n"
+              "    raise SystemExit('built the programme')\n"
+              "o.FlipProgramme.__init__ = refuse\n")
+    done = _plan_in_a_new_process(refuse)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert int(done.stdout.split()[-1]) > 0
+
+
+KEY_ARGS = dict(box=Box(), turn="quarter", aim=None, spin_axis=1, table_height=0.0, velocity_margin=0.9,
+                acceleration_margin=0.9, dwell=0.3, land_at=False)
+
+
+@pytest.mark.parametrize("change", [
+    {"box": Box(size=(0.2, 0.05, 0.09))}, {"box": Box(mass=0.3)}, {"box": Box(com_offset=(0.01, 0.0, 0.0))},
+    {"turn": "half"}, {"aim": 0.1}, {"spin_axis": 0}, {"table_height": 0.01}, {"velocity_margin": 0.8},
+    {"acceleration_margin": 0.8}, {"dwell": 0.4}, {"land_at": True}])
+def test_every_input_of_the_programme_is_in_the_key(robot, change):
+    assert store_key(robot, **{**KEY_ARGS, **change}) != store_key(robot, **KEY_ARGS)
+
+
+def test_a_change_to_the_source_is_a_new_key(robot, monkeypatch):
+    before = store_key(robot, **KEY_ARGS)
+    monkeypatch.setattr(optimization, "source_fingerprint", lambda *args: "edited")
+    assert store_key(robot, **KEY_ARGS) != before
+
+
+def test_a_damaged_entry_is_built_again(robot, problem, monkeypatch, tmp_path, caplog):
+    monkeypatch.setenv("FLIPOPT_CACHE_DIR", str(tmp_path))
+    key = "k" * 64
+    nlp_functions.save(key, problem["functions"])
+    assert nlp_functions.load(key) is not None
+    (nlp_functions.stored(key) / "jac_g.casadi").write_bytes(b"not a function")
+    assert nlp_functions.load(key) is None
+    assert "could not be read" in caplog.text
+    # the planner then builds it and stores it again
+    r = REQUEST
+    key = store_key(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis, r.table_height,
+                    r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s, False)
+    nlp_functions.save(key, problem["functions"])
+    (nlp_functions.stored(key) / "layout.json").write_text("{", encoding="utf-8")
+    optimization._solver.cache_clear()
+    try:
+        plan = get_planner("opt")(robot).plan(REQUEST)
+    finally:
+        optimization._solver.cache_clear()
+    assert plan.diagnostics.iterations > 0
+    assert nlp_functions.load(key) is not None
+
+
+def test_the_store_can_be_turned_off(problem, monkeypatch):
+    monkeypatch.setenv("FLIPOPT_CACHE_DIR", "off")
+    assert nlp_functions.stored("k" * 64) is None
+    nlp_functions.save("k" * 64, problem["functions"])  # nothing written, no error
+    assert nlp_functions.load("k" * 64) is None
