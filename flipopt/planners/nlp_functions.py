@@ -122,7 +122,8 @@ class NlpFunctions:
                        _solvers={})
 
     def solver(self, ipopt_options: dict[str, Any]) -> ca.Function:
-        """IPOPT on these functions (``nlpsol``; built once per set of options, about 0.1 s)."""
+        """IPOPT on these functions (``nlpsol``; built once per set of options, about 10 ms: it is not asked
+        for the multipliers, so it builds no gradient of the Lagrangian)."""
         import casadi as ca
 
         key = tuple(sorted((k, str(v)) for k, v in ipopt_options.items()))
@@ -130,7 +131,7 @@ class NlpFunctions:
             F = self.functions
             self._solvers[key] = ca.nlpsol("flip", "ipopt", F["nlp"], {
                 "print_time": False, "jac_g": F["jac_g"], "grad_f": F["grad_f"], "hess_lag": F["hess_lag"],
-                "calc_lam_p": False, "ipopt": dict(ipopt_options)})
+                "calc_lam_p": False, "no_nlp_grad": True, "ipopt": dict(ipopt_options)})
         return self._solvers[key]
 
     def solve(self, x0: np.ndarray, p: np.ndarray, ipopt_options: dict[str, Any]
