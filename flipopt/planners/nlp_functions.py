@@ -18,8 +18,9 @@ two largest files load side by side). What an :class:`NlpFunctions` holds:
 
 The store (:func:`load`, :func:`save`) keeps one folder per key under
 :func:`flipopt.disk_cache.cache_root`'s ``opt-programmes/``: CasADi's own serialisation of each function
-(about 55 MB for ``opt``'s quarter flip) and a JSON layout. The caller makes the key (it must hash
-everything the functions depend on); a folder that cannot be read is built again.
+(about 55 MB for ``opt``'s quarter flip) and a JSON layout, at most :data:`MAX_STORED` folders (the least
+recently used removed). The caller makes the key (it must hash everything the functions depend on); a
+folder that cannot be read is built again.
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ _LOAD_ORDER = ("jac_g", "hess_lag", "nlp", "grad_f", "bounds", "readout")
 
 FORMAT_VERSION = 1
 """Version of a stored folder's layout (the caller's key should include it)."""
+
+MAX_STORED = 16
+"""Entries the store keeps at most (about 55 MB each for ``opt``); saving one more removes the least
+recently read or written."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,7 +227,9 @@ def load(key: str) -> NlpFunctions | None:
     if directory is None or not directory.is_dir():
         return None
     try:
-        return NlpFunctions.load(directory)
+        functions = NlpFunctions.load(directory)
+        os.utime(directory)  # recently used: the last to be removed (MAX_STORED)
+        return functions
     except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:
         log.warning("opt's stored programme %s could not be read (%s); building it again", directory, exc)
         return None
@@ -235,8 +242,17 @@ def save(key: str, functions: NlpFunctions) -> None:
         return
     try:
         functions.save(directory)
+        _remove_least_recent(directory.parent, keep=MAX_STORED)
     except (OSError, RuntimeError) as exc:
         log.warning("opt's programme could not be stored in %s (%s)", directory, exc)
+
+
+def _remove_least_recent(folder: Path, keep: int) -> None:
+    """Remove all but the ``keep`` most recently used entries of ``folder`` (not the hidden, half-written)."""
+    entries = [d for d in folder.iterdir() if d.is_dir() and not d.name.startswith(".")]
+    entries.sort(key=lambda d: d.stat().st_mtime, reverse=True)
+    for old in entries[keep:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _indices(value: Any) -> np.ndarray:

@@ -1,7 +1,7 @@
 """``opt``'s programme as stored functions (flipopt.planners.nlp_functions): they solve as CasADi's Opti
 solves the same programme, read back from disk they solve bit for bit as built, a new process plans from
-the store without building the programme, every input is in the key, a damaged entry is built again, and
-the store can be turned off."""
+the store without building the programme, every input is in the key, a damaged entry is built again, the
+store keeps the most recently used entries, and it can be turned off."""
 
 from __future__ import annotations
 
@@ -160,3 +160,15 @@ def test_the_store_can_be_turned_off(problem, monkeypatch):
     assert nlp_functions.stored("k" * 64) is None
     nlp_functions.save("k" * 64, problem["functions"])  # nothing written, no error
     assert nlp_functions.load("k" * 64) is None
+
+
+def test_the_store_keeps_the_most_recently_used_entries(problem, monkeypatch, tmp_path):
+    monkeypatch.setenv("FLIPOPT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(nlp_functions, "MAX_STORED", 2)
+    keys = ["a" * 64, "b" * 64, "c" * 64]
+    for i, key in enumerate(keys[:2]):
+        nlp_functions.save(key, problem["functions"])
+        os.utime(nlp_functions.stored(key), (1000.0 + i, 1000.0 + i))  # a written before b
+    assert nlp_functions.load(keys[0]) is not None  # a read: now the most recent
+    nlp_functions.save(keys[2], problem["functions"])
+    assert sorted(p.name for p in (tmp_path / "opt-programmes").iterdir()) == [keys[0], keys[2]]
