@@ -104,26 +104,22 @@ class NlpFunctions:
         x_index = x_index if isinstance(x_index, (list, tuple)) else [x_index]
         p_index = p_index if isinstance(p_index, (list, tuple)) else [p_index]
         x0 = np.asarray(opti.value(opti.x, opti.initial()), dtype=float).ravel()
-        functions = {"nlp": nlp, "jac_g": jac_g, "grad_f": grad_f, "bounds": bounds, "readout": readout_fn}
-        out = cls(functions, {n: _indices(v) for n, v in zip(variables, x_index, strict=True)},
-                  {n: _indices(v) for n, v in zip(parameters, p_index, strict=True)}, names, x0, flat_kept)
-        functions["hess_lag"] = out._hessian(flat_kept)
-        return out
-
-    def _hessian(self, flat_rows: tuple[int, ...]) -> ca.Function:
-        """``hess_lag`` without the curvature of ``flat_rows`` (indices into g)."""
-        import casadi as ca
-
-        nlp = self.functions["nlp"]
-        X, P = ca.SX.sym("x", nlp.size1_in(0)), ca.SX.sym("p", nlp.size1_in(1))
-        f, g = nlp(X, P)
-        return hessian_without(X, P, f, g, flat_rows)
+        hess_lag = hessian_without(X, P, f, g_kept, flat_kept)
+        functions = {"nlp": nlp, "jac_g": jac_g, "grad_f": grad_f, "hess_lag": hess_lag, "bounds": bounds,
+                     "readout": readout_fn}
+        return cls(functions, {n: _indices(v) for n, v in zip(variables, x_index, strict=True)},
+                   {n: _indices(v) for n, v in zip(parameters, p_index, strict=True)}, names, x0, flat_kept)
 
     def with_exact_hessian(self) -> NlpFunctions:
         """The same programme with the exact Hessian of the Lagrangian (built from ``nlp``, about 1 s)."""
+        import casadi as ca
+
         if not self.flat_rows:
             return self
-        return replace(self, functions={**self.functions, "hess_lag": self._hessian(())}, flat_rows=(),
+        nlp = self.functions["nlp"]
+        X, P = ca.SX.sym("x", nlp.size1_in(0)), ca.SX.sym("p", nlp.size1_in(1))
+        f, g = nlp(X, P)
+        return replace(self, functions={**self.functions, "hess_lag": hessian_without(X, P, f, g, ())}, flat_rows=(),
                        _solvers={})
 
     def solver(self, ipopt_options: dict[str, Any]) -> ca.Function:
