@@ -340,6 +340,16 @@ class FlipSolver:
         self.last_stats: dict = {}
         limit_solver_threads()  # MUMPS's BLAS: one thread, before the first solve (flipopt.solver_threads)
 
+    @property
+    def parameter_values(self) -> np.ndarray:
+        """The parameter vector IPOPT gets, as :meth:`set_problem` left it (a copy)."""
+        return self._p.copy()
+
+    @property
+    def initial_guess(self) -> np.ndarray:
+        """The start IPOPT gets, as :meth:`set_initial_guess` left it (a copy)."""
+        return self._x0.copy()
+
     def exact(self) -> FlipSolver:
         """The same programme with the exact Hessian (built from this one's functions, about 1 s)."""
         return FlipSolver(self.functions.with_exact_hessian(), grasp_dwell_s=self.grasp_dwell_s,
