@@ -513,15 +513,17 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
 STORE_FORMAT = 1
 """Version of the stored programmes' key (:func:`store_key`)."""
 
-_BUILD_SOURCE = ("planners/optimization.py", "planners/nlp_functions.py", "release", "physics", "robot")
-"""The source that builds ``opt``'s programme (its files' contents enter the store's key)."""
+_BUILD_SOURCE = ("planners/optimization.py", "planners/nlp_functions.py", "release", "physics", "robot", "box.py",
+                 "grasp.py")
+"""The source that builds ``opt``'s programme (its files' contents enter the store's key): the box's and the
+gripper's geometry among them (the table and finger clearances)."""
 
 
 def store_key(robot, box, turn, aim, spin_axis: int, table_height: float, velocity_margin: float,
               acceleration_margin: float, dwell: float, land_at: bool) -> str:
     """The hash naming a programme's entry in the store (:mod:`flipopt.planners.nlp_functions`): the
-    source that builds it, the CasADi and NumPy versions, the robot's description files and limits, and
-    every argument of :class:`FlipProgramme` (hex)."""
+    source that builds it (:data:`_BUILD_SOURCE`), the CasADi and NumPy versions, the robot's description
+    files and limits, and every argument of :class:`FlipProgramme` (hex)."""
     lim, description = robot.limits, robot.description
     inputs = {
         "code": source_fingerprint(f"opt-programmes {STORE_FORMAT} {nlp_functions.FORMAT_VERSION}", _BUILD_SOURCE),

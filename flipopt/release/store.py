@@ -39,8 +39,9 @@ __all__ = ["CACHE_ENV", "cache_dir", "entry_key", "from_json", "load", "save", "
 FORMAT_VERSION = 3
 """Version of an entry's layout; part of the key (2: the release window; 3: the rest offset)."""
 
-_SOURCE_PACKAGES = ("release", "physics", "robot")
-"""Packages of flipopt whose source decides a target (their files' contents enter the key)."""
+_SOURCE_PACKAGES = ("release", "physics", "robot", "box.py", "grasp.py")
+"""Packages and modules of flipopt whose source decides a target (their files' contents enter the key):
+the box's geometry and the gripper's (the brake's clearance from the fingers) among them."""
 
 
 def cache_dir() -> Path | None:
