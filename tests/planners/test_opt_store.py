@@ -46,6 +46,28 @@ def problem(robot):
                 brake=brake)
 
 
+@pytest.fixture(scope="module")
+def tiny():
+    """A two-variable programme's functions: what the store's bookkeeping is tested on (kilobytes)."""
+    import casadi as ca
+
+    opti = ca.Opti()
+    x, p = opti.variable(2), opti.parameter()
+    opti.minimize(ca.sumsqr(x - p))
+    opti.subject_to(x[0] + x[1] >= 1)
+    opti.subject_to(opti.bounded(-2, x, 2))
+    return NlpFunctions.of_opti(opti, {"x": x}, {"p": p}, {"x": x})
+
+
+def test_a_programme_of_bounds_and_rows_solves_to_its_closed_form(tiny):
+    x, stats = tiny.solve(tiny.x0, np.array([0.0]), {"print_level": 0, "sb": "yes"})
+    assert stats["success"]
+    np.testing.assert_allclose(x, [0.5, 0.5], atol=1e-7)  # the nearest point of x0 + x1 >= 1 to the origin
+    np.testing.assert_allclose(tiny.solve(tiny.x0, np.array([5.0]), {"print_level": 0, "sb": "yes"})[0], [2, 2],
+                               atol=1e-7)  # the bounds became IPOPT's variable bounds, and hold
+    assert tiny.functions["nlp"].size1_out(1) == 1  # only the row that is not a bound
+
+
 def _solve(functions: NlpFunctions, problem):
     solver = FlipSolver(functions, grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
     solver.set_problem(np.asarray(REQUEST.start), problem["grasp"], problem["target"].end)
@@ -104,8 +126,14 @@ def _plan_in_a_new_process(extra_code: str = "") -> subprocess.CompletedProcess:
         **os.environ, "PYTHONPATH": str(PROJECT)}, timeout=600)
 
 
-def test_a_new_process_plans_from_the_store_without_building_the_programme(robot):
-    get_planner("opt")(robot).plan(REQUEST)  # stored now, if it was not (the tests' own store)
+def _planner_key(robot, problem) -> str:
+    r = REQUEST
+    return store_key(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis, r.table_height,
+                     r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s, False)
+
+
+def test_a_new_process_plans_from_the_store_without_building_the_programme(robot, problem):
+    nlp_functions.save(_planner_key(robot, problem), problem["functions"])  # REQUEST's programme (the tests' store)
     refuse = ("def refuse(*args, **kwargs):\n"
               "    raise SystemExit('built the programme')\n"
               "o.FlipProgramme.__init__ = refuse\n")
@@ -132,43 +160,45 @@ def test_a_change_to_the_source_is_a_new_key(robot, monkeypatch):
     assert store_key(robot, **KEY_ARGS) != before
 
 
-def test_a_damaged_entry_is_built_again(robot, problem, monkeypatch, tmp_path, caplog):
+def test_a_damaged_entry_is_built_again(robot, problem, tiny, monkeypatch, tmp_path, caplog):
     monkeypatch.setenv("FLIPOPT_CACHE_DIR", str(tmp_path))
     key = "k" * 64
-    nlp_functions.save(key, problem["functions"])
+    nlp_functions.save(key, tiny)
     assert nlp_functions.load(key) is not None
     (nlp_functions.stored(key) / "jac_g.casadi").write_bytes(b"not a function")
     assert nlp_functions.load(key) is None
     assert "could not be read" in caplog.text
-    # the planner then builds it and stores it again
-    r = REQUEST
-    key = store_key(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis, r.table_height,
-                    r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s, False)
-    nlp_functions.save(key, problem["functions"])
+    # the planner's programme then is built and stored again
+    key = _planner_key(robot, problem)
+    nlp_functions.save(key, tiny)
     (nlp_functions.stored(key) / "layout.json").write_text("{", encoding="utf-8")
+    r = REQUEST
     optimization._solver.cache_clear()
     try:
-        plan = get_planner("opt")(robot).plan(REQUEST)
+        solver = optimization._solver(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis,
+                                      r.table_height, r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s)
     finally:
         optimization._solver.cache_clear()
-    assert plan.diagnostics.iterations > 0
-    assert nlp_functions.load(key) is not None
+    stored = nlp_functions.load(key)
+    assert stored is not None
+    np.testing.assert_array_equal(stored.x0, solver.functions.x0)
+    assert stored.readout_names == problem["functions"].readout_names
 
 
-def test_the_store_can_be_turned_off(problem, monkeypatch):
+def test_the_store_can_be_turned_off(tiny, monkeypatch):
     monkeypatch.setenv("FLIPOPT_CACHE_DIR", "off")
     assert nlp_functions.stored("k" * 64) is None
-    nlp_functions.save("k" * 64, problem["functions"])  # nothing written, no error
+    nlp_functions.save("k" * 64, tiny)  # nothing written, no error
     assert nlp_functions.load("k" * 64) is None
 
 
-def test_the_store_keeps_the_most_recently_used_entries(problem, monkeypatch, tmp_path):
+def test_the_store_keeps_the_most_recently_used_entries(tiny, monkeypatch, tmp_path):
     monkeypatch.setenv("FLIPOPT_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(nlp_functions, "MAX_STORED", 2)
     keys = ["a" * 64, "b" * 64, "c" * 64]
     for i, key in enumerate(keys[:2]):
-        nlp_functions.save(key, problem["functions"])
+        nlp_functions.save(key, tiny)
         os.utime(nlp_functions.stored(key), (1000.0 + i, 1000.0 + i))  # a written before b
     assert nlp_functions.load(keys[0]) is not None  # a read: now the most recent
-    nlp_functions.save(keys[2], problem["functions"])
+    nlp_functions.save(keys[2], tiny)
     assert sorted(p.name for p in (tmp_path / "opt-programmes").iterdir()) == [keys[0], keys[2]]
