@@ -1,5 +1,7 @@
 """The results page is written from the runs' own files, and says how each run was made."""
 
+import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -11,6 +13,8 @@ from flipopt.errors import ResultsFileError
 from flipopt.scenario import load_problem_set, problem_set_names
 
 from tests.bench.conftest import RecordingExecutor
+
+PROJECT = Path(__file__).resolve().parents[2]
 
 
 def test_suite_runs_name_built_in_sets_and_real_planners():
@@ -39,13 +43,19 @@ def test_report_can_make_only_some_runs_and_refuses_unknown_names(tmp_path, caps
     assert "suite run 'no-such-run' does not exist; available: envelope" in capsys.readouterr().err
 
 
-def test_page_shows_the_envelope(tmp_path, capsys):
+def test_page_shows_the_envelope(tmp_path):
+    """From the suite's own `flipopt feasibility` run (docs/results/envelope; the command itself is tested in
+    tests/test_demo_cli.py, and solving it again here took 80 s)."""
     results = tmp_path / "results"
-    assert main(["feasibility", "--margins", "1.0", "--out", str(results / "envelope")]) == 0
-    capsys.readouterr()
+    shutil.copytree(PROJECT / "docs" / "results" / "envelope", results / "envelope")
+    envelope = json.loads((results / "envelope" / "envelope.json").read_text())
     text = write_page(results, tmp_path / "results.md").read_text()
-    assert "## The flip envelope of the iiwa 14" in text and "| 1.00 | 3." in text
-    assert "| half | 2.771 |" in text and "| three-quarter | 4.341 |" in text
+    assert "## The flip envelope of the iiwa 14" in text
+    for margin in envelope["margins"]:
+        assert f"| {margin['margin']:.2f} | {margin['largest_rotation_rad']:.3f} |" in text
+    flips = envelope["flips"]
+    assert f"| half | {flips['half']['rotation_rad']:.3f} |" in text
+    assert f"| three-quarter | {flips['three-quarter']['rotation_rad']:.3f} |" in text
 
 
 def test_page_from_runs(tmp_path):
