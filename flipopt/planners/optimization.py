@@ -581,8 +581,8 @@ class OptimizationPlanner(Planner):
         built (once per process)."""
         super().prepare(request, grasp)
         _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
-                   request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
-                   request.land_at is not None, EXACT_HESSIAN)
+                request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
+                request.land_at is not None, EXACT_HESSIAN)
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1,
                   exact_hessian: bool | None = None) -> FlipSolver:
@@ -590,8 +590,8 @@ class OptimizationPlanner(Planner):
         with its parameters set; ``exact_hessian``: :data:`EXACT_HESSIAN` unless given."""
         exact = EXACT_HESSIAN if exact_hessian is None else exact_hessian
         prog = _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
-                          request.table_height, request.velocity_margin, request.acceleration_margin,
-                          request.grasp_dwell_s, request.land_at is not None, exact)
+                       request.table_height, request.velocity_margin, request.acceleration_margin,
+                       request.grasp_dwell_s, request.land_at is not None, exact)
         prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
         return prog
 
