@@ -13,8 +13,12 @@ import hashlib
 import os
 from importlib.metadata import version
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from flipopt.box import Box
 
 CACHE_ENV = "FLIPOPT_CACHE_DIR"
 """Environment variable naming the cache directory (``off`` or empty turns every store off)."""
@@ -51,3 +55,10 @@ def files_fingerprint(*paths: str) -> str:
     for path in paths:
         digest.update(Path(path).read_bytes())
     return digest.hexdigest()
+
+
+def box_inputs(box: Box) -> list:
+    """What of a :class:`flipopt.box.Box` enters a store's key: size [m], mass [kg], friction, restitution,
+    shape and centre-of-mass offset [m]."""
+    return [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape,
+            list(map(float, box.com_offset))]

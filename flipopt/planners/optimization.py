@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flipopt.disk_cache import files_fingerprint, source_fingerprint
+from flipopt.disk_cache import box_inputs, files_fingerprint, source_fingerprint
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.interrupts import raise_if_interrupted
@@ -530,8 +530,7 @@ def store_key(robot, box, turn, aim, spin_axis: int, table_height: float, veloci
         "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
         "limits": [np.asarray(getattr(lim, n), dtype=float).tolist()
                    for n in ("lower", "upper", "velocity", "acceleration", "jerk")],
-        "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape,
-                list(map(float, box.com_offset))],
+        "box": box_inputs(box),
         "turn": turn if isinstance(turn, str) else float(turn), "aim": None if aim is None else float(aim),
         "spin_axis": int(spin_axis), "table_height": float(table_height),
         "margins": [float(velocity_margin), float(acceleration_margin)], "dwell": float(dwell),

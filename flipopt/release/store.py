@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flipopt.disk_cache import CACHE_ENV, cache_root, files_fingerprint, source_fingerprint
+from flipopt.disk_cache import CACHE_ENV, box_inputs, cache_root, files_fingerprint, source_fingerprint
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
 from flipopt.release.window import ReleaseWindow
@@ -64,8 +64,7 @@ def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None,
     inputs = {
         "code": _code_fingerprint(),
         "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
-        "box": [list(map(float, box.size)), float(box.mass), float(box.friction), float(box.restitution), box.shape]
-        + ([list(box.com_offset)] if box.has_com_offset else []),
+        "box": box_inputs(box),
         "turn": turn if isinstance(turn, str) else float(turn),
         "aim": None if aim is None else float(aim),
         "T_link7_box": [float(v) for v in np.asarray(T_key, dtype=float).ravel()],
