@@ -1,6 +1,11 @@
 """Flip physics: free flight of a box, the landing window, the paper's equations and the release problem.
 
 Knows nothing of robots. World frame: z up, table plane at ``table_height`` [m], gravity along -z.
+
+The package imports without SciPy (its modules import it where a flight is integrated or a root found),
+so that a plan's request and ``opt``'s store key need none of SciPy's 0.35 s
+(:mod:`flipopt.planners.opt_key`); :func:`import_scipy` imports those parts at once, as a planner does
+when it is built.
 """
 
 from flipopt.physics.flight import (
@@ -56,6 +61,16 @@ from flipopt.physics.release import (
     solve_release,
 )
 
+
+
+def import_scipy() -> None:
+    """Import the SciPy modules the flight and the root finding call (``scipy.integrate``,
+    ``scipy.optimize``: about 0.35 s in a fresh process); a planner does when it is built, so that no
+    timed plan pays for them."""
+    import scipy.integrate
+    import scipy.optimize  # noqa: F401
+
+
 __all__ = [
     "GRAVITY", "BoxState", "Flight", "ballistic_position", "ballistic_velocity", "lowest_corner",
     "matrix_from_quaternion", "quaternion_from_matrix", "rotation_about_axis", "simulate_flight",
@@ -66,5 +81,5 @@ __all__ = [
     "paper_delta_theta", "paper_follow_through_angle", "paper_required_omega", "paper_t_fall_from_height",
     "paper_t_fall_from_spin", "paper_theta0", "paper_throw_duration",
     "DEFAULT_MAX_SPIN", "ReleaseSolution", "TiltSensitivity", "best_release", "late_release_state",
-    "nominal_release_orientation", "release_solutions", "sensitivity", "solve_release",
+    "nominal_release_orientation", "release_solutions", "sensitivity", "solve_release", "import_scipy",
 ]

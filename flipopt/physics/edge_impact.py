@@ -34,8 +34,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
-
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics.flight import GRAVITY, BoxState
@@ -320,6 +318,8 @@ def rigid_standing_band(body: TippingBody, spin: float, impact: float, lean_spee
     scanned in 0.05 deg steps and each edge closed by Brent's method; if the standing tilts form more
     than one interval (not seen for the default box), the widest is returned. Empty: nan edges.
     """
+    from scipy.optimize import brentq  # here: flipopt.physics imports without SciPy
+
     for name, value in (("spin", spin), ("impact", impact), ("lean_speed", lean_speed)):
         _check(f"rigid_standing_band: {name}", value)
     _check("rigid_standing_band: g", g, positive=True)

@@ -23,8 +23,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
-
 from flipopt.box import Box
 from flipopt.validation import finite_array
 from flipopt.errors import InvalidValueError
@@ -305,6 +303,8 @@ def simulate_flight(
     Raises:
         InvalidValueError: a corner at or below the table at release, or g not positive.
     """
+    from scipy.integrate import solve_ivp  # here: flipopt.physics imports without SciPy (docs/planners.md)
+
     if not (math.isfinite(g) and g > 0):
         raise InvalidValueError(f"simulate_flight: g must be positive and finite [m/s^2], got {g!r}")
     _check_release_above_table(box, state, table_height)

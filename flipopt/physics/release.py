@@ -20,8 +20,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
-
 from flipopt.box import Box
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.physics.flight import GRAVITY, BoxState, lowest_corner, rotation_about_axis, simulate_flight
@@ -199,6 +197,8 @@ class _SteadyFlight:
 
     def contact_time(self) -> float:
         """First instant the lowest corner reaches the table [s]."""
+        from scipy.optimize import brentq  # here: flipopt.physics imports without SciPy
+
         t_end = self.time_bound()
         count = int(min(20000, max(64, math.ceil(t_end * max(self.spin / ROTATION_STEP_RAD, 1.0 / TIME_STEP_S)))))
         times = np.linspace(0.0, t_end, count + 1)
@@ -286,6 +286,7 @@ def _in_band(outcome: _Outcome, alpha_target: float) -> bool:
 def _find_aimed_spin(base: _SteadyFlight, u: int, guess: float, target: float,
                      alpha_target: float) -> _Outcome | None:
     """Root of signed tilt - target in spin near ``guess`` [rad/s], or None."""
+    from scipy.optimize import brentq  # here: flipopt.physics imports without SciPy
 
     def residual(spin: float) -> float:
         return _fly(base, spin, u).landing.signed_tilt - target
@@ -306,6 +307,8 @@ def _find_aimed_spin(base: _SteadyFlight, u: int, guess: float, target: float,
 def _scan_aimed_spin(base: _SteadyFlight, u: int, max_spin: float, target: float,
                      alpha_target: float) -> _Outcome | None:
     """Smallest spin up to ``max_spin`` landing at ``target`` in the right band, by a grid and Brent."""
+    from scipy.optimize import brentq  # here: flipopt.physics imports without SciPy
+
     t_bound = base.time_bound()
     count = int(min(2000, max(64, math.ceil(max_spin * t_bound / 0.05))))
     spins = np.linspace(max_spin / count, max_spin, count)
@@ -327,6 +330,7 @@ def _scan_aimed_spin(base: _SteadyFlight, u: int, max_spin: float, target: float
 def _edge_spin(base: _SteadyFlight, u: int, aimed: _Outcome, direction: float) -> float:
     """Spin [rad/s] at which the landing reaches a window edge, going from ``aimed`` in ``direction``:
     -1 (less spin, more tilt left) to the window's top, +1 (more spin) to upright."""
+    from scipy.optimize import brentq  # here: flipopt.physics imports without SciPy
 
     def distance_to_edge(spin: float) -> float:
         landing = _fly(base, spin, u).landing

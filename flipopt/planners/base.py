@@ -279,8 +279,10 @@ class FlipPlanner(ABC):
     name: ClassVar[str] = ""
 
     def __init__(self, robot: RobotModel | None = None):
+        from flipopt.physics import import_scipy
         from flipopt.robot.model import RobotModel
 
+        import_scipy()  # what plans fly and solve with: imported with the planner, not in its first plan
         self.robot = robot or RobotModel()
 
     @classmethod  # noqa: B027 (a hook with a default, not abstract: most planners need no extra)
