@@ -102,18 +102,21 @@ def _cell_error_arguments(parser: argparse.ArgumentParser) -> None:
 if TYPE_CHECKING:
     from flipopt.box import Box
     from flipopt.grasp import Grasp
-    from flipopt.planners.base import FlipPlan
+    from flipopt.planners.base import FlipPlan, PlanRequest
     from flipopt.robot.model import RobotModel
 
 
-def _load_planner(name: str) -> float:
+def _load_planner(name: str, request: PlanRequest | None = None) -> float:
     """Build this process's planner ``name`` (:func:`flipopt.planning.shared_planner`: its imports and
-    models) before anything is timed; returns the time it took [s]."""
+    models) before anything is timed, reading what it will read from disk for ``request`` beside it
+    (:func:`flipopt.planning.read_ahead`); returns the time it took [s]."""
     import time
 
     started = time.perf_counter()
-    from flipopt.planning import shared_planner
+    from flipopt.planning import read_ahead, shared_planner
 
+    if request is not None:
+        read_ahead(name, request)
     shared_planner(name)
     return time.perf_counter() - started
 
@@ -178,6 +181,13 @@ def _turn(text: str) -> str | float:
         return text
 
 
+def _flip_request(args: argparse.Namespace, box: Box, turn: str | float) -> PlanRequest:
+    """What ``flipopt flip`` plans (the box where ``--x --y --yaw`` put it)."""
+    from flipopt.planning import flip_request
+
+    return flip_request((args.x, args.y, args.yaw), box=box, flip=turn, land_at=args.land_at)
+
+
 def _cmd_flip(args: argparse.Namespace) -> int:
     turn = _turn(args.flip)
     box = _object_of(args)
@@ -191,7 +201,7 @@ def _cmd_flip(args: argparse.Namespace) -> int:
         noise, seed = args.noise or 0.0, args.seed or 0
         _check_noise_and_seed(noise, seed)
         delay, offset, tracking = _cell_errors(args)
-        load_s = _load_planner(args.planner)
+        load_s = _load_planner(args.planner, _flip_request(args, box, turn))
         run = run_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, flip=turn, noise_sigma=noise,
                        seed=seed, out_dir=args.out, grasp_offset_m=offset, land_at=args.land_at,
                        execution_config=ExecutionConfig(release_delay_s=delay, tracking=TrackingModel.named(tracking)))
@@ -205,7 +215,7 @@ def _cmd_flip(args: argparse.Namespace) -> int:
     from flipopt.planning import plan_flip
 
     _refuse_unused(args, "--sim", {"noise": "--noise", "seed": "--seed", **CELL_ERROR_OPTIONS})
-    load_s = _load_planner(args.planner)
+    load_s = _load_planner(args.planner, _flip_request(args, box, turn))
     plan = plan_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, flip=turn, tolerance=True,
                      land_at=args.land_at)
     csv_path, json_path = plan.to_csv(args.out)

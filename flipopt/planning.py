@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+
+if TYPE_CHECKING:
+    from flipopt.planners.base import PlanRequest
 
 
 @functools.lru_cache(maxsize=8)
@@ -15,6 +19,35 @@ def shared_planner(name: str):
     from flipopt.planners.base import get_planner
 
     return get_planner(name)()
+
+
+def flip_request(box_pose: BoxPose | tuple, *, box: Box | str | None = None, flip=None, start=None,
+                 table_height: float = 0.0, land_at=None) -> PlanRequest:
+    """The :class:`flipopt.planners.base.PlanRequest` :func:`plan_flip` plans (its arguments, as there)."""
+    from flipopt.physics import FlipSpec
+    from flipopt.planners.base import HOME_Q, PlanRequest
+
+    if not isinstance(box_pose, BoxPose):
+        box_pose = BoxPose(*box_pose)
+    if isinstance(box, str):
+        from flipopt.objects import catalogue_box
+
+        box = catalogue_box(box)
+    if flip is not None and not isinstance(flip, FlipSpec):
+        flip = FlipSpec(flip)
+    return PlanRequest(box=box or Box(), box_pose=box_pose, flip=flip,
+                       start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height,
+                       land_at=land_at)
+
+
+def read_ahead(planner: str, request: PlanRequest) -> None:
+    """Start reading, in the background, what planner ``planner`` will read from disk for ``request``, so
+    that the read overlaps the imports that building the planner costs (``opt``: its stored programme,
+    :func:`flipopt.planners.opt_key.read_ahead`; the other planners read nothing large)."""
+    if planner == "opt":
+        from flipopt.planners.opt_key import read_ahead as read_programme_ahead
+
+        read_programme_ahead(request)
 
 
 def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planner: str = "auto", flip=None,
@@ -46,20 +79,8 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planne
         TargetOutOfReachError: ``land_at`` off the table, on the robot, inside the start pose or beyond
             reach (with the reachable region).
     """
-    from flipopt.physics import FlipSpec
-    from flipopt.planners.base import HOME_Q, PlanRequest
-
-    if not isinstance(box_pose, BoxPose):
-        box_pose = BoxPose(*box_pose)
-    if isinstance(box, str):
-        from flipopt.objects import catalogue_box
-
-        box = catalogue_box(box)
-    if flip is not None and not isinstance(flip, FlipSpec):
-        flip = FlipSpec(flip)
-    request = PlanRequest(box=box or Box(), box_pose=box_pose, flip=flip,
-                          start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height,
-                          land_at=land_at)
+    request = flip_request(box_pose, box=box, flip=flip, start=start, table_height=table_height, land_at=land_at)
+    read_ahead(planner, request)
     chosen = shared_planner(planner)
     plan = chosen.plan(request)
     if tolerance:

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from flipopt import disk_cache
-from flipopt.planners import optimization
+from flipopt.planners import opt_key
 from flipopt.release import store
 
 PACKAGE = Path(disk_cache.__file__).resolve().parent
@@ -28,7 +28,7 @@ def test_the_stores_live_where_the_user_says(monkeypatch, tmp_path):
     assert disk_cache.cache_root() == tmp_path / "xdg" / "flipopt"
 
 
-@pytest.mark.parametrize("parts", [store._SOURCE_PACKAGES, optimization._BUILD_SOURCE])
+@pytest.mark.parametrize("parts", [store._SOURCE_PACKAGES, opt_key.BUILD_SOURCE])
 def test_every_source_a_key_names_exists(parts):
     """A module renamed or moved must change the list, not silently drop out of the key."""
     for part in parts:

@@ -29,3 +29,21 @@ def test_every_public_name_resolves():
 
     for name in flipopt.__all__:
         assert getattr(flipopt, name) is not None, name
+
+
+def test_the_flip_physics_and_opts_store_key_import_without_scipy_or_casadi():
+    """What a plan's request and ``opt``'s store key need imports without SciPy (about 0.35 s) or CasADi, so
+    that a fresh process can start reading ``opt``'s programme before it imports the planner
+    (flipopt.planners.opt_key.read_ahead); SciPy is imported where a flight or a root is computed."""
+    code = (
+        "import sys; import flipopt.physics, flipopt.planning, flipopt.planners.opt_key; "
+        "from flipopt.planning import flip_request; from flipopt.planners.opt_key import request_key; "
+        "from flipopt.robot.model import RobotModel; "
+        "key = request_key(RobotModel(), flip_request((0.6, 0.0, 0.0)), 1); "
+        "print(len(key), ','.join(m for m in ('scipy', 'casadi') if m in sys.modules) or '-'); "
+        "from flipopt.physics import BoxState, simulate_flight; import numpy as np; from flipopt.box import Box; "
+        "simulate_flight(Box(), BoxState(np.array([0, 0, 0.5]), np.eye(3), np.zeros(3), np.array([0, 3.0, 0]))); "
+        "print('scipy' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["64", "-", "True"]

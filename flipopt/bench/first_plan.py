@@ -4,8 +4,10 @@ The benchmark's own plan times are those of a warm planner (each worker plans a 
 once untimed, :mod:`flipopt.bench.tasks`). :func:`measure_first_plan` measures the other figure: a new
 Python process (the same interpreter and environment as this one, so the same ``PYTHONPATH`` and
 release-target store, :mod:`flipopt.release.store`) that imports flipopt's planning path, builds the
-planner and plans one task. The child runs :data:`CHILD_CODE` (``python -c``), which imports only what
-``flipopt flip`` imports to plan, not the benchmark; this process times it from start to exit.
+planner and plans one task, as ``flipopt flip`` does: it starts reading what the planner reads from disk
+before building it (:func:`flipopt.planning.read_ahead`). The child runs :data:`CHILD_CODE` (``python
+-c``), which imports only what ``flipopt flip`` imports to plan, not the benchmark; this process times it
+from start to exit.
 """
 
 from __future__ import annotations
@@ -30,13 +32,14 @@ started = time.perf_counter()
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError
 from flipopt.planners.base import PlanRequest
-from flipopt.planning import shared_planner
+from flipopt.planning import read_ahead, shared_planner
 from flipopt.physics import FlipSpec
 spec = json.loads(sys.argv[1])
-planner = shared_planner(spec["planner"])
-loaded = time.perf_counter()
 request = PlanRequest(box=Box(**spec["box"]), box_pose=BoxPose(*spec["pose"]), flip=FlipSpec(spec["turn"], spec["aim"]),
                       table_height=spec["table_height"])
+read_ahead(spec["planner"], request)
+planner = shared_planner(spec["planner"])
+loaded = time.perf_counter()
 out = {"load_s": loaded - started, "solved": False, "error": "", "plan_s": float("nan"), "setup_s": float("nan")}
 try:
     plan = planner.plan(request)
@@ -100,7 +103,8 @@ def measure_first_plan(task: BenchTask, timeout_s: float = FIRST_PLAN_TIMEOUT_S)
     spec = {"planner": task.planner, "pose": [task.pose.x, task.pose.y, task.pose.yaw], "turn": task.turn,
             "aim": task.aim, "table_height": task.table_height,
             "box": {"size": list(task.box.size), "mass": task.box.mass, "friction": task.box.friction,
-                    "restitution": task.box.restitution}}
+                    "restitution": task.box.restitution, "shape": task.box.shape,
+                    "com_offset": list(task.box.com_offset)}}
     started = time.perf_counter()
     try:
         done = subprocess.run([sys.executable, "-c", CHILD_CODE, json.dumps(spec)], capture_output=True, text=True,

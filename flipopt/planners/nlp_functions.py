@@ -20,7 +20,13 @@ The store (:func:`load`, :func:`save`) keeps one folder per key under
 :func:`flipopt.disk_cache.cache_root`'s ``opt-programmes/``: CasADi's own serialisation of each function
 (about 55 MB for ``opt``'s quarter flip) and a JSON layout, at most :data:`MAX_STORED` folders (the least
 recently used removed). The caller makes the key (it must hash everything the functions depend on); a
-folder that cannot be read is built again.
+folder that cannot be read is built again. :func:`read_ahead` starts reading an entry on a background
+thread, so that a process can read it while it still imports what will solve it; :func:`load` then
+waits for that read instead of making its own.
+
+Reading on threads relies on CasADi's symbolics being thread-safe (atomic reference counts: its wheels
+are built with ``CASADI_WITH_THREADSAFE_SYMBOLICS``); with a CasADi built without it, entries are read
+on the calling thread only (:func:`threadsafe_symbolics`).
 """
 
 from __future__ import annotations
@@ -30,7 +36,8 @@ import logging
 import os
 import shutil
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
+import functools
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -56,6 +63,12 @@ FORMAT_VERSION = 1
 MAX_STORED = 16
 """Entries the store keeps at most (about 55 MB each for ``opt``); saving one more removes the least
 recently read or written."""
+
+_ahead: dict[str, Future[NlpFunctions]] = {}
+"""Reads started by :func:`read_ahead` that :func:`load` has not taken yet, by key."""
+
+_asked: set[str] = set()
+"""Keys this process has read or started reading (a second read ahead of one is not started)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,15 +192,16 @@ class NlpFunctions:
             shutil.rmtree(tmp, ignore_errors=True)
 
     @classmethod
-    def load(cls, directory: Path) -> NlpFunctions:
-        """The functions :meth:`save` wrote into ``directory``. Raises OSError, ValueError, KeyError or
-        RuntimeError (CasADi) when it is missing or unreadable."""
+    def load(cls, directory: Path, threads: int = 2) -> NlpFunctions:
+        """The functions :meth:`save` wrote into ``directory``, read on ``threads`` threads (one where
+        CasADi's symbolics are not thread-safe). Raises OSError, ValueError, KeyError or RuntimeError
+        (CasADi) when it is missing or unreadable."""
         import casadi as ca
 
         layout = json.loads((directory / "layout.json").read_text(encoding="utf-8"))
         if layout["format"] != FORMAT_VERSION:
             raise ValueError(f"{directory}: layout format {layout['format']}, not {FORMAT_VERSION}")
-        with ThreadPoolExecutor(max_workers=2) as pool:
+        with ThreadPoolExecutor(max_workers=threads if threadsafe_symbolics() else 1) as pool:
             loaded = dict(zip(_LOAD_ORDER, pool.map(lambda n: ca.Function.load(str(directory / f"{n}.casadi")),
                                                     _LOAD_ORDER), strict=True))
         return cls({n: loaded[n] for n in FUNCTIONS},
@@ -217,13 +231,44 @@ def stored(key: str) -> Path | None:
     return None if root is None else root / "opt-programmes" / key
 
 
+@functools.cache
+def threadsafe_symbolics() -> bool:
+    """Whether this CasADi was built with thread-safe symbolics (its compiler flags say so)."""
+    import casadi as ca
+
+    return "CASADI_WITH_THREADSAFE_SYMBOLICS" in ca.CasadiMeta.compiler_flags()
+
+
+@functools.cache
+def _reader() -> ThreadPoolExecutor:
+    """The thread :func:`read_ahead` reads on."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="flipopt-read-ahead")
+
+
+def read_ahead(key: str) -> bool:
+    """Start reading ``key``'s stored functions on a background thread (on one thread: the caller's
+    thread goes on importing and building beside it); :func:`load` takes the result. Returns whether a
+    read started: not when storing is off, the entry is not stored, this process has read it or started
+    to already, or CasADi's symbolics are not thread-safe."""
+    directory = stored(key)
+    if (key in _asked or directory is None or not (directory / "layout.json").is_file()
+            or not threadsafe_symbolics()):
+        return False
+    _asked.add(key)
+    _ahead[key] = _reader().submit(NlpFunctions.load, directory, 1)
+    return True
+
+
 def load(key: str) -> NlpFunctions | None:
-    """The stored functions of ``key``, or None (no store, no entry, or one that cannot be read)."""
+    """The stored functions of ``key``, or None (no store, no entry, or one that cannot be read); a read
+    :func:`read_ahead` started is waited for."""
+    _asked.add(key)
+    ahead = _ahead.pop(key, None)
     directory = stored(key)
     if directory is None or not directory.is_dir():
         return None
     try:
-        functions = NlpFunctions.load(directory)
+        functions = NlpFunctions.load(directory) if ahead is None else ahead.result()
         os.utime(directory)  # recently used: the last to be removed (MAX_STORED)
         return functions
     except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:

@@ -32,8 +32,6 @@ stored on disk, so a later process reads them back in about 0.5 s instead of bui
 from __future__ import annotations
 
 import functools
-import hashlib
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -41,11 +39,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flipopt.disk_cache import box_inputs, files_fingerprint, source_fingerprint
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.interrupts import raise_if_interrupted
-from flipopt.planners import nlp_functions
+from flipopt.planners import nlp_functions, opt_key
 from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.nlp_functions import NlpFunctions
@@ -106,20 +103,6 @@ IPOPT_TOLERANCES = {"tol": 1e-6, "constr_viol_tol": 1e-7, "acceptable_tol": 1e-4
 """IPOPT's stopping tests: the optimality error 1e-6 with constraints met to 1e-7 (the pick's position
 tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6
 (why not tighter: docs/experiments.md)."""
-
-EXACT_HESSIAN = False
-"""Whether IPOPT's Hessian of the Lagrangian includes the curvature of the :data:`FLAT_CLEARANCES`. Their
-rows made 80 % of the exact Hessian's instructions (750 000 of 950 000) and most are inactive, so by
-default their multipliers enter every other derivative but not the Hessian: the same optima, about 1.5x
-less time per solve (docs/planners.md, "How fast `opt` plans"). True: the exact Hessian. A solve without
-that curvature that fails is tried again with the exact Hessian (:data:`PARTIAL_HESSIAN_MAX_ITERATIONS`)."""
-
-FLAT_CLEARANCES = ("palm", "late flight", "fingers")
-"""The clearance constraints (:data:`flipopt.release.brake.CLEARANCES`) whose curvature IPOPT's Hessian
-leaves out unless :data:`EXACT_HESSIAN`: the hand's clearance from the flying box along the brake. Not
-the table's (its lowest corner is a smoothed absolute value, sharply curved where a box face turns
-level) nor the fall column's: without either, a box heavy at (-20, 0, -10) mm planned at (0.6, 0.1, 0.3)
-did not solve in 300 iterations (the exact Hessian: 56; with both kept: 144)."""
 
 PARTIAL_HESSIAN_MAX_ITERATIONS = 300
 """Iteration limit of a solve without the flat clearances' curvature; one that does not converge is solved
@@ -252,7 +235,7 @@ class FlipProgramme:
             miss = rest_point(launch, self.geometry) - self.p_land
             opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
         # the release window: hold_in is its part before the release, at its one acceleration
-        clearance_rows: dict[str, list[range]] = {}  # rows of each kind of clearance (EXACT_HESSIAN)
+        clearance_rows: dict[str, list[range]] = {}  # rows of each kind of clearance (opt_key.EXACT_HESSIAN)
         self.clearance_rows = clearance_rows
         self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K],
                                          com_frame(self.p_T_link7_box, self.geometry), lo, hi, vmax,
@@ -283,10 +266,12 @@ class FlipProgramme:
                       + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
         self.duration = duration
 
-    def functions(self, exact_hessian: bool = EXACT_HESSIAN) -> NlpFunctions:
+    def functions(self, exact_hessian: bool | None = None) -> NlpFunctions:
         """The programme as CasADi functions of numbers (what :class:`FlipSolver` solves), IPOPT's
-        Hessian without the :data:`FLAT_CLEARANCES`' curvature unless ``exact_hessian``."""
-        flat = [] if exact_hessian else [rows for kind in FLAT_CLEARANCES for rows in self.clearance_rows.get(kind, [])]
+        Hessian without the :data:`~flipopt.planners.opt_key.FLAT_CLEARANCES`' curvature unless
+        ``exact_hessian`` (default :data:`~flipopt.planners.opt_key.EXACT_HESSIAN`)."""
+        exact = opt_key.EXACT_HESSIAN if exact_hessian is None else exact_hessian
+        flat = [] if exact else [rows for kind in opt_key.FLAT_CLEARANCES for rows in self.clearance_rows.get(kind, [])]
         variables = {f"{name}.{part}": getattr(ph, part) for name, ph in self.phases.items() for part in "TQVA"}
         variables.update({"window.qdd": self.window.qdd, "flight_time": self.launch.flight_time,
                           "brake.q_rest": self.brake.q_rest, "brake.duration": self.brake.duration,
@@ -325,8 +310,8 @@ class FlipSolver:
     Args:
         functions: the programme's functions (:meth:`FlipProgramme.functions`, or read from the store).
         grasp_dwell_s: the grasp dwell it was built with [s]; land_at: whether it has a target.
-        exact_hessian: whether its Hessian is the exact one (:data:`EXACT_HESSIAN`); the iteration limit
-            follows it (:data:`MAX_ITERATIONS`, else :data:`PARTIAL_HESSIAN_MAX_ITERATIONS`).
+        exact_hessian: whether its Hessian is the exact one (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`);
+            the iteration limit follows it (:data:`MAX_ITERATIONS`, else :data:`PARTIAL_HESSIAN_MAX_ITERATIONS`).
     """
 
     def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool):
@@ -510,55 +495,26 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 
-STORE_FORMAT = 1
-"""Version of the stored programmes' key (:func:`store_key`)."""
-
-_BUILD_SOURCE = ("planners/optimization.py", "planners/nlp_functions.py", "release", "physics", "robot", "box.py",
-                 "grasp.py")
-"""The source that builds ``opt``'s programme (its files' contents enter the store's key): the box's and the
-gripper's geometry among them (the table and finger clearances)."""
-
-
-def store_key(robot, box, turn, aim, spin_axis: int, table_height: float, velocity_margin: float,
-              acceleration_margin: float, dwell: float, land_at: bool) -> str:
-    """The hash naming a programme's entry in the store (:mod:`flipopt.planners.nlp_functions`): the
-    source that builds it (:data:`_BUILD_SOURCE`), the CasADi and NumPy versions, the robot's description
-    files and limits, and every argument of :class:`FlipProgramme` (hex)."""
-    lim, description = robot.limits, robot.description
-    inputs = {
-        "code": source_fingerprint(f"opt-programmes {STORE_FORMAT} {nlp_functions.FORMAT_VERSION}", _BUILD_SOURCE),
-        "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
-        "limits": [np.asarray(getattr(lim, n), dtype=float).tolist()
-                   for n in ("lower", "upper", "velocity", "acceleration", "jerk")],
-        "box": box_inputs(box),
-        "turn": turn if isinstance(turn, str) else float(turn), "aim": None if aim is None else float(aim),
-        "spin_axis": int(spin_axis), "table_height": float(table_height),
-        "margins": [float(velocity_margin), float(acceleration_margin)], "dwell": float(dwell),
-        "land_at": bool(land_at), "exact_hessian": EXACT_HESSIAN, "flat": list(FLAT_CLEARANCES),
-    }
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
-
-
 @functools.lru_cache(maxsize=8)
 def _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
             land_at=False, exact_hessian=False) -> FlipSolver:
     """The programme for a box, flip and margins, ready to solve: read from the store, or built (and
     stored); with the exact Hessian, built from the default one's functions."""
-    if exact_hessian and not EXACT_HESSIAN:
+    if exact_hessian and not opt_key.EXACT_HESSIAN:
         return _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
                        land_at, False).exact()
     from flipopt.physics import FlipSpec
 
-    key = store_key(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
-                    land_at)
+    key = opt_key.store_key(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin,
+                            dwell, land_at)
     functions = nlp_functions.load(key)
     if functions is None:
         programme = FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
                                   velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
                                   grasp_dwell_s=dwell, land_at=land_at)
-        functions = programme.functions(EXACT_HESSIAN)
+        functions = programme.functions(opt_key.EXACT_HESSIAN)
         nlp_functions.save(key, functions)
-    return FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=EXACT_HESSIAN)
+    return FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN)
 
 
 @register_planner
@@ -581,13 +537,13 @@ class OptimizationPlanner(Planner):
         super().prepare(request, grasp)
         _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                 request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
-                request.land_at is not None, EXACT_HESSIAN)
+                request.land_at is not None, opt_key.EXACT_HESSIAN)
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1,
                   exact_hessian: bool | None = None) -> FlipSolver:
         """The (cached) programme for this request's box, flip and margins (and whether it has a target),
-        with its parameters set; ``exact_hessian``: :data:`EXACT_HESSIAN` unless given."""
-        exact = EXACT_HESSIAN if exact_hessian is None else exact_hessian
+        with its parameters set; ``exact_hessian``: :data:`~flipopt.planners.opt_key.EXACT_HESSIAN` unless given."""
+        exact = opt_key.EXACT_HESSIAN if exact_hessian is None else exact_hessian
         prog = _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
                        request.table_height, request.velocity_margin, request.acceleration_margin,
                        request.grasp_dwell_s, request.land_at is not None, exact)
@@ -602,7 +558,7 @@ class OptimizationPlanner(Planner):
         """Solve on the landing end of the best release (where the warm start lies), then, if IPOPT fails
         there, on the other end from the same warm start; the error of the first is raised if both fail.
         On each end a solve without the flat clearances' curvature that fails is solved again with the
-        exact Hessian (:data:`EXACT_HESSIAN`)."""
+        exact Hessian (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`)."""
         from flipopt.release.targets import release_for_flip
 
         warm = self.warm_start(request, grasp)  # for a flip to a place, ik refuses a target out of reach
@@ -613,7 +569,7 @@ class OptimizationPlanner(Planner):
         guess, brake = knot_guess(warm)
         started = time.perf_counter()
         first_error: PlanningError | None = None
-        hessians = (True,) if EXACT_HESSIAN else (False, True)
+        hessians = (True,) if opt_key.EXACT_HESSIAN else (False, True)
         iterations = 0
         for end in (preferred, -preferred):
             for exact in hessians:

@@ -282,7 +282,7 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
     ``min_duration_s``: the Hermite's least duration [s] (BRAKE_TIME_S's unless a programme has
     measured a shorter one safe). ``clearance_rows``: where given, the rows in ``opti.g`` of each kind of
     clearance constraint are appended to it, as ranges under :data:`CLEARANCES`' names (``opt`` leaves
-    some kinds' curvature out of IPOPT's Hessian, :data:`flipopt.planners.optimization.EXACT_HESSIAN`)."""
+    some kinds' curvature out of IPOPT's Hessian, :data:`flipopt.planners.opt_key.EXACT_HESSIAN`)."""
     if not 0.0 < min_duration_s < BRAKE_TIME_S[1]:
         raise InvalidValueError(f"add_brake: min_duration_s must lie in (0, {BRAKE_TIME_S[1]}) s (the Hermite's "
                                 f"longest), got {min_duration_s}")

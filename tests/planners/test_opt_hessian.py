@@ -15,7 +15,8 @@ from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PlanRequest, get_planner
 import flipopt.planners.optimization as optimization
-from flipopt.planners.optimization import EXACT_HESSIAN, FLAT_CLEARANCES, FlipProgramme, FlipSolver, knot_guess
+from flipopt.planners.opt_key import EXACT_HESSIAN, FLAT_CLEARANCES
+from flipopt.planners.optimization import FlipProgramme, FlipSolver, knot_guess
 from flipopt.release.brake import CLEARANCES
 from flipopt.release.targets import release_for_flip
 

@@ -1,13 +1,15 @@
 """``opt``'s programme as stored functions (flipopt.planners.nlp_functions): they solve as CasADi's Opti
 solves the same programme, read back from disk they solve bit for bit as built, a new process plans from
 the store without building the programme, every input is in the key, a damaged entry is built again, the
-store keeps the most recently used entries, and it can be turned off."""
+store keeps the most recently used entries, and it can be turned off; a stored programme is read ahead of
+the planner, on its own thread, by plan_flip and flipopt flip."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +19,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners import nlp_functions
-from flipopt.planners import optimization
+from flipopt.planners import opt_key, optimization
 from flipopt.planners.base import PlanRequest, get_planner
 from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.planners.optimization import (
@@ -27,8 +29,8 @@ from flipopt.planners.optimization import (
     IPOPT_TOLERANCES,
     PARTIAL_HESSIAN_MAX_ITERATIONS,
     knot_guess,
-    store_key,
 )
+from flipopt.planners.opt_key import request_key, store_key
 from flipopt.release.targets import release_for_flip
 
 PROJECT = Path(__file__).resolve().parents[2]
@@ -127,9 +129,7 @@ def _plan_in_a_new_process(extra_code: str = "") -> subprocess.CompletedProcess:
 
 
 def _planner_key(robot, problem) -> str:
-    r = REQUEST
-    return store_key(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis, r.table_height,
-                     r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s, False)
+    return request_key(robot, REQUEST, problem["grasp"].grip_axis)
 
 
 def test_a_new_process_plans_from_the_store_without_building_the_programme(robot, problem):
@@ -156,7 +156,7 @@ def test_every_input_of_the_programme_is_in_the_key(robot, change):
 
 def test_a_change_to_the_source_is_a_new_key(robot, monkeypatch):
     before = store_key(robot, **KEY_ARGS)
-    monkeypatch.setattr(optimization, "source_fingerprint", lambda *args: "edited")
+    monkeypatch.setattr(opt_key, "source_fingerprint", lambda *args: "edited")
     assert store_key(robot, **KEY_ARGS) != before
 
 
@@ -202,3 +202,80 @@ def test_the_store_keeps_the_most_recently_used_entries(tiny, monkeypatch, tmp_p
     assert nlp_functions.load(keys[0]) is not None  # a read: now the most recent
     nlp_functions.save(keys[2], tiny)
     assert sorted(p.name for p in (tmp_path / "opt-programmes").iterdir()) == [keys[0], keys[2]]
+
+
+@pytest.fixture
+def fresh_process_store(monkeypatch, tmp_path):
+    """An empty store, and nothing read or being read ahead in this process."""
+    monkeypatch.setenv("FLIPOPT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(nlp_functions, "_asked", set())
+    monkeypatch.setattr(nlp_functions, "_ahead", {})
+
+
+def test_a_programme_read_ahead_is_what_load_returns_read_once_on_the_read_ahead_thread(tiny, monkeypatch,
+                                                                                        fresh_process_store):
+    key = "r" * 64
+    assert not nlp_functions.read_ahead(key)  # not stored: nothing to read (the planner builds it)
+    nlp_functions.save(key, tiny)
+    reads = []
+    real = NlpFunctions.load.__func__  # type: ignore[attr-defined]
+
+    def load(cls, directory, threads=2):
+        reads.append((threading.current_thread().name, threads))
+        return real(cls, directory, threads)
+
+    monkeypatch.setattr(NlpFunctions, "load", classmethod(load))
+    assert nlp_functions.threadsafe_symbolics()  # CasADi's wheel: atomic reference counts (what threads rely on)
+    assert nlp_functions.read_ahead(key)
+    assert not nlp_functions.read_ahead(key)  # being read already
+    functions = nlp_functions.load(key)
+    assert functions is not None and not nlp_functions.read_ahead(key)  # read in this process already
+    assert len(reads) == 1 and reads[0][0].startswith("flipopt-read-ahead") and reads[0][1] == 1
+    np.testing.assert_allclose(functions.solve(functions.x0, np.array([0.0]), {"print_level": 0, "sb": "yes"})[0],
+                               [0.5, 0.5], atol=1e-7)
+
+
+def test_a_damaged_entry_read_ahead_is_built_again(tiny, caplog, fresh_process_store):
+    key = "d" * 64
+    nlp_functions.save(key, tiny)
+    (nlp_functions.stored(key) / "hess_lag.casadi").write_bytes(b"not a function")
+    assert nlp_functions.read_ahead(key)
+    assert nlp_functions.load(key) is None and "could not be read" in caplog.text
+
+
+def test_nothing_is_read_ahead_when_the_store_is_off(tiny, monkeypatch, fresh_process_store):
+    monkeypatch.setenv("FLIPOPT_CACHE_DIR", "off")
+    assert not nlp_functions.read_ahead("k" * 64)
+
+
+READ_AHEAD_TRACE = """
+import sys, threading
+from flipopt.planners import nlp_functions
+from flipopt.planners.nlp_functions import NlpFunctions
+real_load, real_read_ahead = NlpFunctions.load.__func__, nlp_functions.read_ahead
+def load(cls, directory, threads=2):
+    print("read on", threading.current_thread().name)
+    return real_load(cls, directory, threads)
+def read_ahead(key):
+    print("read ahead; planner imported:", "flipopt.planners.optimization" in sys.modules)
+    return real_read_ahead(key)
+NlpFunctions.load = classmethod(load)
+nlp_functions.read_ahead = read_ahead
+"""
+
+
+@pytest.mark.parametrize("caller", [
+    "import flipopt\nplan = flipopt.plan_flip((0.55, -0.1, -0.4), planner='opt')\nprint(plan.diagnostics.iterations)",
+    "from flipopt.cli import main\nmain(['flip', '--x', '0.55', '--y', '-0.1', '--yaw', '-0.4', '--planner', 'opt',"
+    " '--out', sys.argv[1]])"])
+def test_a_fresh_process_reads_opts_programme_ahead_of_the_planner(robot, problem, caller, tmp_path):
+    """plan_flip and flipopt flip start reading the stored programme before the planner's imports, under
+    the key the planner then asks for: one read, on the read-ahead thread."""
+    nlp_functions.save(_planner_key(robot, problem), problem["functions"])  # REQUEST's programme (the tests' store)
+    done = subprocess.run([sys.executable, "-c", READ_AHEAD_TRACE + caller, str(tmp_path / "flip")],
+                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(PROJECT)}, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.splitlines()
+    reads = [line for line in lines if line.startswith("read on")]
+    assert len(reads) == 1 and reads[0].split()[2].startswith("flipopt-read-ahead"), done.stdout
+    assert next(line for line in lines if line.startswith("read ahead")).endswith("planner imported: False")
