@@ -468,6 +468,7 @@ def test_missing_json_key_is_named(tmp_path, key):
         (("robot",), [], r"key 'robot' must be an object"),
         (("robot", "base"), np.eye(3).tolist(), r"key 'robot.base' must be a 4x4"),
         (("robot", "base"), np.diag([2.0, 2, 2, 1]).tolist(), r"key 'robot.base' is invalid: .*orthonormal"),
+        (("robot", "base"), np.diag([1e200, 1, 1, 1]).tolist(), r"key 'robot.base' is invalid: .*= inf"),
         (("box_in_link7",), np.diag([1.0, 1, -1, 1]).tolist(), r"key 'box_in_link7' is invalid: .*determinant"),
         (("box", "size"), [0.1, 0.2], r"key 'box.size' must be a list of 3 numbers"),
         (("box", "mass"), -1.0, r"key 'box' is invalid: Box\.mass"),

@@ -86,11 +86,13 @@ def homogeneous_transform(values, field: str) -> np.ndarray:
     if not np.allclose(T[3], [0, 0, 0, 1], rtol=0, atol=1e-12):
         raise InvalidValueError(f"{field} must have last row [0, 0, 0, 1], got {T[3].tolist()}")
     R = T[:3, :3]
-    deviation = float(np.abs(R.T @ R - np.eye(3)).max())
-    if deviation > ORTHONORMAL_TOL or np.linalg.det(R) <= 0:
+    with np.errstate(over="ignore", invalid="ignore"):  # entries near the float limit: inf, refused below
+        deviation = float(np.abs(R.T @ R - np.eye(3)).max())
+        det = float(np.linalg.det(R))
+    if not deviation <= ORTHONORMAL_TOL or not det > 0:
         raise InvalidValueError(
             f"{field} rotation must be orthonormal with determinant +1 (|R^T R - I| <= {ORTHONORMAL_TOL}), "
-            f"got |R^T R - I| = {deviation:.3g}, det = {np.linalg.det(R):.6g}"
+            f"got |R^T R - I| = {deviation:.3g}, det = {det:.6g}"
         )
     T.setflags(write=False)
     return T
