@@ -825,7 +825,7 @@ def _refuse_empty_values(parser: argparse.ArgumentParser, args: argparse.Namespa
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flipopt`` console script; returns the exit status."""
-    from flipopt.interrupts import interrupts_noted
+    from flipopt.interrupts import caused_by_interrupt, interrupts_noted
 
     command = "flipopt"
     try:
@@ -835,12 +835,17 @@ def main(argv: list[str] | None = None) -> int:
             _refuse_empty_values(parser, args)
             command = f"flipopt {args.command}"
             return args.run(args)
-    except FlipoptError as exc:
-        print(f"{command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"{command}: interrupted", file=sys.stderr)
         return INTERRUPTED_STATUS
+    except Exception as exc:
+        if caused_by_interrupt(exc):  # an interrupt that a library's C code turned into another error
+            print(f"{command}: interrupted", file=sys.stderr)
+            return INTERRUPTED_STATUS
+        if isinstance(exc, FlipoptError):
+            print(f"{command}: error: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 def console() -> None:

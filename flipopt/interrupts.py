@@ -8,7 +8,9 @@ warning CasADi prints when it catches the interrupt is kept off stderr, so the C
 only one. CasADi's bindings also lose a KeyboardInterrupt raised while they convert an argument (SWIG
 takes the failed conversion for a wrong type and tries the next overload), as happens while a
 programme is built from many small expressions; the solve sites therefore also call
-:func:`raise_if_interrupted` before each solve.
+:func:`raise_if_interrupted` before each solve. And where the interrupt lands inside a Python callback
+of CasADi's (a conversion while ``OptiSol.value`` runs), CasADi's C code returns with it set and Python
+raises ``SystemError`` from it: :func:`caused_by_interrupt` tells such an error from a real one.
 """
 
 from __future__ import annotations
@@ -77,6 +79,19 @@ def interrupts_noted() -> Iterator[None]:
         if isinstance(sys.stderr, _WithoutSolverInterruptWarnings):
             sys.stderr.flush()
         sys.stderr = stderr
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is, or was raised from or while handling, a KeyboardInterrupt (e.g. CasADi's
+    ``SystemError: ... returned a result with an exception set`` after an interrupt in a callback)."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return False
 
 
 def raise_if_interrupted() -> None:

@@ -322,6 +322,27 @@ def test_ctrl_c_is_one_line_and_status_130(capsys, monkeypatch, tmp_path):
     assert err.strip() == "flipopt flip: interrupted"
 
 
+def test_an_interrupt_a_library_turned_into_another_error_is_still_an_interrupt(capsys, monkeypatch, tmp_path):
+    """CasADi's C code, interrupted inside a Python callback (OptiSol.value's conversions), returns with the
+    KeyboardInterrupt set and Python raises SystemError from it (seen in CI): one line and status 130."""
+    def interrupted_in_a_callback(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("<built-in function OptiSol_value> returned a result with an exception set") from exc
+
+    monkeypatch.setattr("flipopt.planning.plan_flip", interrupted_in_a_callback)
+    status, err = run(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path)], capsys)
+    assert status == cli.INTERRUPTED_STATUS and err.strip() == "flipopt flip: interrupted"
+
+    def failed(*args, **kwargs):
+        raise SystemError("a real bug")
+
+    monkeypatch.setattr("flipopt.planning.plan_flip", failed)
+    with pytest.raises(SystemError, match="a real bug"):  # not an interrupt: it stays a traceback
+        cli.main(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path)])
+
+
 def test_the_solvers_interrupt_warning_is_kept_off_stderr():
     import io
 
