@@ -147,11 +147,13 @@ def _target_line(plan: FlipPlan) -> str:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from flipopt.demo import run_demo
+    from flipopt.planning import flip_request
     from flipopt.scenario import load_scenario
 
     _check_out_dir(args.out)
     scenario = load_scenario(args.scenario, args.pose)
-    load_s = _load_planner(args.planner)
+    load_s = _load_planner(args.planner, flip_request(scenario.box_pose, box=scenario.box, flip=scenario.flip_spec(),
+                                                      table_height=scenario.table_height))
     report = run_demo(scenario, args.out, planner=args.planner, pictures=not args.no_pictures)
     run, plan, pose = report.run, report.plan, scenario.box_pose
     print(f"scenario {scenario.name!r}: box {'x'.join(f'{s:g}' for s in scenario.box.size)} m, "
