@@ -43,7 +43,8 @@ def flip_request(box_pose: BoxPose | tuple, *, box: Box | str | None = None, fli
 def read_ahead(planner: str, request: PlanRequest) -> None:
     """Start reading, in the background, what planner ``planner`` will read from disk for ``request``, so
     that the read overlaps the imports that building the planner costs (``opt``: its stored programme,
-    :func:`flipopt.planners.opt_key.read_ahead`; the other planners read nothing large)."""
+    :func:`flipopt.planners.opt_key.read_ahead`; the other planners read nothing large). By name, not by
+    asking the planner: importing the planner's module is the work the read is to overlap."""
     if planner == "opt":
         from flipopt.planners.opt_key import read_ahead as read_programme_ahead
 

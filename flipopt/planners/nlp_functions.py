@@ -31,12 +31,12 @@ on the calling thread only (:func:`threadsafe_symbolics`).
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
 import shutil
 import tempfile
-import functools
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
