@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -44,8 +45,9 @@ def read_ahead(planner: str, request: PlanRequest) -> None:
     """Start reading, in the background, what planner ``planner`` will read from disk for ``request``, so
     that the read overlaps the imports that building the planner costs (``opt``: its stored programme,
     :func:`flipopt.planners.opt_key.read_ahead`; the other planners read nothing large). By name, not by
-    asking the planner: importing the planner's module is the work the read is to overlap."""
-    if planner == "opt":
+    asking the planner: importing the planner's module is the work the read is to overlap, so once it is
+    imported (a later plan in the process) there is nothing to read ahead of."""
+    if planner == "opt" and "flipopt.planners.optimization" not in sys.modules:
         from flipopt.planners.opt_key import read_ahead as read_programme_ahead
 
         read_programme_ahead(request)

@@ -7,9 +7,10 @@ and limits, the box, the flip, the margins and the Hessian it hands IPOPT (:data
 
 This module needs neither SciPy nor CasADi's symbolics (NumPy, and Pinocchio for the robot's limits and
 gripper), so a fresh process can start reading its programme (:func:`read_ahead`, on a second thread:
-CasADi releases the GIL while it deserialises) before it imports the planner, which takes about 0.7 s
+CasADi releases the GIL while it deserialises) before it imports the planner, which takes about 0.55 s
 (SciPy about 0.35 s of it); the planner then finds the programme read (docs/planners.md, "The first plan
-in a process"). :func:`flipopt.plan_flip` and ``flipopt flip`` do this for ``opt``.
+in a process"). :func:`flipopt.plan_flip`, ``flipopt flip``, ``flipopt demo`` and the benchmark's
+first-plan process do this for ``opt`` (:func:`flipopt.planning.read_ahead`).
 """
 
 from __future__ import annotations
