@@ -101,9 +101,9 @@ def _cell_error_arguments(parser: argparse.ArgumentParser) -> None:
 
 if TYPE_CHECKING:
     from flipopt.box import Box
-    from flipopt.grasp import Grasp
     from flipopt.planners.base import FlipPlan, PlanRequest
-    from flipopt.robot.model import RobotModel
+    from flipopt.problem import FlipProblem
+    from flipopt.release.targets import ReleaseTargets
 
 
 def _load_planner(name: str, request: PlanRequest | None = None) -> float:
@@ -475,8 +475,8 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     from flipopt.box import BoxPose
     from flipopt.grasp import plan_grasp
     from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
-    from flipopt.planners.base import ACCELERATION_MARGIN, VELOCITY_MARGIN
-    from flipopt.release import envelope, flip_verdict
+    from flipopt.problem import VELOCITY_MARGIN
+    from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
 
     bad = [m for m in args.margins if not (math.isfinite(m) and 0.0 < m <= 1.0)]
@@ -488,11 +488,11 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     robot, box = RobotModel(), _object_of(args)
     assert box is not None  # feasibility has a default object
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
-    limits = envelope(robot, box, grasp.T_link7_box, grasp.grip_axis, margins=tuple(args.margins))
-    verdicts = {turn: flip_verdict(robot, box, FlipSpec(turn), grasp.T_link7_box, grasp.grip_axis,
-                                   velocity_margin=VELOCITY_MARGIN, acceleration_margin=ACCELERATION_MARGIN)
-                for turn in TURNS_TO_UPRIGHT}
-    reach = _throw_reach(robot, box, grasp)
+    releases = ReleaseTargets(robot)
+    problem = releases.problem_for(grasp, FlipSpec("quarter"))  # at the planning margins
+    limits = releases.envelope(problem, margins=tuple(args.margins))
+    verdicts = {turn: releases.verdict(problem.with_flip(FlipSpec(turn))) for turn in TURNS_TO_UPRIGHT}
+    reach = _throw_reach(releases, problem)
     data = {"box_size_m": list(box.size), "object": box.describe(), "planning_margin": VELOCITY_MARGIN,
             "margins": [limit.as_dict() for limit in limits],
             "flips": {turn: v.as_dict() for turn, v in verdicts.items()}, "reach": reach}
@@ -531,24 +531,23 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     return 0
 
 
-def _throw_reach(robot: RobotModel, box: Box, grasp: Grasp) -> dict:
+def _throw_reach(releases: ReleaseTargets, problem: FlipProblem) -> dict:
     """Where a flip to a place can bring the box to rest: the band of distances from the base axis, the
-    azimuths joint 1 reaches for ``grasp``, and how far the box rests from under its release."""
+    azimuths joint 1 reaches for ``problem``'s grasp, and how far the box rests from under its release
+    (the quarter flip)."""
     import numpy as np
 
     from flipopt.physics import FlipSpec
-    from flipopt.planners.base import ACCELERATION_MARGIN, VELOCITY_MARGIN
-    from flipopt.release.targets import release_landing_at, rest_azimuths, rest_radius_band
 
-    spec, margins = FlipSpec("quarter"), dict(velocity_margin=VELOCITY_MARGIN, acceleration_margin=ACCELERATION_MARGIN)
-    lo, hi = rest_radius_band(robot, box, spec, grasp.T_link7_box, grasp.grip_axis, **margins)
+    problem = problem.with_flip(FlipSpec("quarter"))
+    lo, hi = releases.rest_radius_band(problem)
     offsets, azimuths = [], []
     for radius in np.linspace(lo, hi, 5):
-        target = release_landing_at(robot, box, spec, grasp.T_link7_box, grasp.grip_axis, float(radius), **margins)
+        target = releases.landing_at(problem, float(radius))
         if target is None:
             continue
         offsets.append(float(np.hypot(*(target.rest_xy - target.centre[:2]))))
-        azimuths.append(rest_azimuths(robot, target))
+        azimuths.append(releases.rest_azimuths(target))
     a_lo, a_hi = max(a for a, _ in azimuths), min(b for _, b in azimuths)
     return {"flip": "quarter", "rest_radius_m": [lo, hi], "rest_azimuth_deg": [math.degrees(a_lo), math.degrees(a_hi)],
             "rest_from_release_m": [min(offsets), max(offsets)]}

@@ -125,7 +125,8 @@ def choose_grip_axis(box: Box, gripper: GripperGeometry) -> int:
 
 
 def reference_closing_direction(x: float, y: float) -> np.ndarray:
-    """The horizontal direction (world) normal to the arm's vertical plane through (x, y): the
+    """The horizontal direction (world) normal to the arm's vertical plane through (x, y) [m] from the base
+    axis (world axes, the base axis at the origin): the
     direction of the parallel pitch joints 2, 4, 6 when joints 1 points at (x, y) and 3, 5, 7 are zero.
     A tcp closing axis along it leaves joint 7 at zero with the tcp pointing down."""
     azimuth = math.atan2(y, x)
@@ -155,7 +156,8 @@ def plan_grasp(
     T_world_box = box_pose.transform(box, table_height)
     R_world_box = T_world_box[:3, :3]
     closing = R_world_box[:, axis]
-    if closing @ reference_closing_direction(box_pose.x, box_pose.y) < 0:
+    base = robot.T_world_base[:2, 3]  # the arm's vertical plane through the box holds the base axis
+    if closing @ reference_closing_direction(box_pose.x - base[0], box_pose.y - base[1]) < 0:
         closing = -closing
     approach = np.array([0.0, 0.0, -1.0])
     R_world_tcp = np.column_stack([np.cross(closing, approach), closing, approach])

@@ -1,11 +1,11 @@
 """A flip to a place: where the box must come to rest, and the checks a target meets before any planning.
 
 A target is the box centre's world x, y [m] at rest, standing. The planners reach it by where they
-release the box (:func:`flipopt.release.targets.find_release_target`: a release at the target's distance
+release the box (:meth:`flipopt.release.targets.ReleaseTargets.for_request`: a release at the target's distance
 from the base axis, turned to its azimuth; ``opt`` with the rest point inside its programme). Before
 that, :func:`check_target` refuses a target the box cannot stand on: off the table, on the robot's base,
 or inside the footprint the box starts from. How far from the base the box can be made to stand is the
-release programme's to say (:func:`flipopt.release.targets.rest_radius_band`).
+release programme's to say (:meth:`flipopt.release.targets.ReleaseTargets.rest_radius_band`).
 
 The cell's table (:data:`TABLE_HALF_SIZE_M`) is the one :mod:`flipopt.sim.scene` builds.
 """

@@ -11,19 +11,29 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 
 if TYPE_CHECKING:
-    from flipopt.planners.base import PlanRequest
+    from numpy.typing import ArrayLike
+
+    from flipopt.physics.landing import FlipSpec
+    from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest
 
 
 @functools.lru_cache(maxsize=8)
-def shared_planner(name: str):
-    """This process's planner called ``name`` (built once: planners cache their programmes)."""
+def shared_planner(name: str) -> FlipPlanner:
+    """This process's planner called ``name`` for flipopt's iiwa 14 at the origin (built once: a planner
+    keeps its releases and programmes)."""
     from flipopt.planners.base import get_planner
 
     return get_planner(name)()
 
 
-def flip_request(box_pose: BoxPose | tuple, *, box: Box | str | None = None, flip=None, start=None,
-                 table_height: float = 0.0, land_at=None) -> PlanRequest:
+def planner_of(planner: str | FlipPlanner) -> FlipPlanner:
+    """``planner`` itself, or the shared planner (:func:`shared_planner`) of that name."""
+    return shared_planner(planner) if isinstance(planner, str) else planner
+
+
+def flip_request(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str | None = None,
+                 flip: FlipSpec | str | float | None = None, start: ArrayLike | None = None,
+                 table_height: float = 0.0, land_at: tuple[float, float] | None = None) -> PlanRequest:
     """The :class:`flipopt.planners.base.PlanRequest` :func:`plan_flip` plans (its arguments, as there)."""
     from flipopt.physics import FlipSpec
     from flipopt.planners.base import HOME_Q, PlanRequest
@@ -34,9 +44,8 @@ def flip_request(box_pose: BoxPose | tuple, *, box: Box | str | None = None, fli
         from flipopt.objects import catalogue_box
 
         box = catalogue_box(box)
-    if flip is not None and not isinstance(flip, FlipSpec):
-        flip = FlipSpec(flip)
-    return PlanRequest(box=box or Box(), box_pose=box_pose, flip=flip,
+    spec = FlipSpec() if flip is None else flip if isinstance(flip, FlipSpec) else FlipSpec(flip)
+    return PlanRequest(box=box or Box(), box_pose=box_pose, flip=spec,
                        start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height,
                        land_at=land_at)
 
@@ -53,8 +62,10 @@ def read_ahead(planner: str, request: PlanRequest) -> None:
         read_programme_ahead(request)
 
 
-def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planner: str = "auto", flip=None,
-              start=None, table_height: float = 0.0, tolerance: bool = False, land_at=None):
+def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str | None = None,
+              planner: str | FlipPlanner = "auto", flip: FlipSpec | str | float | None = None,
+              start: ArrayLike | None = None, table_height: float = 0.0, tolerance: bool = False,
+              land_at: tuple[float, float] | None = None) -> FlipPlan:
     """Plan a flip of ``box`` resting at ``box_pose`` (x, y [m], yaw [rad], world frame).
 
     Args:
@@ -63,7 +74,9 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planne
             object's name (``"ycb-sugar-box"``, ``"ycb-tomato-soup-can"``, :mod:`flipopt.objects`); default
             the 0.20 x 0.05 x 0.08 m, 0.2 kg box.
         planner: ``auto`` (default), ``opt``, ``ik``, ``ruckig``, or ``drake-kto`` with the drake extra
-            (see ``available_planners()``).
+            (see ``available_planners()``): this process's shared planner of that name, for flipopt's iiwa 14
+            at the world's origin; or a planner object (``get_planner("ik")(robot)``), for another robot or
+            a robot whose base stands elsewhere (it keeps its releases and programmes for later plans).
         flip: a :class:`flipopt.physics.FlipSpec`, or ``"quarter"``, ``"half"``, ``"three-quarter"``, or a
             rotation to upright [rad]; default the quarter turn (the one that fits the iiwa's limits).
         start: the arm's start configuration (7,) [rad], at rest; default the home posture.
@@ -83,8 +96,9 @@ def plan_flip(box_pose: BoxPose | tuple, *, box: Box | str | None = None, planne
             reach (with the reachable region).
     """
     request = flip_request(box_pose, box=box, flip=flip, start=start, table_height=table_height, land_at=land_at)
-    read_ahead(planner, request)
-    chosen = shared_planner(planner)
+    if isinstance(planner, str):
+        read_ahead(planner, request)
+    chosen = planner_of(planner)
     plan = chosen.plan(request)
     if tolerance:
         from flipopt.tolerance import with_tolerance

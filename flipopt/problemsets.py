@@ -163,7 +163,7 @@ PLACE_DISTANCE_M = (0.1, 0.3)
 
 PLACE_RADIUS_M = (0.33, 0.82)
 """Distances of ``place100``'s targets from the base axis [m]: inside the measured 0.31-0.83 m at which
-the quarter flip's box can be brought to rest (:func:`flipopt.release.targets.rest_radius_band`,
+the quarter flip's box can be brought to rest (:meth:`flipopt.release.targets.ReleaseTargets.rest_radius_band`,
 docs/planners.md), by 1-2 cm."""
 
 

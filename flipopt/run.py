@@ -20,7 +20,7 @@ from flipopt.box import Box, BoxPose
 
 if TYPE_CHECKING:
     from flipopt.perception import BoxEstimate
-    from flipopt.planners.base import FlipPlan
+    from flipopt.planners.base import FlipPlan, FlipPlanner
     from flipopt.sim.executor import Execution
     from flipopt.sim.judge import Verdict
 
@@ -88,7 +88,7 @@ class FlipRun:
                 f"simulation {t['simulation_s']:.2f})")
 
 
-def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
+def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str | FlipPlanner = "auto", flip=None,
              perceive: bool = True, estimator: str | None = None, noise_sigma: float = 0.0, seed: int = 0,
              table_height: float = 0.0, out_dir: str | Path | None = None, scene=None,
              recorder=None, sim_box: Box | None = None, grasp_offset_m: float = 0.0,
@@ -101,6 +101,9 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
             its children from planning.
 
     Args:
+        planner: a planner's name (this process's shared planner of that name, for flipopt's iiwa 14 at the
+            origin) or a planner object (:class:`flipopt.planners.base.FlipPlanner`): its robot, wherever its
+            base stands, is the one the cell holds and flies.
         perceive: estimate the pose from the overhead depth camera (else plan for the true pose). The
             camera's yaw is known only to a half turn, so a plan from it drops the horizontal part of
             ``box``'s centre-of-mass offset (:meth:`flipopt.box.Box.seen_from_above`; the cell keeps it).
@@ -122,7 +125,7 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
     from flipopt.grasp import plan_grasp
     from flipopt.perception.segmentation import SegmentationConfig
     from flipopt.placement import as_target, check_target
-    from flipopt.planning import plan_flip, shared_planner
+    from flipopt.planning import plan_flip, planner_of
     from flipopt.sim.executor import ExecutionConfig, execute
     from flipopt.sim.judge import judge
     from flipopt.sim.scene import PERCEPTION_Q, Scene
@@ -139,7 +142,8 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         from flipopt.errors import InvalidValueError
 
         raise InvalidValueError(f"grasp_offset_m must be under 0.1 m either way, got {grasp_offset_m}")
-    robot = shared_planner(planner).robot
+    chosen = planner_of(planner)
+    robot = chosen.robot
     plan_grasp(box, truth, robot, table_height=table_height)
     target = as_target(land_at)
     if target is not None:
@@ -147,7 +151,7 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
     started = time.perf_counter()
     own = scene is None
     scene_box = sim_box or box
-    scene = scene or Scene(scene_box, table_height=table_height)
+    scene = scene or Scene(scene_box, robot=robot, table_height=table_height)
     try:
         estimate = None
         pose = truth
@@ -163,9 +167,9 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         if grasp_offset_m:
             pose = pose.shifted_along(box, grasp_offset_m)
         t_perceived = time.perf_counter()
-        plan = plan_flip(pose, box=planned, planner=planner, flip=flip, table_height=table_height, land_at=target)
+        plan = plan_flip(pose, box=planned, planner=chosen, flip=flip, table_height=table_height, land_at=target)
         t_planned = time.perf_counter()
-        plan = with_tolerance(shared_planner(planner).robot, plan)
+        plan = with_tolerance(robot, plan)
         on_step = recorder.around_release(plan.release_time) if recorder is not None else None
         execution = execute(scene, plan.trajectory, truth, execution_config or ExecutionConfig(), on_step=on_step)
         verdict = judge(scene_box, execution, math.degrees(plan.landing.window_top))
@@ -183,6 +187,6 @@ def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str 
         sim = {**run.sim_record(), "cell": {"release_delay_s": config.release_delay_s, "grasp_offset_m": grasp_offset_m,
                                             "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s,
                                             "com_offset_m": list(scene_box.com_offset)}}
-        record = replace(plan.record(), box_pose=truth, sim=sim, timings=timings)
+        record = replace(plan.record(robot.name, robot.T_world_base), box_pose=truth, sim=sim, timings=timings)
         run = replace(run, files=tuple(write_flip(Path(out_dir), plan.trajectory, record)))
     return run

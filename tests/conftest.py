@@ -8,6 +8,7 @@ import tempfile
 import numpy as np
 import pytest
 
+from flipopt.release.targets import ReleaseTargets
 from flipopt.robot.model import RobotModel
 
 
@@ -22,6 +23,12 @@ atexit.register(shutil.rmtree, _STORE, ignore_errors=True)
 @pytest.fixture(scope="session")
 def robot() -> RobotModel:
     return RobotModel()
+
+
+@pytest.fixture(scope="session")
+def releases(robot: RobotModel) -> ReleaseTargets:
+    """The session robot's releases, solved once (and kept in the session's store)."""
+    return ReleaseTargets(robot)
 
 
 @pytest.fixture(scope="module")

@@ -380,11 +380,12 @@ def test_an_interrupt_lost_while_a_programme_was_built_stops_the_next_solve(robo
     from flipopt import interrupts
     from flipopt.grasp import plan_grasp
     from flipopt.physics import FlipSpec
+    from flipopt.problem import FlipProblem, RobotIdentity
     from flipopt.release.programme import ReleaseProgramme
 
     grasp = plan_grasp(Box(), BoxPose(0.55, 0.1, 0.0), robot)
-    programme = ReleaseProgramme(robot, Box(), FlipSpec("quarter"), grasp.T_link7_box, grasp.grip_axis,
-                                 in_flight_clearance=False)
+    problem = FlipProblem.of_grasp(RobotIdentity.of(robot), grasp, FlipSpec("quarter"))
+    programme = ReleaseProgramme(robot, problem, in_flight_clearance=False)
     with interrupts.interrupts_noted():
         interrupts._requested.set()  # what the handler left behind when CasADi swallowed its exception
         with pytest.raises(KeyboardInterrupt):

@@ -38,8 +38,9 @@ def test_the_flip_physics_and_opts_store_key_import_without_scipy_or_casadi():
     code = (
         "import sys; import flipopt.physics, flipopt.planning, flipopt.planners.opt_key; "
         "from flipopt.planning import flip_request; from flipopt.planners.opt_key import request_key; "
-        "from flipopt.robot.model import RobotModel; "
-        "key = request_key(RobotModel(), flip_request((0.6, 0.0, 0.0)), 1); "
+        "from flipopt.robot.model import RobotModel; from flipopt.grasp import plan_grasp; "
+        "from flipopt.problem import FlipProblem; robot = RobotModel(); r = flip_request((0.6, 0.0, 0.0)); "
+        "key = request_key(FlipProblem.of(robot, r, plan_grasp(r.box, r.box_pose, robot)), r); "
         "print(len(key), ','.join(m for m in ('scipy', 'casadi') if m in sys.modules) or '-'); "
         "from flipopt.physics import BoxState, simulate_flight; import numpy as np; from flipopt.box import Box; "
         "simulate_flight(Box(), BoxState(np.array([0, 0, 0.5]), np.eye(3), np.zeros(3), np.array([0, 3.0, 0]))); "

@@ -50,13 +50,11 @@ def ik_plan(robot):
     return get_planner("ik")(robot).plan(PlanRequest(Box(), POSE, land_at=TARGET))
 
 
-def test_the_rest_point_of_a_release_agrees_with_the_flight_model(robot, ik_plan):
+def test_the_rest_point_of_a_release_agrees_with_the_flight_model(robot, ik_plan, releases):
     # the release programme's symbolic rest point (ReleaseTarget.rest_xy) against the full flight
     # simulation's contact moved by rest_offset (flipopt.physics.edge_impact.rest_point)
-    from flipopt.release.targets import find_release_target
-
     grasp = ik_plan.grasp
-    target = find_release_target(robot, grasp, ik_plan.request, np.zeros(7))
+    target = releases.for_request(ik_plan.request, grasp, np.zeros(7))
     T = robot.frame_pose(target.q, robot.description.link7_frame) @ grasp.T_link7_box
     state = BoxState(T[:3, 3], T[:3, :3], target.centre_velocity, target.omega)
     numeric = rest_point(Box(), simulate_flight(Box(), state).contact_state, grasp.grip_axis)
@@ -102,16 +100,14 @@ def test_a_target_beyond_the_throws_reach_names_the_reachable_band(robot):
     assert f"{lo:.3f}-{hi:.3f} m" in str(error)
 
 
-def test_a_target_behind_the_robot_is_beyond_joint_1s_range(robot, ik_plan):
+def test_a_target_behind_the_robot_is_beyond_joint_1s_range(robot, ik_plan, releases):
     from dataclasses import replace
-
-    from flipopt.release.targets import find_release_target
 
     refused, reached = [], []
     for azimuth in np.radians(np.arange(-180.0, 180.0, 2.0)):
         request = replace(ik_plan.request, land_at=(0.55 * math.cos(azimuth), 0.55 * math.sin(azimuth)))
         try:
-            target = find_release_target(robot, ik_plan.grasp, request, np.zeros(7))
+            target = releases.for_request(request, ik_plan.grasp, np.zeros(7))
         except TargetOutOfReachError as error:
             assert error.reason == "joint 1's range"
             refused.append((azimuth, error.reachable_azimuth_rad))

@@ -31,7 +31,10 @@ def test_the_opt_programme_limits_the_threads_before_it_solves():
             "from flipopt.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
             "from flipopt.planners.base import get_planner\n"
             "from flipopt import Box, FlipSpec\n"
-            "functions = FlipProgramme(get_planner('ruckig')().robot, Box(), FlipSpec('quarter'), 1).functions()\n"
+            "from flipopt.problem import FlipProblem, RobotIdentity\n"
+            "robot = get_planner('ruckig')().robot\n"
+            "problem = FlipProblem(RobotIdentity.of(robot), Box(), FlipSpec('quarter'), (0.0,) * 16, 1)\n"
+            "functions = FlipProgramme(robot, problem).functions()\n"
             "FlipSolver(functions, grasp_dwell_s=0.3, land_at=False, exact_hessian=False)\n"
             "print(limit_solver_threads.cache_info().currsize, "
             "ctypes.CDLL(limit_solver_threads()).openblas_get_num_threads())")

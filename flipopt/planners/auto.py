@@ -14,6 +14,7 @@ limits and key poses, so they cannot do better).
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from flipopt.errors import (
     FailureKind,
@@ -25,6 +26,9 @@ from flipopt.errors import (
 )
 from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest, get_planner, register_planner
 from flipopt.robot.model import RobotModel
+
+if TYPE_CHECKING:
+    from flipopt.release.targets import ReleaseTargets
 
 FALLBACK_ORDER = ("ik", "ruckig", "opt")
 """The order ``auto`` tries. Simulated success with perception in the loop on the 200 random poses
@@ -46,8 +50,9 @@ class FallbackPlanner(FlipPlanner):
 
     name = "auto"
 
-    def __init__(self, robot: RobotModel | None = None, order: tuple[str, ...] = FALLBACK_ORDER):
-        super().__init__(robot)
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None, *,
+                 order: tuple[str, ...] = FALLBACK_ORDER):
+        super().__init__(robot, releases)
         if not order:
             raise InvalidValueError("FallbackPlanner.order must name at least one planner")
         self.order = tuple(order)
@@ -61,7 +66,7 @@ class FallbackPlanner(FlipPlanner):
 
     def _planner(self, name: str) -> FlipPlanner:
         if name not in self._planners:
-            self._planners[name] = get_planner(name)(self.robot)
+            self._planners[name] = get_planner(name)(self.robot, self.releases)  # one release solve for all
         return self._planners[name]
 
     def plan(self, request: PlanRequest) -> FlipPlan:

@@ -29,23 +29,20 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
+from flipopt.problem import ACCELERATION_MARGIN, VELOCITY_MARGIN
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from flipopt.io.flipfile import FlipRecord, PredictedLanding, ReleaseState
     from flipopt.physics import BoxState, Flight, FlipSpec, Landing
+    from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 
 PHASES = ("approach", "descend", "grasp", "lift", "throw", "brake")
 
-VELOCITY_MARGIN = 0.9
-"""Default fraction of the published velocity limits the planners plan for (room for a controller)."""
-
-ACCELERATION_MARGIN = 0.9
-"""Default fraction of the acceleration limits the planners plan for."""
 
 
 
@@ -274,16 +271,24 @@ class FlipPlanner(ABC):
 
     Args:
         robot: the robot model (default: flipopt's iiwa 14 + WSG-50).
+        releases: where the releases of this robot's flips are solved and kept
+            (:class:`flipopt.release.targets.ReleaseTargets`); default a new one of this planner's own. Pass
+            one to share it between planners of the same robot (``auto`` and ``opt`` do).
     """
 
     name: ClassVar[str] = ""
 
-    def __init__(self, robot: RobotModel | None = None):
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
         from flipopt.physics import import_scipy
+        from flipopt.release.targets import ReleaseTargets
         from flipopt.robot.model import RobotModel
 
         import_scipy()  # what plans fly and solve with: imported with the planner, not in its first plan
-        self.robot = robot or RobotModel()
+        if releases is not None and robot is not None and releases.robot is not robot:
+            raise InvalidValueError("a planner's releases must be those of its own robot model: pass the "
+                                    "ReleaseTargets' robot, or no robot")
+        self.robot = robot or (releases.robot if releases is not None else RobotModel())
+        self.releases = releases or ReleaseTargets(self.robot)
 
     @classmethod  # noqa: B027 (a hook with a default, not abstract: most planners need no extra)
     def check_available(cls) -> None:
@@ -304,18 +309,14 @@ class Planner(FlipPlanner):
         """The motion for ``request`` given its grasp; raise PlanningError (or a child) on failure."""
 
     def prepare(self, request: PlanRequest, grasp: Grasp) -> None:
-        """The one-off work for ``request``'s box, flip and margins, kept for every later plan in this
-        process: the release target (:func:`flipopt.release.targets.release_for_flip`, cached in the
-        process and on disk). A planner that builds more (``opt``: its programme) extends this.
+        """The one-off work for ``request``'s flip problem, kept for every later plan of this planner: the
+        release target (:meth:`flipopt.release.targets.ReleaseTargets.best`, kept in :attr:`releases` and
+        on disk). A planner that builds more (``opt``: its programme) extends this.
 
         Raises:
             InfeasibleFlipError: no release within the limits lands the flip.
         """
-        from flipopt.release.targets import release_for_flip
-
-        release_for_flip(self.robot, request.box, request.flip, grasp.T_link7_box, grasp.grip_axis,
-                         table_height=request.table_height, velocity_margin=request.velocity_margin,
-                         acceleration_margin=request.acceleration_margin)
+        self.releases.best(self.releases.problem(request, grasp))
 
     def plan(self, request: PlanRequest) -> FlipPlan:
         """Plan, then check the result against the planner contract (:func:`verify_plan`)."""

@@ -18,7 +18,7 @@ margins (KTO imposes them on the B-spline's control points, so they hold at ever
 * ``brake``: from the release state ``(q, qd)`` to rest, duration cost only. The release instant is
   its first sample.
 
-The release target comes from :func:`flipopt.release.targets.find_release_target` (the launch
+The release target comes from :meth:`flipopt.release.targets.ReleaseTargets.for_request` (the launch
 condition every flipopt planner uses). The throw ends exactly on its joint state, as every flipopt
 planner's does, by equality constraints on the B-spline's end (linear in its control points). Until
 2026-12-15 the throw ended on the box's release pose and twist within the paper's tolerances (Drake's
@@ -55,9 +55,9 @@ from flipopt.grasp import Grasp
 from flipopt.planners.assembly import Segment, assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.release.targets import find_release_target
 
 if TYPE_CHECKING:
+    from flipopt.release.targets import ReleaseTargets
     from pydrake.multibody.tree import Frame
     from pydrake.planning import KinematicTrajectoryOptimization
     from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
@@ -279,8 +279,8 @@ class DrakeKTOPlanner(Planner):
         """Raise MissingExtraError where pydrake is not installed."""
         _require_pydrake()
 
-    def __init__(self, robot: RobotModel | None = None):
-        super().__init__(robot)
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
+        super().__init__(robot, releases)
         _require_pydrake()
         from pydrake.solvers import SnoptSolver
 
@@ -298,7 +298,7 @@ class DrakeKTOPlanner(Planner):
         """The flip as three KTO programmes and the grasp dwell (module docstring); ``iterations``: the
         programmes' SNOPT major iterations summed; ``status``: their SNOPT exits (distinct ones, in order)."""
         keys = key_configurations(self.robot, self.ik, grasp, request.start)
-        target = find_release_target(self.robot, grasp, request, keys.pick)
+        target = self.releases.for_request(request, grasp, keys.pick)
         launch = LaunchState.of(self.robot, grasp, target.q, target.qd)
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
         start = np.asarray(request.start, dtype=float)

@@ -60,10 +60,10 @@ from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
-from flipopt.release.targets import find_release_target
 from flipopt.robot.limits import JointLimits
 
 if TYPE_CHECKING:
+    from flipopt.release.targets import ReleaseTargets
     from toppra import SplineInterpolator
     from toppra.interpolator import AbstractGeometricPath
 
@@ -195,8 +195,8 @@ class IKInterpolationPlanner(Planner):
 
     name = "ik"
 
-    def __init__(self, robot: RobotModel | None = None):
-        super().__init__(robot)
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
+        super().__init__(robot, releases)
         import_toppra()  # with the planner, not in its first plan: see docs/planners.md
 
         from flipopt.robot.ik import PoseIK
@@ -217,7 +217,7 @@ class IKInterpolationPlanner(Planner):
         is skipped, so its phase has no samples.
         """
         keys = key_configurations(self.robot, self.ik, grasp, request.start)
-        target = find_release_target(self.robot, grasp, request, keys.pick)
+        target = self.releases.for_request(request, grasp, keys.pick)
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
         timings: list[SegmentTiming] = []
 

@@ -36,14 +36,16 @@ class KeyConfigurations:
 
 
 def key_configurations(robot: RobotModel, ik: PoseIK, grasp: Grasp, start: np.ndarray) -> KeyConfigurations:
-    """IK of the key poses, seeded from ``start`` turned towards the box (joint 1 at the box's azimuth),
+    """IK of the key poses, seeded from ``start`` turned towards the box (joint 1 at the box's azimuth about
+    the base axis),
     each next pose seeded from the previous one so the solutions stay on one branch.
 
     Raises:
         UnreachableError: a key pose cannot be reached within the joint limits.
     """
     seed = np.array(start, dtype=float)
-    seed[0] = np.arctan2(grasp.box_pose.y, grasp.box_pose.x)
+    x_base, y_base, _, _ = np.linalg.inv(robot.T_world_base) @ [grasp.box_pose.x, grasp.box_pose.y, 0.0, 1.0]
+    seed[0] = np.arctan2(y_base, x_base)  # the box's azimuth about the base axis, from the base's x axis
     try:
         above = ik.solve(grasp.T_world_tcp_above, seed).q
         line = []
@@ -57,9 +59,9 @@ def key_configurations(robot: RobotModel, ik: PoseIK, grasp: Grasp, start: np.nd
         p = grasp.box_pose
         inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
         raise UnreachableError(
-            f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(p.x, p.y):.3f} m from the base axis) cannot be picked "
+            f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(x_base, y_base):.3f} m from the base axis) cannot be picked "
             f"top-down: {exc}. Picks need {inner:.2f}-{outer:.2f} m from the base axis (the arm's link lengths and "
             "joint 4's limit; the other joints' limits narrow it)", status=exc.status, binding=exc.binding,
-            value=float(np.hypot(p.x, p.y)), limit=outer) from exc
+            value=float(np.hypot(x_base, y_base)), limit=outer) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)

@@ -2,8 +2,9 @@
 
 ``opt``'s programme (:class:`flipopt.planners.optimization.FlipProgramme`) is built once per robot, box,
 flip and margins and kept on disk as CasADi functions (:mod:`flipopt.planners.nlp_functions`), under the
-key :func:`store_key` makes of everything it is built from: the source that builds it, the robot's files
-and limits, the box, the flip, the margins and the Hessian it hands IPOPT (:data:`EXACT_HESSIAN`).
+key :func:`store_key` makes of everything it is built from: the source that builds it, the flip problem
+(:class:`flipopt.problem.FlipProblem`: the robot's files, limits and base pose, the box, the flip, the
+margins), the grasp dwell and the Hessian it hands IPOPT (:data:`EXACT_HESSIAN`).
 
 This module needs neither SciPy nor CasADi's symbolics (NumPy, and Pinocchio for the robot's limits and
 gripper), so a fresh process can start reading its programme (:func:`read_ahead`, on a second thread:
@@ -19,15 +20,13 @@ import hashlib
 import json
 from typing import TYPE_CHECKING
 
-import numpy as np
-
-from flipopt.disk_cache import box_inputs, files_fingerprint, source_fingerprint
+from flipopt.disk_cache import source_fingerprint
 from flipopt.errors import FlipoptError
 from flipopt.planners import nlp_functions
 
 if TYPE_CHECKING:
-    from flipopt.box import Box
     from flipopt.planners.base import PlanRequest
+    from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
 
 EXACT_HESSIAN = False
@@ -45,41 +44,35 @@ the table's (its lowest corner is a smoothed absolute value, sharply curved wher
 level) nor the fall column's: without either, a box heavy at (-20, 0, -10) mm planned at (0.6, 0.1, 0.3)
 did not solve in 300 iterations (the exact Hessian: 56; with both kept: 144)."""
 
-STORE_FORMAT = 1
-"""Version of the stored programmes' key (:func:`store_key`)."""
+STORE_FORMAT = 2
+"""Version of the stored programmes' key (:func:`store_key`; 2: keyed by the flip problem, base pose
+included)."""
 
 BUILD_SOURCE = ("planners/optimization.py", "planners/opt_key.py", "planners/nlp_functions.py", "release",
-                "physics", "robot", "box.py", "grasp.py")
+                "physics", "robot", "box.py", "grasp.py", "problem.py")
 """The source that builds ``opt``'s programme (its files' contents enter the store's key): the box's and the
 gripper's geometry among them (the table and finger clearances)."""
 
 
-def store_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None, spin_axis: int,
-              table_height: float, velocity_margin: float, acceleration_margin: float, dwell: float,
-              land_at: bool) -> str:
-    """The hash naming a programme's entry in the store: the source that builds it (:data:`BUILD_SOURCE`),
-    the CasADi and NumPy versions, the robot's description files and limits, and every argument of
-    :class:`flipopt.planners.optimization.FlipProgramme` (hex)."""
-    lim, description = robot.limits, robot.description
-    inputs = {
+def store_key(problem: FlipProblem, dwell: float, land_at: bool) -> str:
+    """The hash naming a programme's entry in the store (hex): the source that builds it
+    (:data:`BUILD_SOURCE`), the CasADi and NumPy versions, the flip problem's key inputs
+    (:meth:`flipopt.problem.FlipProblem.key_inputs`: the robot's files, limits and base pose among them, the
+    world frame the programme is posed in) less the grasp frame, which is one of the programme's
+    parameters, and the programme's own options: the grasp dwell [s], whether it has a target, and the
+    Hessian it hands IPOPT."""
+    inputs = problem.key_inputs()
+    del inputs["T_link7_box"]  # a parameter of the programme (FlipSolver.set_problem), not built in
+    inputs.update({
         "code": source_fingerprint(f"opt-programmes {STORE_FORMAT} {nlp_functions.FORMAT_VERSION}", BUILD_SOURCE),
-        "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
-        "limits": [np.asarray(getattr(lim, n), dtype=float).tolist()
-                   for n in ("lower", "upper", "velocity", "acceleration", "jerk")],
-        "box": box_inputs(box),
-        "turn": turn if isinstance(turn, str) else float(turn), "aim": None if aim is None else float(aim),
-        "spin_axis": int(spin_axis), "table_height": float(table_height),
-        "margins": [float(velocity_margin), float(acceleration_margin)], "dwell": float(dwell),
-        "land_at": bool(land_at), "exact_hessian": EXACT_HESSIAN, "flat": list(FLAT_CLEARANCES),
-    }
+        "dwell": float(dwell), "land_at": bool(land_at), "exact_hessian": EXACT_HESSIAN, "flat": list(FLAT_CLEARANCES),
+    })
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def request_key(robot: RobotModel, request: PlanRequest, spin_axis: int) -> str:
-    """:func:`store_key` of the programme ``opt`` solves ``request`` with, for a grasp across ``spin_axis``."""
-    return store_key(robot, request.box, request.flip.turn, request.flip.aim, spin_axis, request.table_height,
-                     request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
-                     request.land_at is not None)
+def request_key(problem: FlipProblem, request: PlanRequest) -> str:
+    """:func:`store_key` of the programme ``opt`` solves ``request``'s ``problem`` with."""
+    return store_key(problem, request.grasp_dwell_s, request.land_at is not None)
 
 
 def read_ahead(request: PlanRequest, robot: RobotModel | None = None) -> bool:
@@ -87,13 +80,14 @@ def read_ahead(request: PlanRequest, robot: RobotModel | None = None) -> bool:
     (``robot``: default flipopt's iiwa 14); the planner's first plan then waits for that read instead of
     making its own (:func:`flipopt.planners.nlp_functions.read_ahead`). Returns whether a read started:
     not when the programme is not stored (the planner builds it), the store is off, it was read in this
-    process already, or the box cannot be grasped (the plan says why)."""
-    from flipopt.grasp import GripperGeometry, choose_grip_axis
+    process already, or the box cannot be grasped there (the plan says why)."""
+    from flipopt.grasp import plan_grasp
+    from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
 
     robot = RobotModel() if robot is None else robot
     try:
-        axis = choose_grip_axis(request.box, GripperGeometry.of(robot))
+        grasp = plan_grasp(request.box, request.box_pose, robot, table_height=request.table_height)
     except FlipoptError:
         return False
-    return nlp_functions.read_ahead(request_key(robot, request, axis))
+    return nlp_functions.read_ahead(request_key(FlipProblem.of(robot, request, grasp), request))

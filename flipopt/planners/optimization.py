@@ -31,9 +31,9 @@ stored on disk, so a later process reads them back in about 0.5 s instead of bui
 
 from __future__ import annotations
 
-import functools
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -63,6 +63,14 @@ from flipopt.release.brake import (
 
 if TYPE_CHECKING:
     import casadi as ca
+
+    from flipopt.problem import FlipProblem
+    from flipopt.release.targets import ReleaseTargets
+    from flipopt.robot.model import RobotModel
+
+SOLVERS_KEPT = 8
+"""Programmes ready to solve that one ``opt`` planner keeps (each about 55 MB), the least recently used
+dropped first."""
 
 INTERVALS = {"approach": 10, "descend": 4, "lift": 4, "throw": 12, "hold_in": 1}
 """Constant-acceleration intervals per phase of the programme up to the release (the grasp dwell is a
@@ -136,24 +144,24 @@ class FlipProgramme:
     """The whole-flip NLP for one box, flip and set of margins; solve it for any start and box pose.
 
     Args:
-        robot: the robot model.
-        box, spec: the box and the flip asked for.
-        spin_axis: the box axis the grasp closes across.
-        table_height: [m]; velocity_margin, acceleration_margin: fractions of the limits planned for.
+        robot: the robot model (in the world, at its base pose).
+        problem: the flip problem (:class:`flipopt.problem.FlipProblem`): box, flip, spin axis, table height
+            and margins; its grasp frame is not built in (a parameter, :meth:`FlipSolver.set_problem`).
         grasp_dwell_s: how long the gripper closes at the pick [s].
         land_at: a flip to a place: the box comes to rest standing at a target (a parameter,
             :meth:`FlipSolver.set_problem`) within :data:`LAND_AT_TOL_M` per axis
             (:func:`flipopt.release.condition.rest_point`).
     """
 
-    def __init__(self, robot, box, spec, spin_axis: int, *, table_height: float = 0.0,
-                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, grasp_dwell_s: float = 0.3,
+    def __init__(self, robot: RobotModel, problem: FlipProblem, *, grasp_dwell_s: float = 0.3,
                  land_at: bool = False):
         import casadi as ca
 
         from flipopt.robot.symbolic import SymbolicKinematics
 
-        self.robot, self.box, self.spec = robot, box, spec
+        box, spec, spin_axis, table_height = problem.box, problem.flip, problem.spin_axis, problem.table_height
+        velocity_margin, acceleration_margin = problem.velocity_margin, problem.acceleration_margin
+        self.robot, self.box, self.spec, self.problem = robot, box, spec, problem
         self.grasp_dwell_s = grasp_dwell_s
         kin = SymbolicKinematics(robot)
         lim = robot.limits
@@ -495,58 +503,58 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 
-@functools.lru_cache(maxsize=8)
-def _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
-            land_at=False, exact_hessian=False) -> FlipSolver:
-    """The programme for a box, flip and margins, ready to solve: read from the store, or built (and
-    stored); with the exact Hessian, built from the default one's functions."""
-    if exact_hessian and not opt_key.EXACT_HESSIAN:
-        return _solver(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin, dwell,
-                       land_at, False).exact()
-    from flipopt.physics import FlipSpec
-
-    key = opt_key.store_key(robot, box, turn, aim, spin_axis, table_height, velocity_margin, acceleration_margin,
-                            dwell, land_at)
-    functions = nlp_functions.load(key)
-    if functions is None:
-        programme = FlipProgramme(robot, box, FlipSpec(turn, aim), spin_axis, table_height=table_height,
-                                  velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
-                                  grasp_dwell_s=dwell, land_at=land_at)
-        functions = programme.functions(opt_key.EXACT_HESSIAN)
-        nlp_functions.save(key, functions)
-    return FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN)
-
-
 @register_planner
 class OptimizationPlanner(Planner):
     """The whole flip as one CasADi/IPOPT programme, warm-started from the ``ik`` planner's flip."""
 
     name = "opt"
 
-    def __init__(self, robot=None):
-        super().__init__(robot)
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
+        super().__init__(robot, releases)
         from flipopt.planners.base import get_planner
 
-        warm = get_planner("ik")(self.robot)  # built here, with its models: not in the first plan's time
+        # built here, with its models: not in the first plan's time; it shares this planner's releases
+        warm = get_planner("ik")(self.robot, self.releases)
         assert isinstance(warm, Planner)  # ik plans a trajectory
         self._warm: Planner = warm
+        self._solvers: OrderedDict[tuple[str, bool], FlipSolver] = OrderedDict()
+
+    def _solver(self, problem: FlipProblem, dwell: float, land_at: bool, exact_hessian: bool) -> FlipSolver:
+        """The programme for ``problem`` ready to solve, kept here (the :data:`SOLVERS_KEPT` last used): read
+        from the store, or built (and stored); with the exact Hessian, built from the default one's functions."""
+        key = opt_key.store_key(problem, dwell, land_at)
+        kept = (key, exact_hessian and not opt_key.EXACT_HESSIAN)
+        if kept in self._solvers:
+            self._solvers.move_to_end(kept)
+            return self._solvers[kept]
+        if kept[1]:
+            solver = self._solver(problem, dwell, land_at, False).exact()
+        else:
+            functions = nlp_functions.load(key)
+            if functions is None:
+                programme = FlipProgramme(self.robot, problem, grasp_dwell_s=dwell, land_at=land_at)
+                functions = programme.functions(opt_key.EXACT_HESSIAN)
+                nlp_functions.save(key, functions)
+            solver = FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN)
+        self._solvers[kept] = solver
+        while len(self._solvers) > SOLVERS_KEPT:
+            self._solvers.popitem(last=False)
+        return solver
 
     def prepare(self, request: PlanRequest, grasp: Grasp) -> None:
-        """The release target, and the programme for this box, flip and margins read from the store or
-        built (once per process)."""
+        """The release target, and the programme for this flip problem read from the store or built (once
+        per planner)."""
         super().prepare(request, grasp)
-        _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
-                request.table_height, request.velocity_margin, request.acceleration_margin, request.grasp_dwell_s,
-                request.land_at is not None, opt_key.EXACT_HESSIAN)
+        self._solver(self.releases.problem(request, grasp), request.grasp_dwell_s, request.land_at is not None,
+                     opt_key.EXACT_HESSIAN)
 
     def programme(self, request: PlanRequest, grasp: Grasp, end: int = 1,
                   exact_hessian: bool | None = None) -> FlipSolver:
-        """The (cached) programme for this request's box, flip and margins (and whether it has a target),
-        with its parameters set; ``exact_hessian``: :data:`~flipopt.planners.opt_key.EXACT_HESSIAN` unless given."""
+        """The (kept) programme for this request's flip problem (and whether it has a target), with its
+        parameters set; ``exact_hessian``: :data:`~flipopt.planners.opt_key.EXACT_HESSIAN` unless given."""
         exact = opt_key.EXACT_HESSIAN if exact_hessian is None else exact_hessian
-        prog = _solver(self.robot, request.box, request.flip.turn, request.flip.aim, grasp.grip_axis,
-                       request.table_height, request.velocity_margin, request.acceleration_margin,
-                       request.grasp_dwell_s, request.land_at is not None, exact)
+        prog = self._solver(self.releases.problem(request, grasp), request.grasp_dwell_s,
+                            request.land_at is not None, exact)
         prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
         return prog
 
@@ -559,12 +567,8 @@ class OptimizationPlanner(Planner):
         there, on the other end from the same warm start; the error of the first is raised if both fail.
         On each end a solve without the flat clearances' curvature that fails is solved again with the
         exact Hessian (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`)."""
-        from flipopt.release.targets import release_for_flip
-
         warm = self.warm_start(request, grasp)  # for a flip to a place, ik refuses a target out of reach
-        target = release_for_flip(self.robot, request.box, request.flip, grasp.T_link7_box, grasp.grip_axis,
-                                  table_height=request.table_height, velocity_margin=request.velocity_margin,
-                                  acceleration_margin=request.acceleration_margin)
+        target = self.releases.best(self.releases.problem(request, grasp))
         preferred = target.end
         guess, brake = knot_guess(warm)
         started = time.perf_counter()

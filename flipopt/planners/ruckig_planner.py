@@ -10,7 +10,7 @@ Pipeline (one Ruckig problem per motion, all joint space, all 7 joints synchroni
 - ``grasp``: still at the pick for ``request.grasp_dwell_s``;
 - ``lift``: pick -> above, the descent's legs in reverse;
 - ``throw``: above (at rest) -> the start of the release window of
-  :func:`flipopt.release.targets.find_release_target` (its position [rad], velocity [rad/s] and its
+  :meth:`flipopt.release.targets.ReleaseTargets.for_request` (its position [rad], velocity [rad/s] and its
   constant acceleration [rad/s^2], so the jerk stays bounded into it), time-optimal, then the window up
   to the release (:mod:`flipopt.release.window`);
   Where the straight line from above to the release programme's run-up start would bring the held box
@@ -52,9 +52,9 @@ from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
 from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.release.targets import find_release_target
 
 if TYPE_CHECKING:
+    from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
@@ -126,17 +126,17 @@ class RuckigPlanner(Planner):
 
     name = "ruckig"
 
-    def __init__(self, robot: RobotModel | None = None):
+    def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
         from flipopt.robot.ik import PoseIK
 
-        super().__init__(robot)
+        super().__init__(robot, releases)
         self.ik = PoseIK(self.robot)
         self._otg = ruckig.Ruckig(self.robot.dof)
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         """The flip's joint trajectory for ``request`` and its ``grasp`` (world frame, joint space [rad])."""
         keys = key_configurations(self.robot, self.ik, grasp, request.start)
-        target = find_release_target(self.robot, grasp, request, keys.pick)
+        target = self.releases.for_request(request, grasp, keys.pick)
         assert target.window is not None and target.brake is not None  # the release programme gives both
         window = target.window
         q_in, qd_in = window.start

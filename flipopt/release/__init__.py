@@ -8,18 +8,20 @@ Modules, imported one way:
 * :mod:`~flipopt.release.brake`: the motion after the release and the hand clear of the flying box, as
   constraints shared by the release programme and ``opt``;
 * :mod:`~flipopt.release.programme`: the release-state programme (q, qd at release) and its targets;
-* :mod:`~flipopt.release.envelope`: the largest in-air rotation per margin, flip verdicts, refusals;
+* :mod:`~flipopt.release.envelope`: the largest in-air rotation per margin, refusals;
 * :mod:`~flipopt.release.store`: release targets kept on disk between processes;
-* :mod:`~flipopt.release.targets`: the cached release for a request, turned towards the box.
+* :mod:`~flipopt.release.targets`: :class:`ReleaseTargets`, the releases of one robot's flip problems
+  (:class:`flipopt.problem.FlipProblem`), solved in its base frame once and kept; the release for a
+  request, turned towards the box; flip verdicts.
 """
 
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints
 from flipopt.release.envelope import RotationLimit, envelope, explain_infeasible, largest_rotation, largest_turn
-from flipopt.release.programme import ReleaseProgramme, ReleaseTarget
-from flipopt.release.targets import FlipVerdict, find_release_target, flip_verdict, release_for_flip
+from flipopt.release.programme import ReleaseObjective, ReleaseProgramme, ReleaseTarget
+from flipopt.release.targets import FlipVerdict, ReleaseTargets
 
 __all__ = [
     "LANDING_ENDS", "LaunchGeometry", "add_launch_constraints", "FlipVerdict", "RotationLimit", "envelope",
-    "explain_infeasible", "flip_verdict", "largest_rotation", "largest_turn", "ReleaseProgramme",
-    "ReleaseTarget", "find_release_target", "release_for_flip",
+    "explain_infeasible", "largest_rotation", "largest_turn", "ReleaseObjective", "ReleaseProgramme",
+    "ReleaseTarget", "ReleaseTargets",
 ]

@@ -10,15 +10,19 @@ velocity limits at the optimum are the binding limits. :func:`explain_infeasible
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
-from flipopt.release.programme import ReleaseProgramme, ReleaseTarget
+from flipopt.release.programme import ReleaseObjective, ReleaseProgramme, ReleaseTarget
+
+if TYPE_CHECKING:
+    from flipopt.problem import FlipProblem
+    from flipopt.robot.model import RobotModel
 
 POSITION_BINDING_RAD = 0.035
 """A joint (with its run-up) this close to a position limit counts as binding [rad] (the programme keeps 0.03)."""
@@ -78,45 +82,72 @@ def _binding(robot, target: ReleaseTarget, velocity_margin: float) -> tuple[str,
     return tuple(binding)
 
 
-def _max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin):
+def _max_problem(problem: FlipProblem) -> FlipProblem:
+    """The problem whose programme finds the largest rotation: the flip's own is free, so every flip of the
+    problem shares it (it lands at the quarter flip's aim, 0.9 of the window top)."""
     from flipopt.physics import DEFAULT_AIM, FlipSpec
 
-    # the envelope lands at the quarter flip's aim (0.9 of the window top)
-    return ReleaseProgramme(robot, box, FlipSpec("half", DEFAULT_AIM), np.array(T_key), spin_axis,
-                            table_height=table_height,
-                            velocity_margin=velocity_margin, acceleration_margin=acceleration_margin,
-                            maximise_rotation=True)
+    return problem.with_flip(FlipSpec("half", DEFAULT_AIM))
 
 
-def _acceleration_margin(velocity_margin: float, acceleration_margin: float | None) -> float:
-    return min(1.0, velocity_margin) if acceleration_margin is None else acceleration_margin
+def _acceleration_margin(velocity_margin: float) -> float:
+    """The acceleration margin the envelope pairs with a velocity margin: ``min(1, velocity_margin)``."""
+    return min(1.0, velocity_margin)
 
 
-@functools.lru_cache(maxsize=16)
-def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margin, acceleration_margin,
-                      continue_from):
+LargestRotations = dict[tuple[str, float | None], "RotationLimit"]
+"""Largest rotations already found, by the largest-rotation problem's key and the continuation's margin
+(the memo a caller holds: :class:`flipopt.release.targets.ReleaseTargets`)."""
+
+
+def largest_rotation(robot: RobotModel, problem: FlipProblem, *, continue_from: float | None = 1.0,
+                     memo: LargestRotations | None = None) -> RotationLimit:
+    """The largest in-air rotation [rad] of ``problem``'s box in its grasp within its margins of the
+    limits, whatever its flip.
+
+    Args:
+        robot: the robot model ``problem`` is posed for.
+        continue_from: also follow the optimum from this larger velocity margin down (None: seeded
+            starts only); the better of the two is kept.
+        memo: where solved largest rotations are kept (None: nowhere).
+
+    Raises:
+        InfeasibleFlipError: no release lands any flip within these limits.
+    """
+    memo = {} if memo is None else memo
+    problem = _max_problem(problem)
+    entry = (problem.key(), None if continue_from is None else float(continue_from))
+    if entry not in memo:
+        memo[entry] = _largest_rotation(robot, problem, entry[1], memo)
+    return memo[entry]
+
+
+def _largest_rotation(robot: RobotModel, problem: FlipProblem, continue_from: float | None,
+                      memo: LargestRotations) -> RotationLimit:
+    velocity_margin = problem.velocity_margin
     candidates: list[ReleaseTarget] = []
     if continue_from is None:
         try:
-            candidates.append(_max_programme(robot, box, T_key, spin_axis, table_height, velocity_margin,
-                                             acceleration_margin).solve(n_starts=ENVELOPE_STARTS))
+            candidates.append(ReleaseProgramme(robot, problem, objective=ReleaseObjective.LARGEST_ROTATION)
+                              .solve(n_starts=ENVELOPE_STARTS))
         except InfeasibleFlipError:
             pass
-    else:  # the seeded starts' optimum at this margin (cached), beside the continuation below
+    else:  # the seeded starts' optimum at this margin (kept), beside the continuation below
         try:
-            candidates.append(_largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margin,
-                                                acceleration_margin, None).target)
+            candidates.append(largest_rotation(robot, problem, continue_from=None, memo=memo).target)
         except InfeasibleFlipError:
             pass
     # continuation: from the optimum at a larger margin, down in steps of CONTINUATION_STEP
     if continue_from is not None and continue_from > velocity_margin:
-        previous = _largest_rotation(robot, box, T_key, spin_axis, table_height, continue_from,
-                                     _acceleration_margin(continue_from, None), None).target
+        top = problem.with_margins(continue_from, _acceleration_margin(continue_from))
+        previous = largest_rotation(robot, top, continue_from=None, memo=memo).target
         steps = max(1, math.ceil((continue_from - velocity_margin) / CONTINUATION_STEP - 1e-9))
         for m in np.linspace(continue_from, velocity_margin, steps + 1)[1:]:
-            am = acceleration_margin if m == velocity_margin else _acceleration_margin(float(m), None)
+            am = problem.acceleration_margin if m == velocity_margin else _acceleration_margin(float(m))
+            step = problem.with_margins(float(m), am)
             try:
-                previous = _max_programme(robot, box, T_key, spin_axis, table_height, float(m), am).solve_from(previous)
+                previous = ReleaseProgramme(robot, step, objective=ReleaseObjective.LARGEST_ROTATION
+                                            ).solve_from(previous)
             except InfeasibleFlipError:
                 break
         else:
@@ -126,42 +157,20 @@ def _largest_rotation(robot, box, T_key, spin_axis, table_height, velocity_margi
                                   "of this box on either end", velocity_margin=velocity_margin)
     best = max(candidates, key=lambda t: t.rotation)
     return RotationLimit(best.rotation, best.spin, best.flight_time, best.impact_speed,
-                         _binding(robot, best, velocity_margin), velocity_margin, acceleration_margin, best)
+                         _binding(robot, best, velocity_margin), velocity_margin, problem.acceleration_margin, best)
 
 
-def transform_key(T_link7_box) -> tuple:
-    """A hashable key of a 4x4 transform (rounded to 1e-12), for the caches."""
-    return tuple(tuple(round(float(x), 12) for x in row) for row in np.asarray(T_link7_box))
-
-
-def largest_rotation(robot, box, T_link7_box, spin_axis: int, *, table_height: float = 0.0,
-                     velocity_margin: float = 0.9, acceleration_margin: float | None = None,
-                     continue_from: float | None = 1.0) -> RotationLimit:
-    """The largest in-air rotation [rad] of ``box`` held at ``T_link7_box`` within the scaled limits.
-
-    Args:
-        velocity_margin, acceleration_margin: fractions of the limits (acceleration: default
-            ``min(1, velocity_margin)``).
-        continue_from: also follow the optimum from this larger velocity margin down (None: seeded
-            starts only); the better of the two is kept.
-
-    Raises:
-        InfeasibleFlipError: no release lands any flip within these limits.
-    """
-    if not 0.0 < velocity_margin <= 1.0:
-        raise InvalidValueError(f"velocity_margin must lie in (0, 1], got {velocity_margin!r}")
-    am = _acceleration_margin(velocity_margin, acceleration_margin)
-    return _largest_rotation(robot, box, transform_key(T_link7_box), spin_axis, table_height, float(velocity_margin),
-                             float(am), None if continue_from is None else float(continue_from))
-
-
-def envelope(robot, box, T_link7_box, spin_axis: int, margins=(1.0, 0.9), *,
-             table_height: float = 0.0) -> list[RotationLimit]:
+def envelope(robot: RobotModel, problem: FlipProblem, margins: tuple[float, ...] = (1.0, 0.9), *,
+             memo: LargestRotations | None = None) -> list[RotationLimit]:
     """The largest rotation at each velocity margin (acceleration margin ``min(1, margin)``), every margin
     below the largest followed down from it by continuation. Returned in the order of ``margins``."""
+    for m in margins:
+        if not 0.0 < m <= 1.0:
+            raise InvalidValueError(f"a velocity margin must lie in (0, 1], got {m!r}")
+    memo = {} if memo is None else memo
     top = max(margins)
-    return [largest_rotation(robot, box, T_link7_box, spin_axis, table_height=table_height, velocity_margin=m,
-                             continue_from=top if m < top else None) for m in margins]
+    return [largest_rotation(robot, problem.with_margins(m, _acceleration_margin(m)),
+                             continue_from=top if m < top else None, memo=memo) for m in margins]
 
 
 def flip_rotation(box, spec, spin_axis: int) -> tuple[float, float]:
@@ -173,16 +182,17 @@ def flip_rotation(box, spec, spin_axis: int) -> tuple[float, float]:
     return nominal, max(0.0, nominal - RELEASE_ANGLE_BAND_RAD)
 
 
-def explain_infeasible(robot, box, spec, T_link7_box, spin_axis, table_height, velocity_margin,
-                       acceleration_margin) -> InfeasibleFlipError:
-    """An InfeasibleFlipError for ``spec`` that names the binding limits and the largest feasible rotation."""
-    nominal, least = flip_rotation(box, spec, spin_axis)
+def explain_infeasible(robot: RobotModel, problem: FlipProblem, memo: LargestRotations | None = None
+                       ) -> InfeasibleFlipError:
+    """An InfeasibleFlipError for ``problem``'s flip that names the binding limits and the largest feasible
+    rotation (from ``memo`` where it holds it)."""
+    box, spec, velocity_margin = problem.box, problem.flip, problem.velocity_margin
+    nominal, least = flip_rotation(box, spec, problem.spin_axis)
     asked = (f"the {spec.turn} flip needs {nominal:.3f} rad ({math.degrees(nominal):.0f} deg) of rotation in "
              f"the air (at least {least:.3f} rad with the release turned {math.degrees(RELEASE_ANGLE_BAND_RAD):.0f} "
              "deg towards upright)")
     try:
-        limit = largest_rotation(robot, box, T_link7_box, spin_axis, table_height=table_height,
-                                 velocity_margin=velocity_margin, acceleration_margin=acceleration_margin)
+        limit = largest_rotation(robot, problem, memo=memo)
     except InfeasibleFlipError:
         return InfeasibleFlipError(
             f"{asked}, and no release within {velocity_margin:.2f} of the velocity limits lands any flip of this box",
@@ -190,7 +200,7 @@ def explain_infeasible(robot, box, spec, T_link7_box, spin_axis, table_height, v
     turn = largest_turn(limit, spec.upright_turn - nominal)
     return InfeasibleFlipError(
         f"{asked}; within {velocity_margin:.2f} of the joint velocity limits the {limit.summary()}; flips up to "
-        f"about --flip {math.floor(100 * turn) / 100:.2f} (rad to upright) are within reach",
+        f"about {math.floor(100 * turn) / 100:.2f} rad to upright are within reach",
         asked_rotation_rad=nominal, largest_rotation_rad=limit.rotation, velocity_margin=velocity_margin,
         binding_limits=limit.binding, largest_turn_rad=turn,
     )

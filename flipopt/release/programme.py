@@ -20,7 +20,7 @@ Both landing ends (:data:`flipopt.release.condition.LANDING_ENDS`) are one built
 as a parameter; :meth:`ReleaseProgramme.solve` solves both and keeps the better.
 
 The release state does not depend on where the box lay: the sequential planners (``ik``, ``ruckig``,
-``drake-kto``) take it through :func:`flipopt.release.targets.find_release_target`, which turns it about
+``drake-kto``) take it through :meth:`flipopt.release.targets.ReleaseTargets.for_request`, which turns it about
 the base axis (joint 1) towards the box, and ``opt`` starts its whole-trajectory programme on its end.
 """
 
@@ -28,7 +28,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from enum import Enum
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +39,10 @@ from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, 
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
 from flipopt.solver_threads import limit_solver_threads
+
+if TYPE_CHECKING:
+    from flipopt.problem import FlipProblem
+    from flipopt.robot.model import RobotModel
 
 RUN_UP_SLACK = 1.15
 """Run-up and follow-through are this much longer than uniform acceleration at the limit needs."""
@@ -144,6 +149,14 @@ class ReleaseTarget:
         return replace(self, q=q, centre=Rz @ self.centre, centre_velocity=Rz @ self.centre_velocity,
                        omega=Rz @ self.omega, brake=brake, window=window)
 
+    def in_world(self, T_world_base: np.ndarray) -> ReleaseTarget:
+        """This release, solved in the robot's base frame, in the world of a base at ``T_world_base`` (4x4,
+        turned about z only: :meth:`flipopt.problem.FlipProblem.in_base_frame`): the box's centre, velocity
+        and spin carried by the base pose; the joint states are the same."""
+        T = np.asarray(T_world_base, dtype=float)
+        R, p = T[:3, :3], T[:3, 3]
+        return replace(self, centre=R @ self.centre + p, centre_velocity=R @ self.centre_velocity, omega=R @ self.omega)
+
     def mirrored(self, robot) -> ReleaseTarget | None:
         """The same release in the other shoulder posture (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`),
         turned half a turn about the base, with its window, brake and cost (the posture term changes);
@@ -187,48 +200,70 @@ def posture_cost(q: Any) -> Any:
     return POSTURE_WEIGHT * float(d @ d)
 
 
+class ReleaseObjective(Enum):
+    """What the release programme optimises.
+
+    ``LAND_SOFTLY``: land the problem's flip at its aim with the least impact speed, horizontal speed and
+    spin (and the window's free-flight mismatch). ``LARGEST_ROTATION``: the largest in-air rotation, with
+    the release angle about the spin axis free (the envelope, :mod:`flipopt.release.envelope`).
+    """
+
+    LAND_SOFTLY = "land softly"
+    LARGEST_ROTATION = "largest rotation"
+
+
+MAX_ITERATIONS = 400
+"""IPOPT's iteration limit for one start of the release programme."""
+
+REST_RADIUS_GUESS_M = 0.6
+"""The rest radius a programme built with ``rest_radius`` holds until :meth:`ReleaseProgramme.set_rest_radius`
+sets one [m] (any value: every solve sets its own)."""
+
+
 class ReleaseProgramme:
-    """The release-state programme for one box, flip, grasp frame and set of margins (built once).
+    """The release-state programme for one :class:`flipopt.problem.FlipProblem` (built once).
 
     Args:
-        robot: the robot model; box, spec: the box and the flip (:class:`flipopt.physics.FlipSpec`).
-        T_link7_box: the box in the link-7 frame while held [4x4]; spin_axis: the grip axis (box axis).
-        table_height: [m]; velocity_margin, acceleration_margin: fractions of the limits planned for.
-        maximise_rotation: maximise the in-air rotation (any release angle about the spin axis) instead
-            of landing ``spec``.
+        robot: the robot model the problem is posed for (its base where ``problem.robot`` puts it: the
+            base frame for :meth:`flipopt.problem.FlipProblem.in_base_frame`).
+        problem: the box, flip, grasp frame, spin axis, table height and margins.
+        objective: :class:`ReleaseObjective` (default: land the flip softly).
+        in_flight_clearance: keep the hand clear of the flying box along the brake (False: the core
+            programme that seeds the full one).
         rest_radius: the box comes to rest standing at a given distance from the base axis
             (:meth:`set_rest_radius`; :func:`flipopt.release.condition.rest_point`): the programme of a
             flip to a place, turned afterwards to the place's azimuth.
     """
 
-    def __init__(self, robot, box, spec, T_link7_box, spin_axis: int, *, table_height: float = 0.0,
-                 velocity_margin: float = 0.9, acceleration_margin: float = 0.9, maximise_rotation: bool = False,
-                 in_flight_clearance: bool = True, rest_radius: bool = False):
+    def __init__(self, robot: RobotModel, problem: FlipProblem, *,
+                 objective: ReleaseObjective = ReleaseObjective.LAND_SOFTLY, in_flight_clearance: bool = True,
+                 rest_radius: bool = False):
         import casadi as ca
 
-        self._args = (robot, box, spec, T_link7_box, spin_axis)
-        self._kwargs: dict[str, Any] = dict(table_height=table_height, velocity_margin=velocity_margin,
-                                            acceleration_margin=acceleration_margin,
-                                            maximise_rotation=maximise_rotation, rest_radius=rest_radius)
+        self.problem, self.objective = problem, objective
         self.in_flight_clearance = in_flight_clearance
+        self._rest_radius_wanted = rest_radius
         self._core: ReleaseProgramme | None = None
 
         from flipopt.robot.symbolic import SymbolicKinematics
 
+        box, spec, spin_axis, table_height = problem.box, problem.flip, problem.spin_axis, problem.table_height
+        T_link7_box = problem.grasp_frame
         self.robot, self.spec, self.box = robot, spec, box
-        self.velocity_margin, self.acceleration_margin = velocity_margin, acceleration_margin
+        self.velocity_margin, self.acceleration_margin = problem.velocity_margin, problem.acceleration_margin
         lim = robot.limits
         kin = SymbolicKinematics(robot)
         self.geometry = LaunchGeometry.of(box, spec, T_link7_box, spin_axis, table_height)
         opti = ca.Opti()
         q, qd, t_run = opti.variable(7), opti.variable(7), opti.variable()
         end = opti.parameter()
+        maximise_rotation = objective is ReleaseObjective.LARGEST_ROTATION
         # maximising the rotation: any release angle about the spin axis (k = 1, phi0 = 0, wide band)
         band = math.pi - 0.05 if maximise_rotation else None
         launch = add_launch_constraints(opti, kin, q, qd, self.geometry, end=end,
                                         **({"angle_band": band} if band else {}))
-        vmax = lim.velocity * velocity_margin * (1.0 - VELOCITY_ROUND_OFF)
-        amax = lim.acceleration * acceleration_margin
+        vmax = lim.velocity * self.velocity_margin * (1.0 - VELOCITY_ROUND_OFF)
+        amax = lim.acceleration * self.acceleration_margin
         lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
         opti.subject_to(opti.bounded(-vmax, qd, vmax))
         opti.subject_to(opti.bounded(lo, q, hi))
@@ -255,7 +290,7 @@ class ReleaseProgramme:
         self._rest_radius = None
         if rest_radius:
             self._rest_radius = opti.parameter()
-            opti.set_value(self._rest_radius, 0.6)
+            opti.set_value(self._rest_radius, REST_RADIUS_GUESS_M)
             opti.subject_to(ca.sumsqr(rest_point(launch, self.geometry)) == self._rest_radius**2)
         horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
         impact_speed2 = launch.impact_vz**2 + horizontal2
@@ -266,7 +301,8 @@ class ReleaseProgramme:
             opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + window.cost
                           + regulariser)
         limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
-        opti.solver("ipopt", {"print_time": False, "expand": True}, {"print_level": 0, "sb": "yes", "max_iter": 400})
+        opti.solver("ipopt", {"print_time": False, "expand": True},
+                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS})
         self._opti, self._q, self._qd, self._t_run, self._launch, self._end = opti, q, qd, t_run, launch, end
         self._lim = lim
 
@@ -359,7 +395,8 @@ class ReleaseProgramme:
 
     def _core_programme(self) -> ReleaseProgramme:
         if self._core is None:
-            self._core = ReleaseProgramme(*self._args, **self._kwargs, in_flight_clearance=False)
+            self._core = ReleaseProgramme(self.robot, self.problem, objective=self.objective, in_flight_clearance=False,
+                                          rest_radius=self._rest_radius_wanted)
             if self._rest_radius is not None:
                 self._core.set_rest_radius(float(self._opti.value(self._rest_radius)))
         return self._core

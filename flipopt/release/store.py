@@ -2,9 +2,10 @@
 frame on a machine pays the release programme's solve (seconds: two landing ends, seeded starts, two
 stages), and later processes read it back in milliseconds.
 
-An entry's key is a hash of everything the solve depends on: the robot description's files (URDF and
-limits), the box, the flip, the grasp frame, the spin axis, the table height, the margins, the source
-of the modules that build and solve the programme, and the CasADi and NumPy versions. Anything else
+An entry's key is a hash of everything the solve depends on: the flip problem
+(:class:`flipopt.problem.FlipProblem`: the robot's description files, limits and base pose, the box, the
+flip, the grasp frame, the spin axis, the table height, the margins), the source of the modules that
+build and solve the programme, and the CasADi and NumPy versions. Anything else
 changed is a different key, so an entry is never stale; an unreadable entry is solved again and
 rewritten. Entries are JSON (floats written with full precision, so they read back bit for bit),
 written atomically.
@@ -25,21 +26,21 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flipopt.disk_cache import CACHE_ENV, box_inputs, cache_root, files_fingerprint, source_fingerprint
+from flipopt.disk_cache import CACHE_ENV, cache_root, source_fingerprint
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
 from flipopt.release.window import ReleaseWindow
 
 if TYPE_CHECKING:
-    from flipopt.box import Box
-    from flipopt.robot.model import RobotModel
+    from flipopt.problem import FlipProblem
 
 __all__ = ["CACHE_ENV", "cache_dir", "entry_key", "from_json", "load", "save", "to_json"]
 
-FORMAT_VERSION = 3
-"""Version of an entry's layout; part of the key (2: the release window; 3: the rest offset)."""
+FORMAT_VERSION = 4
+"""Version of an entry's layout; part of the key (2: the release window; 3: the rest offset; 4: keyed by
+the flip problem, solved in the base frame)."""
 
-_SOURCE_PACKAGES = ("release", "physics", "robot", "box.py", "grasp.py")
+_SOURCE_PACKAGES = ("release", "physics", "robot", "box.py", "grasp.py", "problem.py")
 """Packages and modules of flipopt whose source decides a target (their files' contents enter the key):
 the box's geometry and the gripper's (the brake's clearance from the fingers) among them."""
 
@@ -55,24 +56,12 @@ def _code_fingerprint() -> str:
     return source_fingerprint(f"release-targets {FORMAT_VERSION}", _SOURCE_PACKAGES)
 
 
-def entry_key(robot: RobotModel, box: Box, turn: str | float, aim: float | None, T_key: tuple[float, ...],
-              spin_axis: int, table_height: float, velocity_margin: float, acceleration_margin: float,
-              rest: str = "") -> str:
-    """The hash naming a target's entry (hex); ``rest`` names a release of a flip to a place (its rest
-    radius, or an end of the reachable band), "" the flip's best release."""
-    description = robot.description
-    inputs = {
-        "code": _code_fingerprint(),
-        "robot": files_fingerprint(str(description.urdf_path), str(description.limits_path)),
-        "box": box_inputs(box),
-        "turn": turn if isinstance(turn, str) else float(turn),
-        "aim": None if aim is None else float(aim),
-        "T_link7_box": [float(v) for v in np.asarray(T_key, dtype=float).ravel()],
-        "spin_axis": int(spin_axis),
-        "table_height": float(table_height),
-        "margins": [float(velocity_margin), float(acceleration_margin)],
-        "rest": rest,
-    }
+def entry_key(problem: FlipProblem, rest: str = "") -> str:
+    """The hash naming a target's entry (hex): the problem's key inputs
+    (:meth:`flipopt.problem.FlipProblem.key_inputs`, in the base frame where the release is solved), the
+    code that solves it, and ``rest``: a release of a flip to a place (its rest radius, or an end of the
+    reachable band), "" the flip's best release."""
+    inputs = {"code": _code_fingerprint(), "problem": problem.key_inputs(), "rest": rest}
     return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 

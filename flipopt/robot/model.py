@@ -99,6 +99,7 @@ class RobotModel:
         if not 0 <= finger_gap <= stroke:
             raise InvalidValueError(f"finger_gap must lie in [0, {stroke}] m, got {finger_gap}")
         self.finger_stroke = stroke
+        self.finger_gap = float(finger_gap)
         q_ref = pin.neutral(full)
         for name in self.description.finger_joints:
             q_ref[full.joints[full.getJointId(name)].idx_q] = 0.5 * finger_gap
@@ -121,6 +122,11 @@ class RobotModel:
         for frame in self.model.frames:
             if frame.parentJoint == 0 and frame.name != "universe":
                 frame.placement = M_world_base * frame.placement
+
+    def at_base(self, T_world_base: ArrayLike) -> RobotModel:
+        """The same robot (description, finger gap) with its base at ``T_world_base`` (4x4)."""
+        return RobotModel(self.description, T_world_base=np.asarray(T_world_base, dtype=float),
+                          finger_gap=self.finger_gap)
 
     # --- names -----------------------------------------------------------------------------------
     @property

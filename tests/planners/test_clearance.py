@@ -11,7 +11,6 @@ from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners.clearance import CHECK_STEP_RAD, clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.keyposes import key_configurations
-from flipopt.release import find_release_target
 from flipopt.planners.base import PlanRequest
 from flipopt.robot.ik import PoseIK
 
@@ -19,7 +18,7 @@ BOX = Box()
 
 
 @pytest.fixture(scope="module")
-def half_flip_transfer(robot):
+def half_flip_transfer(robot, releases):
     """Above the pick -> the half flip's run-up start: a straight joint line that drags the box on the table
     (the first such pose of random200; r001 was one before the release window moved the run-up)."""
     from flipopt.scenario import load_problem_set
@@ -28,7 +27,7 @@ def half_flip_transfer(robot):
         grasp = plan_grasp(BOX, pose, robot)
         request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
         keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
-        target = find_release_target(robot, grasp, request, keys.pick)
+        target = releases.for_request(request, grasp, keys.pick)
         q_in, qd_in = target.window.start
         q_b = q_in - 0.5 * target.run_up_time * qd_in
         if line_minimum(robot, keys.above, q_b, grasp) < 0:

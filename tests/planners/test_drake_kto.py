@@ -20,7 +20,6 @@ from flipopt.errors import FailureKind, MissingExtraError, PlanningError, Solver
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
 from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
 from flipopt.planners.keyposes import key_configurations
-from flipopt.release.targets import find_release_target
 from flipopt.robot.ik import pose_error
 from flipopt.scenario import load_problem_set
 
@@ -133,13 +132,13 @@ def test_phases_in_order_pick_at_rest_rest_at_the_end(plans, robot):
 
 
 @pytest.mark.drake
-def test_the_release_target_is_reached_and_lands_in_the_window(plans, planner, robot):
+def test_the_release_target_is_reached_and_lands_in_the_window(plans, planner, robot, releases):
     from flipopt.planners import drake_kto as kto
 
     for plan in plans:
         traj = plan.trajectory
         keys = key_configurations(robot, planner.ik, plan.grasp, plan.request.start)  # the planner's IK seed
-        target = find_release_target(robot, plan.grasp, plan.request, keys.pick)
+        target = releases.for_request(plan.request, plan.grasp, keys.pick)
         s = traj.release_sample
         assert np.abs(s.q - target.q).max() <= 1e-6 and np.abs(s.qd - target.qd).max() <= 1e-5
         reached = kto.LaunchState.of(robot, plan.grasp, s.q, s.qd)

@@ -56,18 +56,17 @@ def test_the_one_off_work_is_done_in_prepare_and_counted_within_the_plan_time():
     from flipopt.grasp import plan_grasp
     from flipopt.physics import FlipSpec
     from flipopt.planners.base import PlanRequest
-    from flipopt.planners.optimization import OptimizationPlanner, _solver
+    from flipopt.planners.optimization import OptimizationPlanner
     from flipopt.planners.ruckig_planner import RuckigPlanner
-    from flipopt.release.targets import _cached_target
 
     request = PlanRequest(box=Box(), box_pose=BoxPose(0.6, 0.0, 0.0), flip=FlipSpec("quarter"))
-    plan = RuckigPlanner().plan(request)
+    ruckig = RuckigPlanner()
+    plan = ruckig.plan(request)
     assert 0.0 < plan.diagnostics.setup_s <= plan.diagnostics.plan_time_s
-    assert _cached_target.cache_info().currsize >= 1  # the release target, kept for later plans
+    kept = ruckig.releases.best(ruckig.releases.problem(request, plan.grasp))  # kept for later plans
+    assert ruckig.releases.best(ruckig.releases.problem(request, plan.grasp)) is kept
     opt = OptimizationPlanner()
     grasp = plan_grasp(request.box, request.box_pose, opt.robot)
     opt.prepare(request, grasp)
-    before = _solver.cache_info()
-    opt.programme(request, grasp)  # what its solve uses: built already, by prepare
-    after = _solver.cache_info()
-    assert (after.hits, after.misses) == (before.hits + 1, before.misses)
+    built = opt.programme(request, grasp)  # what its solve uses: built already, by prepare
+    assert opt.programme(request, grasp) is built and len(opt._solvers) == 1

@@ -13,9 +13,8 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
+from flipopt.release.targets import ReleaseTargets
 from flipopt.planners.ik_interp import SAMPLE_DT_S, _line, time_path
-from flipopt.release.targets import find_release_target
-
 N_POSES = 8
 REL_TOL = 1e-9  # round-off only
 
@@ -43,7 +42,7 @@ def plans(planner) -> list[tuple[PlanRequest, FlipPlan]]:
 def _target(robot, request, plan):
     traj = plan.trajectory
     q_pick = traj.q[traj.phase.index("grasp")]
-    return find_release_target(robot, plan.grasp, request, q_pick)
+    return ReleaseTargets(robot).for_request(request, plan.grasp, q_pick)
 
 
 def _indices(traj, phase):

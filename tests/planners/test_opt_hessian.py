@@ -18,7 +18,7 @@ import flipopt.planners.optimization as optimization
 from flipopt.planners.opt_key import EXACT_HESSIAN, FLAT_CLEARANCES
 from flipopt.planners.optimization import FlipProgramme, FlipSolver, knot_guess
 from flipopt.release.brake import CLEARANCES
-from flipopt.release.targets import release_for_flip
+from flipopt.problem import FlipProblem
 
 REQUEST = PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3), FlipSpec("quarter"))
 
@@ -26,7 +26,7 @@ REQUEST = PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3), FlipSpec("quarter"))
 @pytest.fixture(scope="module")
 def programme(robot):
     grasp = plan_grasp(REQUEST.box, REQUEST.box_pose, robot, table_height=REQUEST.table_height)
-    return FlipProgramme(robot, REQUEST.box, REQUEST.flip, grasp.grip_axis), grasp
+    return FlipProgramme(robot, FlipProblem.of(robot, REQUEST, grasp)), grasp
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +34,7 @@ def solved(robot, programme):
     """The same request solved with the default Hessian and with the exact one."""
     prog, grasp = programme
     planner = get_planner("opt")(robot)
-    target = release_for_flip(robot, REQUEST.box, REQUEST.flip, grasp.T_link7_box, grasp.grip_axis,
-                              table_height=REQUEST.table_height, velocity_margin=REQUEST.velocity_margin,
-                              acceleration_margin=REQUEST.acceleration_margin)
+    target = planner.releases.best(planner.releases.problem(REQUEST, grasp))
     guess, brake = knot_guess(planner.warm_start(REQUEST, grasp))
     partial = FlipSolver(prog.functions(), grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
     out = {}

@@ -6,6 +6,8 @@ the planner, on its own thread, by plan_flip and flipopt flip."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import os
 import subprocess
 import sys
@@ -31,7 +33,7 @@ from flipopt.planners.optimization import (
     knot_guess,
 )
 from flipopt.planners.opt_key import request_key, store_key
-from flipopt.release.targets import release_for_flip
+from flipopt.problem import FlipProblem, RobotIdentity
 
 PROJECT = Path(__file__).resolve().parents[2]
 REQUEST = PlanRequest(Box(), BoxPose(0.55, -0.1, -0.4), FlipSpec("quarter"))
@@ -41,11 +43,13 @@ REQUEST = PlanRequest(Box(), BoxPose(0.55, -0.1, -0.4), FlipSpec("quarter"))
 def problem(robot):
     """The programme, its functions, and a grasp, target and warm start for REQUEST."""
     grasp = plan_grasp(REQUEST.box, REQUEST.box_pose, robot, table_height=REQUEST.table_height)
-    target = release_for_flip(robot, REQUEST.box, REQUEST.flip, grasp.T_link7_box, grasp.grip_axis)
-    guess, brake = knot_guess(get_planner("opt")(robot).warm_start(REQUEST, grasp))
-    programme = FlipProgramme(robot, REQUEST.box, REQUEST.flip, grasp.grip_axis)
+    opt = get_planner("opt")(robot)
+    flip_problem = FlipProblem.of(robot, REQUEST, grasp)
+    target = opt.releases.best(flip_problem)
+    guess, brake = knot_guess(opt.warm_start(REQUEST, grasp))
+    programme = FlipProgramme(robot, flip_problem)
     return dict(programme=programme, functions=programme.functions(), grasp=grasp, target=target, guess=guess,
-                brake=brake)
+                brake=brake, problem=flip_problem, planner=opt)
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +133,7 @@ def _plan_in_a_new_process(extra_code: str = "") -> subprocess.CompletedProcess:
 
 
 def _planner_key(robot, problem) -> str:
-    return request_key(robot, REQUEST, problem["grasp"].grip_axis)
+    return request_key(problem["problem"], REQUEST)
 
 
 def test_a_new_process_plans_from_the_store_without_building_the_programme(robot, problem):
@@ -142,22 +146,35 @@ def test_a_new_process_plans_from_the_store_without_building_the_programme(robot
     assert int(done.stdout.split()[-1]) > 0
 
 
-KEY_ARGS = dict(box=Box(), turn="quarter", aim=None, spin_axis=1, table_height=0.0, velocity_margin=0.9,
-                acceleration_margin=0.9, dwell=0.3, land_at=False)
+def _store_key(robot, dwell=0.3, land_at=False, **change) -> str:
+    problem = FlipProblem(RobotIdentity.of(robot), Box(), FlipSpec("quarter"), tuple(np.eye(4).ravel()), 1)
+    return store_key(replace(problem, **change), dwell, land_at)
+
+
+def _moved(robot):
+    T = np.eye(4)
+    T[:2, 3] = 0.1, -0.05
+    return RobotIdentity.of(robot.at_base(T))
 
 
 @pytest.mark.parametrize("change", [
     {"box": Box(size=(0.2, 0.05, 0.09))}, {"box": Box(mass=0.3)}, {"box": Box(com_offset=(0.01, 0.0, 0.0))},
-    {"turn": "half"}, {"aim": 0.1}, {"spin_axis": 0}, {"table_height": 0.01}, {"velocity_margin": 0.8},
-    {"acceleration_margin": 0.8}, {"dwell": 0.4}, {"land_at": True}])
+    {"flip": FlipSpec("half")}, {"flip": FlipSpec("quarter", 0.1)}, {"spin_axis": 0}, {"table_height": 0.01},
+    {"velocity_margin": 0.8}, {"acceleration_margin": 0.8}, {"dwell": 0.4}, {"land_at": True}, {"robot": _moved}])
 def test_every_input_of_the_programme_is_in_the_key(robot, change):
-    assert store_key(robot, **{**KEY_ARGS, **change}) != store_key(robot, **KEY_ARGS)
+    change = {k: v(robot) if callable(v) else v for k, v in change.items()}
+    assert _store_key(robot, **change) != _store_key(robot)
+
+
+def test_the_grasp_frame_is_a_parameter_not_in_the_key(robot):
+    turned = tuple(np.diag([1.0, -1.0, -1.0, 1.0]).ravel())
+    assert _store_key(robot, T_link7_box=turned) == _store_key(robot)
 
 
 def test_a_change_to_the_source_is_a_new_key(robot, monkeypatch):
-    before = store_key(robot, **KEY_ARGS)
+    before = _store_key(robot)
     monkeypatch.setattr(opt_key, "source_fingerprint", lambda *args: "edited")
-    assert store_key(robot, **KEY_ARGS) != before
+    assert _store_key(robot) != before
 
 
 def test_a_damaged_entry_is_built_again(robot, problem, tiny, monkeypatch, tmp_path, caplog):
@@ -173,12 +190,7 @@ def test_a_damaged_entry_is_built_again(robot, problem, tiny, monkeypatch, tmp_p
     nlp_functions.save(key, tiny)
     (nlp_functions.stored(key) / "layout.json").write_text("{", encoding="utf-8")
     r = REQUEST
-    optimization._solver.cache_clear()
-    try:
-        solver = optimization._solver(robot, r.box, r.flip.turn, r.flip.aim, problem["grasp"].grip_axis,
-                                      r.table_height, r.velocity_margin, r.acceleration_margin, r.grasp_dwell_s)
-    finally:
-        optimization._solver.cache_clear()
+    solver = optimization.OptimizationPlanner(robot)._solver(problem["problem"], r.grasp_dwell_s, False, False)
     stored = nlp_functions.load(key)
     assert stored is not None
     np.testing.assert_array_equal(stored.x0, solver.functions.x0)

@@ -16,7 +16,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnreachableError
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PHASES, FlipPlan, PlanRequest, get_planner
-from flipopt.release.targets import find_release_target
+from flipopt.release.targets import ReleaseTargets
 from flipopt.planners.ruckig_planner import (
     RELEASE_VELOCITY_HEADROOM, SAMPLE_DT_S, RuckigPlanner, ruckig_limits,
 )
@@ -52,7 +52,7 @@ def plans(planner, requests):
 def _release_target(planner, plan):
     grasp_samples = [i for i, p in enumerate(plan.trajectory.phase) if p == "grasp"]
     q_pick = plan.trajectory.q[grasp_samples[0]]
-    return find_release_target(planner.robot, plan.grasp, plan.request, q_pick)
+    return ReleaseTargets(planner.robot).for_request(plan.request, plan.grasp, q_pick)
 
 
 def test_registered_under_its_name():

@@ -15,8 +15,8 @@ from flipopt.release import (
     envelope,
     largest_rotation,
     largest_turn,
-    release_for_flip,
 )
+from flipopt.problem import FlipProblem, RobotIdentity
 from flipopt.planners.clearance import lowest_box_height
 from flipopt.release.brake import TABLE_CLEARANCE_M, add_brake
 
@@ -26,6 +26,10 @@ BOX = Box()
 @pytest.fixture(scope="module")
 def grasp(robot):
     return plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
+
+
+def problem_of(robot, grasp, flip: FlipSpec, **margins) -> FlipProblem:
+    return FlipProblem.of_grasp(RobotIdentity.of(robot), grasp, flip, **margins)
 
 
 def box_state(robot, grasp, target) -> BoxState:
@@ -43,7 +47,7 @@ def landing_of(robot, grasp, target):
 
 
 def test_each_landing_end_lands_the_quarter_flip_on_its_own_end(robot, grasp):
-    programme = ReleaseProgramme(robot, BOX, FlipSpec("quarter"), grasp.T_link7_box, grasp.grip_axis)
+    programme = ReleaseProgramme(robot, problem_of(robot, grasp, FlipSpec("quarter")))
     plus, minus = (programme.solve(n_starts=3, ends=(end,)) for end in (1, -1))
     assert (plus.end, minus.end) == (1, -1)
     landings = [landing_of(robot, grasp, t) for t in (plus, minus)]
@@ -55,13 +59,13 @@ def test_each_landing_end_lands_the_quarter_flip_on_its_own_end(robot, grasp):
     assert both.cost == pytest.approx(min(plus.cost, minus.cost), rel=1e-6)
 
 
-def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, grasp):
-    programme = ReleaseProgramme(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, grasp, releases):
+    programme = ReleaseProgramme(robot, problem_of(robot, grasp, FlipSpec("half")))
     with pytest.raises(InfeasibleFlipError) as refused:
         programme.solve(n_starts=4, ends=(1,))
     assert refused.value.kind is FailureKind.INFEASIBLE_FLIP and refused.value.velocity_margin == 0.9
     assert refused.value.solver_status is not SolverStatus.SOLVED
-    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+    target = releases.best(problem_of(robot, grasp, FlipSpec("half")))
     assert target.end == -1
     landing = landing_of(robot, grasp, target)
     assert landing.inside
@@ -71,8 +75,8 @@ def test_the_half_flip_lands_only_on_the_end_the_old_condition_refused(robot, gr
     assert np.all(np.abs(target.centre_velocity[:2]) <= 0.01 + 1e-6)
 
 
-def test_run_up_and_brake_keep_the_box_above_the_table(robot, grasp):
-    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+def test_run_up_and_brake_keep_the_box_above_the_table(robot, grasp, releases):
+    target = releases.best(problem_of(robot, grasp, FlipSpec("half")))
     q_in, qd_in = target.window.start
     run_up = 0.5 * target.run_up_time * qd_in
     run_up_line = [q_in - f * run_up for f in np.linspace(0.0, 1.0, 21)]
@@ -82,8 +86,8 @@ def test_run_up_and_brake_keep_the_box_above_the_table(robot, grasp):
         assert lowest_box_height(robot, q, grasp.T_link7_box, BOX) >= TABLE_CLEARANCE_M - 0.01
 
 
-def test_the_brake_is_continuous_consistent_within_the_limits_and_ends_at_rest(robot, grasp):
-    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+def test_the_brake_is_continuous_consistent_within_the_limits_and_ends_at_rest(robot, grasp, releases):
+    target = releases.best(problem_of(robot, grasp, FlipSpec("half")))
     brake = target.brake
     t = np.linspace(0.0, brake.total_s + 0.1, 4001)
     q, qd, qdd = brake.state(t)
@@ -112,14 +116,14 @@ def hand_points(robot, q, gripper):
     return T[:3, 3], T[:3, :3]
 
 
-def test_the_hand_stays_clear_of_the_box_in_flight(robot, grasp):
+def test_the_hand_stays_clear_of_the_box_in_flight(robot, grasp, releases):
     """Between the programme's samples too: the palm plane, the fingers' slab and the fall column,
     checked every 5 ms of the half flip's flight against the box's ballistic, steadily spinning flight."""
     from flipopt.grasp import GripperGeometry
     from flipopt.physics import rotation_about_axis
 
     gripper = GripperGeometry.of(robot)
-    target = release_for_flip(robot, BOX, FlipSpec("half"), grasp.T_link7_box, grasp.grip_axis)
+    target = releases.best(problem_of(robot, grasp, FlipSpec("half")))
     state = box_state(robot, grasp, target)
     n = state.omega_world / np.linalg.norm(state.omega_world)
     width = BOX.size[grasp.grip_axis]
@@ -145,11 +149,11 @@ def test_the_hand_stays_clear_of_the_box_in_flight(robot, grasp):
     assert np.hypot(*(p[:2] - state.position[:2])) >= 0.5 * np.linalg.norm(BOX.size)
 
 
-def test_the_programme_agrees_with_the_closed_form_release_solver(robot, grasp):
+def test_the_programme_agrees_with_the_closed_form_release_solver(robot, grasp, releases):
     """Two solvers, one answer: given the programme's release height, orientation and velocity, the
     closed-form inverse (steady spin, Brent's method on the lowest corner) needs the same spin."""
     for turn in ("quarter", "half"):
-        target = release_for_flip(robot, BOX, FlipSpec(turn), grasp.T_link7_box, grasp.grip_axis)
+        target = releases.best(problem_of(robot, grasp, FlipSpec(turn)))
         state = box_state(robot, grasp, target)
         closed = solve_release(BOX, FlipSpec(turn), float(state.position[2]), state.R_world_box,
                                spin_axis=grasp.grip_axis, horizontal_velocity=tuple(state.velocity[:2]),
@@ -159,12 +163,11 @@ def test_the_programme_agrees_with_the_closed_form_release_solver(robot, grasp):
 
 
 def test_the_envelope_reaches_the_measured_rotation_and_continuation_helps(robot, grasp):
-    full, planning = envelope(robot, BOX, grasp.T_link7_box, grasp.grip_axis, margins=(1.0, 0.9))
+    full, planning = envelope(robot, problem_of(robot, grasp, FlipSpec()), margins=(1.0, 0.9))
     assert full.rotation >= 3.77
     assert 3.55 <= planning.rotation <= full.rotation
     assert any("velocity" in b for b in full.binding)
-    seeded = largest_rotation(robot, BOX, grasp.T_link7_box, grasp.grip_axis, velocity_margin=0.9,
-                              continue_from=None)
+    seeded = largest_rotation(robot, problem_of(robot, grasp, FlipSpec()), continue_from=None)
     # the better of seeded starts and the continuation from the full limits
     assert planning.rotation >= seeded.rotation - 1e-9 and planning.rotation >= 3.6
     for limit in (full, planning):
@@ -172,26 +175,26 @@ def test_the_envelope_reaches_the_measured_rotation_and_continuation_helps(robot
         assert limit.target.rotation == pytest.approx(limit.rotation)
 
 
-def test_the_envelope_boundary_against_fixed_rotation_solves(robot, grasp):
+def test_the_envelope_boundary_against_fixed_rotation_solves(robot, grasp, releases):
     """Just inside the largest turn the flip's own programme lands it; just outside it refuses with the figures."""
-    limit = largest_rotation(robot, BOX, grasp.T_link7_box, grasp.grip_axis, velocity_margin=0.9)
+    limit = releases.largest_rotation(problem_of(robot, grasp, FlipSpec()))  # the memo the refusal reads
     aimed = FlipSpec("half").aimed_tilt(math.atan2(BOX.size[2], BOX.size[0]))
     edge = largest_turn(limit, aimed)
-    inside = release_for_flip(robot, BOX, FlipSpec(edge - 0.03), grasp.T_link7_box, grasp.grip_axis)
+    inside = releases.best(problem_of(robot, grasp, FlipSpec(edge - 0.03)))
     assert landing_of(robot, grasp, inside).inside
     assert inside.rotation == pytest.approx(limit.rotation - 0.03, abs=0.02)
     with pytest.raises(InfeasibleFlipError) as refused:
-        release_for_flip(robot, BOX, FlipSpec(edge + 0.05), grasp.T_link7_box, grasp.grip_axis)
+        releases.best(problem_of(robot, grasp, FlipSpec(edge + 0.05)))
     error = refused.value
     assert error.largest_rotation_rad == pytest.approx(limit.rotation) and error.velocity_margin == 0.9
     assert error.asked_rotation_rad > error.largest_rotation_rad and error.binding_limits == limit.binding
     assert error.largest_turn_rad == pytest.approx(edge)
 
 
-def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, grasp):
+def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, grasp, releases):
     from flipopt.release.programme import POSITION_MARGIN_RAD, posture_cost
 
-    target = release_for_flip(robot, BOX, FlipSpec(), grasp.T_link7_box, grasp.grip_axis)
+    target = releases.best(problem_of(robot, grasp, FlipSpec()))
     mirror = target.mirrored(robot)
     assert mirror is not None
     half_turn = np.diag([-1.0, -1.0, 1.0])
@@ -212,14 +215,14 @@ def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, gras
     assert mirror.cost - target.cost == pytest.approx(posture_cost(mirror.q) - posture_cost(target.q))
 
 
-def test_the_release_leans_forward_for_either_grasp_frame(robot, grasp):
+def test_the_release_leans_forward_for_either_grasp_frame(robot, grasp, releases):
     """Joint 2 >= 0 at the release for both grasp frames (the box's x axis with or against link 7's) and
     both flips: the search's posture leaning back over the base is replaced by its mirror."""
     other = plan_grasp(BOX, BoxPose(0.55, 0.0, math.pi), robot)
     assert np.sign(other.T_link7_box[0, 0]) == -np.sign(grasp.T_link7_box[0, 0])  # the two grasp frames
     for g in (grasp, other):
         for spec in (FlipSpec(), FlipSpec("half")):
-            target = release_for_flip(robot, BOX, spec, g.T_link7_box, g.grip_axis)
+            target = releases.best(problem_of(robot, g, spec))
             assert target.q[1] >= 0.0, (spec, target.q)
             mirror = target.mirrored(robot)
             assert mirror is None or mirror.q[1] <= 0.0

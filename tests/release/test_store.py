@@ -3,15 +3,17 @@ entry, a damaged entry is solved again, and the store can be turned off."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
-from flipopt.release import release_for_flip, store
-from flipopt.release import targets as targets_module
-from flipopt.release.envelope import transform_key
+from flipopt.problem import FlipProblem, RobotIdentity, matrix_key
+from flipopt.release import store
+from flipopt.release.targets import ReleaseTargets
 
 BOX = Box()
 
@@ -21,9 +23,13 @@ def grasp(robot):
     return plan_grasp(BOX, BoxPose(0.55, 0.0, 0.0), robot)
 
 
+def problem_of(model, grasp, **change) -> FlipProblem:
+    return replace(FlipProblem.of_grasp(RobotIdentity.of(model), grasp, FlipSpec("quarter")), **change)
+
+
 @pytest.fixture(scope="module")
-def target(robot, grasp):
-    return release_for_flip(robot, BOX, FlipSpec("quarter"), grasp.T_link7_box, grasp.grip_axis)
+def target(releases, robot, grasp):
+    return releases.best(problem_of(robot, grasp))
 
 
 def _same(a, b) -> None:
@@ -37,11 +43,8 @@ def _same(a, b) -> None:
     assert (a.brake.line_ratio, a.brake.duration_s) == (b.brake.line_ratio, b.brake.duration_s)
 
 
-def _key(robot, grasp, **change):
-    args = dict(turn="quarter", aim=None, T_key=transform_key(grasp.T_link7_box), spin_axis=grasp.grip_axis,
-                table_height=0.0, velocity_margin=0.9, acceleration_margin=0.9)
-    args.update(change)
-    return store.entry_key(robot, BOX, **args)
+def _key(model, grasp, **change):
+    return store.entry_key(problem_of(model, grasp, **change))
 
 
 def test_an_entry_reads_back_bit_for_bit(target):
@@ -49,21 +52,27 @@ def test_an_entry_reads_back_bit_for_bit(target):
 
 
 def test_a_new_process_reads_the_solved_target_from_the_store(robot, grasp, target):
-    # the solve above wrote the entry; a process without the in-memory cache reads it back
-    targets_module._cached_target.cache_clear()
-    again = release_for_flip(robot, BOX, FlipSpec("quarter"), grasp.T_link7_box, grasp.grip_axis)
+    # the solve above wrote the entry; a new ReleaseTargets (as in a new process) reads it back
+    again = ReleaseTargets(robot).best(problem_of(robot, grasp))
     _same(again, target)
 
 
 def test_every_input_of_the_solve_is_in_the_key(robot, grasp):
     base = _key(robot, grasp)
-    changes = [dict(turn="half"), dict(aim=0.95), dict(spin_axis=(grasp.grip_axis + 1) % 3), dict(table_height=0.01),
+    moved = np.eye(4)
+    moved[0, 3] = 0.1
+    identity = RobotIdentity.of(robot)
+    changes = [dict(flip=FlipSpec("half")), dict(flip=FlipSpec("quarter", 0.95)),
+               dict(spin_axis=(grasp.grip_axis + 1) % 3), dict(table_height=0.01),
                dict(velocity_margin=0.8), dict(acceleration_margin=0.8),
-               dict(T_key=transform_key(grasp.T_link7_box @ np.diag([1.0, -1.0, -1.0, 1.0])))]
+               dict(T_link7_box=matrix_key(grasp.T_link7_box @ np.diag([1.0, -1.0, -1.0, 1.0]))),
+               dict(box=Box(mass=0.25)), dict(robot=RobotIdentity.of(robot.at_base(moved))),
+               dict(robot=replace(identity, files_sha256="another description")),
+               dict(robot=replace(identity, limits=(identity.limits[0], identity.limits[1],
+                                                    tuple(0.5 * v for v in identity.limits[2]),
+                                                    identity.limits[3], identity.limits[4])))]
     keys = {_key(robot, grasp, **change) for change in changes}
     assert base not in keys and len(keys) == len(changes)
-    assert store.entry_key(robot, Box(mass=0.25), "quarter", None, transform_key(grasp.T_link7_box),
-                           grasp.grip_axis, 0.0, 0.9, 0.9) != base
 
 
 def test_a_change_to_the_source_is_a_new_key(robot, grasp, monkeypatch):
