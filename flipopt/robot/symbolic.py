@@ -13,12 +13,28 @@ world-aligned axes. Works with ``casadi.SX`` and ``casadi.MX`` alike.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeAlias, TypeVar, overload
 
 import casadi as ca
 import numpy as np
 
 from flipopt.errors import RobotDescriptionError
 from flipopt.robot.model import RobotModel
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+Symbolic = TypeVar("Symbolic", ca.DM, ca.SX, ca.MX)
+"""A CasADi matrix type: the kinematics of a ``q`` of one type are expressions of that type, and a
+:data:`Numeric` ``q`` gives ``casadi.DM`` (CasADi's own functions are typed the same way). The methods'
+overloads say so; their one implementation takes ``Any``, since a union (DM | SX | MX) cannot say that
+the expressions of one call share q's type (SX and MX never mix)."""
+
+Matrix: TypeAlias = "ca.DM | ca.SX | ca.MX"
+"""Any CasADi matrix."""
+
+Numeric: TypeAlias = "np.ndarray | Sequence[float]"
+"""A numeric ``q`` or ``qd`` (n,) [rad, rad/s], taken as a ``casadi.DM``."""
 
 _REVOLUTE_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 _PRISMATIC_AXES = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
@@ -36,7 +52,7 @@ class _Joint:
     idx_q: int
 
 
-def _joint_from_pinocchio(model, jid: int) -> _Joint:
+def _joint_from_pinocchio(model: Any, jid: int) -> _Joint:
     joint = model.joints[jid]
     name = joint.shortname()
     placement = model.jointPlacements[jid]
@@ -55,7 +71,7 @@ def _joint_from_pinocchio(model, jid: int) -> _Joint:
                   axis / np.linalg.norm(axis), revolute, int(joint.idx_q))
 
 
-def _axis_rotation(axis: np.ndarray, angle):
+def _axis_rotation(axis: np.ndarray, angle: Symbolic) -> Symbolic:
     """Rodrigues' rotation about a constant unit ``axis`` by a symbolic ``angle`` [rad]."""
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     K2 = K @ K
@@ -71,14 +87,18 @@ class SymbolicKinematics:
     ``function(frame)`` wraps them into a compiled-once ``casadi.Function`` for numeric use.
     """
 
-    def __init__(self, robot: RobotModel):
+    def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
         model = robot.model
         self._joints = [_joint_from_pinocchio(model, jid) for jid in range(1, model.njoints)]
         self.nq = model.nq
 
     # --- the chain -------------------------------------------------------------------------------
-    def joint_placements(self, q):
+    @overload
+    def joint_placements(self, q: Symbolic) -> list[tuple[Symbolic, Symbolic]]: ...
+    @overload
+    def joint_placements(self, q: Numeric) -> list[tuple[ca.DM, ca.DM]]: ...
+    def joint_placements(self, q: Any) -> list[tuple[Any, Any]]:
         """(p, R) of every joint frame in the world, index 1..n (index 0: the base, identity)."""
         q = _column(q, self.nq)
         poses = [(ca.DM.zeros(3, 1), ca.DM(np.eye(3)))]
@@ -94,14 +114,22 @@ class SymbolicKinematics:
             poses.append((p, R))
         return poses
 
-    def frame_pose(self, q, frame: str):
+    @overload
+    def frame_pose(self, q: Symbolic, frame: str) -> tuple[Symbolic, Symbolic]: ...
+    @overload
+    def frame_pose(self, q: Numeric, frame: str) -> tuple[ca.DM, ca.DM]: ...
+    def frame_pose(self, q: Any, frame: str) -> tuple[Any, Any]:
         """(p_world_frame (3x1) [m], R_world_frame (3x3)) of a named frame at q."""
         fid = self.robot.frame_id(frame)
         f = self.robot.model.frames[fid]
         p_j, R_j = self.joint_placements(q)[f.parentJoint]
         return p_j + R_j @ ca.DM(f.placement.translation), R_j @ ca.DM(f.placement.rotation)
 
-    def frame_jacobian(self, q, frame: str):
+    @overload
+    def frame_jacobian(self, q: Symbolic, frame: str) -> Symbolic: ...
+    @overload
+    def frame_jacobian(self, q: Numeric, frame: str) -> ca.DM: ...
+    def frame_jacobian(self, q: Any, frame: str) -> Any:
         """(6, 7) Jacobian of the frame origin's velocity (linear; angular), world-aligned axes."""
         fid = self.robot.frame_id(frame)
         f = self.robot.model.frames[fid]
@@ -123,7 +151,11 @@ class SymbolicKinematics:
         order = np.argsort([j.idx_q for j in self._joints])
         return ca.horzcat(*[columns[k] for k in order])
 
-    def frame_velocity(self, q, qd, frame: str):
+    @overload
+    def frame_velocity(self, q: Symbolic, qd: Symbolic | Numeric, frame: str) -> tuple[Symbolic, Symbolic]: ...
+    @overload
+    def frame_velocity(self, q: Numeric, qd: Numeric, frame: str) -> tuple[ca.DM, ca.DM]: ...
+    def frame_velocity(self, q: Any, qd: Any, frame: str) -> tuple[Any, Any]:
         """(v (3x1) [m/s], w (3x1) [rad/s]): the frame origin's twist in world-aligned axes."""
         twist = self.frame_jacobian(q, frame) @ _column(qd, self.nq)
         return twist[:3], twist[3:]
@@ -144,7 +176,11 @@ class SymbolicKinematics:
         return chain
 
 
-def _column(x, n: int):
+@overload
+def _column(x: Symbolic, n: int) -> Symbolic: ...
+@overload
+def _column(x: Numeric, n: int) -> ca.DM: ...
+def _column(x: Matrix | Numeric, n: int) -> Matrix:
     """x as an n x 1 CasADi column (symbolic stays symbolic; numbers become DM)."""
     if isinstance(x, (ca.SX, ca.MX, ca.DM)):
         if x.shape != (n, 1):
