@@ -12,7 +12,7 @@ import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,9 +20,12 @@ from flipopt.box import Box, BoxPose
 
 if TYPE_CHECKING:
     from flipopt.perception import BoxEstimate
+    from flipopt.physics import FlipSpec
     from flipopt.planners.base import FlipPlan
-    from flipopt.sim.executor import Execution
+    from flipopt.sim.executor import Execution, ExecutionConfig
     from flipopt.sim.judge import Verdict
+    from flipopt.sim.media import FrameRecorder
+    from flipopt.sim.scene import Scene
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,8 +46,8 @@ class FlipRun:
     plan: FlipPlan
     execution: Execution
     verdict: Verdict
-    timings: dict
-    files: tuple = ()
+    timings: dict[str, float]
+    files: tuple[Path, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -60,7 +63,7 @@ class FlipRun:
             return math.nan
         return math.hypot(self.verdict.final_xy[0] - target[0], self.verdict.final_xy[1] - target[1])
 
-    def sim_record(self) -> dict:
+    def sim_record(self) -> dict[str, Any]:
         """flip.json's ``sim`` section: the verdict, the measured release beside the planned one, tracking."""
         ex, plan = self.execution, self.plan
         rs = ex.release_state
@@ -88,11 +91,12 @@ class FlipRun:
                 f"simulation {t['simulation_s']:.2f})")
 
 
-def run_flip(box_pose: BoxPose | tuple, *, box: Box | None = None, planner: str = "auto", flip=None,
-             perceive: bool = True, estimator: str | None = None, noise_sigma: float = 0.0, seed: int = 0,
-             table_height: float = 0.0, out_dir: str | Path | None = None, scene=None,
-             recorder=None, sim_box: Box | None = None, grasp_offset_m: float = 0.0,
-             execution_config=None, land_at=None) -> FlipRun:
+def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None = None, planner: str = "auto",
+             flip: FlipSpec | str | float | None = None, perceive: bool = True, estimator: str | None = None,
+             noise_sigma: float = 0.0, seed: int = 0, table_height: float = 0.0, out_dir: str | Path | None = None,
+             scene: Scene | None = None, recorder: FrameRecorder | None = None, sim_box: Box | None = None,
+             grasp_offset_m: float = 0.0, execution_config: ExecutionConfig | None = None,
+             land_at: tuple[float, float] | None = None) -> FlipRun:
     """Flip ``box`` lying at ``box_pose`` (x, y [m], yaw [rad]) in the simulated cell.
 
     Raises:
