@@ -14,12 +14,20 @@ from __future__ import annotations
 import difflib
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, ScenarioFileError, UnknownNameError
 from flipopt.resources import data_dir
+
+if TYPE_CHECKING:
+    from flipopt.physics import FlipSpec
+
+_Built = TypeVar("_Built")
+"""What :meth:`_Reader._build` builds."""
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,7 @@ class Scenario:
     aim: float | None = None
     table_height: float = 0.0
 
-    def flip_spec(self):
+    def flip_spec(self) -> FlipSpec:
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
         from flipopt.physics import FlipSpec
 
@@ -202,7 +210,7 @@ class _Lines:
 
     _HEADER = re.compile(r"\s*(\[\[?)\s*([A-Za-z0-9_\-.\"' ]+?)\s*\]\]?\s*(#.*)?")
 
-    def __init__(self, text: str):
+    def __init__(self, text: str) -> None:
         self.lines = text.split("\n")
         self.headers: list[tuple[int, str, bool]] = []  # (line, dotted name, is an array-of-tables header)
         for number, line in enumerate(self.lines, 1):
@@ -235,7 +243,7 @@ class _Lines:
 class _Reader:
     """Typed, checked access to a parsed scenario file; every error names the file, the line and the field."""
 
-    def __init__(self, path: Path, data: dict, lines: _Lines):
+    def __init__(self, path: Path, data: dict[str, Any], lines: _Lines) -> None:
         self.path, self.data, self.lines = path, data, lines
 
     def problem_set(self) -> ProblemSet:
@@ -334,7 +342,7 @@ class _Reader:
             raise self._error(self.lines.key(None, None, "name"),
                               f"field 'name' must be a string, got {name!r}; write it like: name = \"my-set\"")
 
-    def _table(self, name: str, required: bool) -> dict:
+    def _table(self, name: str, required: bool) -> dict[str, Any]:
         """The top-level table ``[name]`` (``{}`` if absent and optional), its keys checked."""
         if name not in self.data:
             if required:
@@ -350,7 +358,7 @@ class _Reader:
         self._check_keys(name, None, table)
         return table
 
-    def _check_keys(self, table: str, index: int | None, values: dict) -> None:
+    def _check_keys(self, table: str, index: int | None, values: dict[str, Any]) -> None:
         for key in values:
             if key not in _KEYS[table]:
                 close = difflib.get_close_matches(key, _KEYS[table], n=1)
@@ -360,8 +368,9 @@ class _Reader:
                                   + (f"did you mean {close[0]!r}? " if close else "")
                                   + f"allowed: {', '.join(_KEYS[table])}")
 
-    def _value(self, table: str, index: int | None, values: dict, key: str):
-        """One value, type-checked (an integer is taken as a float), or its default."""
+    def _value(self, table: str, index: int | None, values: dict[str, Any], key: str) -> Any:
+        """One value, type-checked (an integer is taken as a float), or its default: of one of the key's
+        ``kinds``, which differ by key (so typed ``Any``)."""
         spec = _KEYS[table][key]
         if key not in values:
             if spec.default is _REQUIRED:
@@ -380,7 +389,7 @@ class _Reader:
                                                              f"got {value!r}; write it like: {spec.example}")
         return value
 
-    def _build(self, table: str, index: int | None, factory, **kwargs):
+    def _build(self, table: str, index: int | None, factory: Callable[..., _Built], **kwargs: Any) -> _Built:
         """``factory(**kwargs)``; its InvalidValueError is reported at the table's header line."""
         try:
             return factory(**kwargs)
@@ -416,7 +425,7 @@ class _Reader:
         return poses, paper_success, targets
 
 
-def _target(land_at: list) -> tuple[float, float]:
+def _target(land_at: list[float]) -> tuple[float, float]:
     from flipopt.placement import as_target
 
     target = as_target(land_at)
@@ -424,7 +433,7 @@ def _target(land_at: list) -> tuple[float, float]:
     return target
 
 
-def _flip_spec(turn, aim):
+def _flip_spec(turn: str | float, aim: float | None) -> FlipSpec:
     from flipopt.physics import FlipSpec
 
     return FlipSpec(turn=turn, aim=aim)
