@@ -13,7 +13,7 @@ release [s], world frame.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -21,6 +21,16 @@ from flipopt.errors import InvalidValueError
 
 if TYPE_CHECKING:
     import casadi as ca
+
+    from flipopt.box import Box
+    from flipopt.release.condition import LaunchExpressions
+    from flipopt.robot.symbolic import SymbolicKinematics
+
+_Tau = TypeVar("_Tau", float, "np.ndarray", "ca.MX")
+"""The Hermite's parameter: a number, an array (numeric brakes) or an expression (symbolic ones)."""
+
+_SymbolicTau = TypeVar("_SymbolicTau", float, "ca.MX")
+"""The parameter of a symbolic brake's Hermite: a number or an expression."""
 
 TABLE_CLEARANCE_M = 0.02
 """Least height of the box's lowest point above the table along the run-up and follow-through [m].
@@ -90,7 +100,7 @@ GRAVITY = (0.0, 0.0, -9.81)
 """World gravity [m/s^2]."""
 
 
-def hermite_basis(tau):
+def hermite_basis(tau: _Tau) -> tuple[tuple[_Tau, _Tau, _Tau], tuple[_Tau, _Tau, _Tau], tuple[_Tau, _Tau, _Tau]]:
     """Cubic Hermite basis (h00, h10, h01) and its first and second derivatives in tau, for a curve from
     (p0, m0) to (p1, 0): ``p(tau) = h00 p0 + h10 m0 + h01 p1`` (works on floats, arrays and CasADi)."""
     t2, t3 = tau * tau, tau * tau * tau
@@ -173,7 +183,8 @@ above the table (:func:`add_table_clearance`), the hand at rest beside the box's
 plane, the late-flight sphere and the finger slab clear of the flying box."""
 
 
-def add_table_clearance(opti, kin, qk, T_link7_box, box, table_height: float = 0.0) -> None:
+def add_table_clearance(opti: ca.Opti, kin: SymbolicKinematics, qk: ca.MX, T_link7_box: np.ndarray | ca.MX, box: Box,
+                        table_height: float = 0.0) -> None:
     """Constraints: at configuration ``qk`` (symbolic) the held box's lowest corner is TABLE_CLEARANCE_M
     and the link-7 origin WRIST_CLEARANCE_M above the table. ``T_link7_box``: numeric or a parameter."""
     import casadi as ca
@@ -203,21 +214,21 @@ class SymbolicBrake:
     start_s: float = 0.0
 
     @classmethod
-    def of(cls, opti, q, qd, start_s: float = 0.0) -> SymbolicBrake:
+    def of(cls, opti: ca.Opti, q: ca.MX, qd: ca.MX, start_s: float = 0.0) -> SymbolicBrake:
         """New brake variables in ``opti`` from the state ``(q, qd)`` ``start_s`` [s] after the release;
         constrain with :func:`add_brake`."""
         return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable(), start_s)
 
     @property
-    def total(self):
+    def total(self) -> ca.MX:
         """The brake's start to rest [s] (symbolic)."""
         return COAST_S + LINE_BRAKE_S + self.duration
 
-    def line_start(self):
+    def line_start(self) -> ca.MX:
         """Configuration at the start of the Hermite (end of the coast and the line brake)."""
         return self.q + COAST_S * self.qd + self.qd * LINE_BRAKE_S * 0.5 * (1 + self.line_ratio)
 
-    def hermite(self, tau):
+    def hermite(self, tau: _SymbolicTau) -> tuple[ca.MX, ca.MX, ca.MX]:
         """(q, qd, qdd) of the Hermite at ``tau`` in [0, 1] (numeric or symbolic)."""
         q1, T = self.line_start(), self.duration
         m0 = T * self.line_ratio * self.qd
@@ -225,7 +236,7 @@ class SymbolicBrake:
         return (h00 * q1 + h10 * m0 + h01 * self.q_rest, (d00 * q1 + d10 * m0 + d01 * self.q_rest) / T,
                 (s00 * q1 + s10 * m0 + s01 * self.q_rest) / T**2)
 
-    def arm_at(self, t):
+    def arm_at(self, t: float | ca.MX) -> ca.MX:
         """Configuration ``t`` [s] after the release (coast, line brake, Hermite, then at rest), for ``t`` at
         or after the brake's start; ``t`` a number, or symbolic once past the line brake."""
         import casadi as ca
@@ -244,15 +255,15 @@ class SymbolicBrake:
             return self.hermite(ca.fmin((t - COAST_S - LINE_BRAKE_S) / self.duration, 1))[0]
         return self.hermite(ca.fmin(ca.fmax(t - COAST_S - LINE_BRAKE_S, 0) / self.duration, 1))[0]
 
-    def set_initial(self, q_rest, duration_s: float, line_ratio: float = 0.5) -> None:
+    def set_initial(self, q_rest: np.ndarray, duration_s: float, line_ratio: float = 0.5) -> None:
         """Warm start of the brake's variables."""
         self.opti.set_initial(self.q_rest, q_rest)
         self.opti.set_initial(self.duration, duration_s)
         self.opti.set_initial(self.line_ratio, line_ratio)
 
-    def value(self, sol) -> Brake:
+    def value(self, sol: ca.OptiSol) -> Brake:
         """The solved brake."""
-        def vec(x) -> np.ndarray:
+        def vec(x: ca.MX) -> np.ndarray:
             return np.asarray(sol.value(x), dtype=float).ravel()
 
         return Brake(vec(self.q), vec(self.qd), vec(self.q_rest), COAST_S, LINE_BRAKE_S,
@@ -271,7 +282,8 @@ class BrakeLimits:
     table_height: float = 0.0
 
 
-def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_link7_box, limits: BrakeLimits, *,
+def add_brake(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions, box: Box,
+              spin_axis: int, T_link7_box: np.ndarray | ca.MX, limits: BrakeLimits, *,
               in_flight_clearance: bool = True, min_duration_s: float = BRAKE_TIME_S[0],
               clearance_rows: dict[str, list[range]] | None = None) -> None:
     """Constrain ``brake`` (made by :meth:`SymbolicBrake.of` after a symbolic release state): within the
@@ -315,13 +327,13 @@ def add_brake(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int, T_li
                 clearance_rows.setdefault(kind, []).append(range(first, opti.ng))
 
 
-def _bounding_radius(box) -> float:
+def _bounding_radius(box: Box) -> float:
     """Radius of a sphere about the box's centre of mass that holds the box [m]: its half diagonal plus
     the centre of mass's offset."""
     return 0.5 * float(np.linalg.norm(box.size)) + float(np.linalg.norm(box.com))
 
 
-def _centre_at(launch, t):
+def _centre_at(launch: LaunchExpressions, t: float | ca.MX) -> ca.MX:
     """The box's centre of mass ``t`` after the release on its ballistic flight (symbolic) [m] (its
     centre for uniform density)."""
     import casadi as ca
@@ -329,7 +341,8 @@ def _centre_at(launch, t):
     return launch.centre + launch.centre_velocity * t + 0.5 * ca.DM(GRAVITY) * t**2
 
 
-def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _palm_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions,
+                    box: Box) -> None:
     """The box (ballistic centre, steady spin about its grip axis) stays in front of the palm plane at
     PALM_CHECK_S after the release, the arm on its brake."""
     import casadi as ca
@@ -352,7 +365,8 @@ def _palm_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
         opti.subject_to(gap >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
 
 
-def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: int) -> None:
+def _finger_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions,
+                      box: Box, spin_axis: int) -> None:
     """Each finger's points (palm to tip, both edges) stay on their own side of the slab
     ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at
     FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
@@ -383,7 +397,7 @@ def _finger_clearance(opti, kin, brake: SymbolicBrake, launch, box, spin_axis: i
                     opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
 
 
-def hand_points(kin, qk) -> tuple:
+def hand_points(kin: SymbolicKinematics, qk: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     """Symbolic world points of the hand at ``qk``: link-7 origin, flange, palm, tcp, fingertips."""
     from flipopt.grasp import GripperGeometry
 
@@ -395,7 +409,8 @@ def hand_points(kin, qk) -> tuple:
     return (p7, 0.5 * (p7 + palm), palm, p_tcp, p_tcp + gripper.fingertip_beyond_tcp * R_tcp[:, 2])
 
 
-def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _late_flight_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions,
+                           box: Box) -> None:
     """From LATE_FLIGHT_FROM_S to first contact, the hand stays clear of the box's bounding sphere.
     (Only where the flight lasts that long: the constraint is switched off smoothly before.)"""
     import casadi as ca
@@ -409,7 +424,8 @@ def _late_flight_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None
             opti.subject_to(ca.sumsqr(point - centre) - radius**2 + 10.0 * ca.fmax(0, t0 - t) >= 0)
 
 
-def _fall_clearance(opti, kin, brake: SymbolicBrake, launch, box) -> None:
+def _fall_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions,
+                    box: Box) -> None:
     """The hand at rest after the brake stands clear of the box's fall column."""
     import casadi as ca
 

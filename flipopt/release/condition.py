@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, TypeVar, overload
 
 import numpy as np
 
@@ -44,6 +44,13 @@ from flipopt.physics import GRAVITY, window_top_for_spin
 
 if TYPE_CHECKING:
     import casadi as ca
+    import numpy.typing as npt
+
+    from flipopt.physics import FlipSpec
+    from flipopt.robot.symbolic import SymbolicKinematics
+
+_Frame = TypeVar("_Frame", "np.ndarray", "ca.MX")
+"""A 4x4 frame, numeric or an Opti parameter (:func:`com_frame` returns the type it is given)."""
 
 MAX_HORIZONTAL_SPEED_M_S = 0.01
 """Largest horizontal speed of the box centre at release, per world axis [m/s]: uncancelled horizontal
@@ -104,21 +111,33 @@ class LaunchGeometry:
     of mass at the aimed contact along ``n x z`` [m]); None: uniform density (:attr:`aim_tilt`,
     :attr:`contact_height`, :attr:`rest_offset`, 0)."""
 
-    def at_end(self, end) -> tuple[Any, Any]:
+    @overload
+    def at_end(self, end: float) -> tuple[float, float]: ...
+    @overload
+    def at_end(self, end: ca.MX) -> tuple[float | ca.MX, float | ca.MX]: ...
+    def at_end(self, end: float | ca.MX) -> tuple[float | ca.MX, float | ca.MX]:
         """(aimed tilt [rad], contact height [m]) of landing ``end`` (+1 or -1, a number or a CasADi
         parameter): the one pair for uniform density, else the blend that picks the end's pair."""
         if self.end_values is None:
             return self.aim_tilt, self.contact_height
         return self._blend(end, 0), self._blend(end, 1)
 
-    def rest_at_end(self, end) -> tuple[Any, Any]:
+    @overload
+    def rest_at_end(self, end: float) -> tuple[float, float]: ...
+    @overload
+    def rest_at_end(self, end: ca.MX) -> tuple[float | ca.MX, float | ca.MX]: ...
+    def rest_at_end(self, end: float | ca.MX) -> tuple[float | ca.MX, float | ca.MX]:
         """(the centre's move from the aimed contact to rest along the lean [m], the centre's offset from
         the centre of mass there along ``n x z`` [m]) of landing ``end`` (a number or a parameter)."""
         if self.end_values is None:
             return self.rest_offset, 0.0
         return self._blend(end, 2), self._blend(end, 3)
 
-    def _blend(self, end, i: int) -> Any:
+    @overload
+    def _blend(self, end: float, i: int) -> float: ...
+    @overload
+    def _blend(self, end: ca.MX, i: int) -> ca.MX: ...
+    def _blend(self, end: float | ca.MX, i: int) -> float | ca.MX:
         """Item ``i`` of :attr:`end_values` for ``end``: +1's, -1's, or between for a symbolic end."""
         assert self.end_values is not None
         plus, minus = self.end_values[0][i], self.end_values[1][i]
@@ -135,7 +154,8 @@ class LaunchGeometry:
         return tuple((end,) for end in sorted(ends, key=lambda e: -tilt[e]))
 
     @classmethod
-    def of(cls, box: Box, spec, T_link7_box: np.ndarray, spin_axis: int, table_height: float = 0.0):
+    def of(cls, box: Box, spec: FlipSpec, T_link7_box: npt.ArrayLike, spin_axis: int,
+           table_height: float = 0.0) -> LaunchGeometry:
         u = box.longest_axis
         if spin_axis == u:
             raise InvalidValueError(f"the spin axis {spin_axis} is the box's upright axis: the box cannot stand up")
@@ -152,6 +172,7 @@ class LaunchGeometry:
             plus, minus = (_offset_end(box, spec, spin_axis, u, third, (-1) ** k * end) for end in LANDING_ENDS)
             end_values = (plus, minus)
             aim, contact = plus[0], plus[1]
+            assert spec.aim is not None  # FlipSpec.__post_init__ resolves None to the turn's default
             top = aim / spec.aim
         else:
             contact = 0.5 * H * math.cos(aim) + 0.5 * W * math.sin(aim)
@@ -165,7 +186,7 @@ class LaunchGeometry:
         )
 
 
-def _offset_end(box: Box, spec, s: int, u: int, t: int, up: int) -> tuple[float, float, float, float]:
+def _offset_end(box: Box, spec: FlipSpec, s: int, u: int, t: int, up: int) -> tuple[float, float, float, float]:
     """:attr:`LaunchGeometry.end_values` of the landing whose upright axis points ``up`` (+1 or -1) along
     box axis ``u`` (see the module docstring): the leading edge lies along ``-(n x a)``, which is ``-up *
     handedness`` times box axis ``t`` (``handedness`` +1 when (s, u, t) is a cyclic order of the axes).
@@ -199,12 +220,23 @@ class LaunchExpressions:
     phi: ca.MX
     flight_time: ca.MX
     impact_vz: ca.MX
-    end: Any = 1
+    end: float | ca.MX = 1
 
 
-def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float = GRAVITY,
-                           max_horizontal_speed: float = MAX_HORIZONTAL_SPEED_M_S,
-                           angle_band: float = RELEASE_ANGLE_BAND_RAD, T_link7_box=None, end=1) -> LaunchExpressions:
+# Two signatures, without T_link7_box (geom's) and with it, so that options passed as a **dict[str, float]
+# type-check (mypy checks such a dict's values against every keyword parameter).
+@overload
+def add_launch_constraints(opti: ca.Opti, kin: SymbolicKinematics, q: ca.MX, qd: ca.MX, geom: LaunchGeometry, *,
+                           g: float = ..., max_horizontal_speed: float = ..., angle_band: float = ...,
+                           end: float | ca.MX = ...) -> LaunchExpressions: ...
+@overload
+def add_launch_constraints(opti: ca.Opti, kin: SymbolicKinematics, q: ca.MX, qd: ca.MX, geom: LaunchGeometry, *,
+                           g: float = ..., max_horizontal_speed: float = ..., angle_band: float = ...,
+                           T_link7_box: np.ndarray | ca.MX, end: float | ca.MX = ...) -> LaunchExpressions: ...
+def add_launch_constraints(opti: ca.Opti, kin: SymbolicKinematics, q: ca.MX, qd: ca.MX, geom: LaunchGeometry, *,
+                           g: float = GRAVITY, max_horizontal_speed: float = MAX_HORIZONTAL_SPEED_M_S,
+                           angle_band: float = RELEASE_ANGLE_BAND_RAD, T_link7_box: np.ndarray | ca.MX | None = None,
+                           end: float | ca.MX = 1) -> LaunchExpressions:
     """Add the launch condition on release state (q, qd) to a ``casadi.Opti``; returns its expressions.
 
     ``T_link7_box`` (4x4, numeric or an Opti parameter) overrides ``geom.T_link7_box``, so one programme
@@ -215,7 +247,7 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     link7 = kin.robot.description.link7_frame
     p7, R7 = kin.frame_pose(q, link7)
     v7, w7 = kin.frame_velocity(q, qd, link7)
-    T = geom.T_link7_box if T_link7_box is None else T_link7_box
+    T: np.ndarray | ca.MX | ca.DM = geom.T_link7_box if T_link7_box is None else T_link7_box
     T = T if isinstance(T, (ca.SX, ca.MX)) else ca.DM(T)
     R_box = R7 @ T[:3, :3]
     centre = p7 + R7 @ T[:3, 3]
@@ -254,7 +286,7 @@ def add_launch_constraints(opti, kin, q, qd, geom: LaunchGeometry, *, g: float =
     return LaunchExpressions(R_box, n, centre, vc, w7, spin, geom.phi0 + phi_rel, tf, impact_vz, end)
 
 
-def com_frame(T_link7_box, geom: LaunchGeometry):
+def com_frame(T_link7_box: _Frame, geom: LaunchGeometry) -> _Frame:
     """The held box's frame moved to its centre of mass (4x4 of ``T_link7_box``'s type): the frame whose
     free flight the release window matches (``T_link7_box`` itself for uniform density)."""
     if not any(geom.com_offset):
@@ -268,7 +300,7 @@ def com_frame(T_link7_box, geom: LaunchGeometry):
     return T_link7_box @ ca.DM(shift)
 
 
-def rest_point(launch: LaunchExpressions, geom: LaunchGeometry):
+def rest_point(launch: LaunchExpressions, geom: LaunchGeometry) -> ca.MX:
     """Where the box's centre comes to rest standing, world x, y [m] (a 2-vector of ``launch``'s type): the
     ballistic centre at the aimed contact, moved by ``geom.rest_offset`` along the lean direction
     ``z x n`` (the upright axis leans away from the spin's sense; the numeric twin is
