@@ -24,6 +24,8 @@ from flipopt.robot.model import RobotModel
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
+    import pinocchio as pin
+
 Symbolic = TypeVar("Symbolic", ca.DM, ca.SX, ca.MX)
 """A CasADi matrix type: the kinematics of a ``q`` of one type are expressions of that type, and a
 :data:`Numeric` ``q`` gives ``casadi.DM`` (CasADi's own functions are typed the same way). The methods'
@@ -52,7 +54,7 @@ class _Joint:
     idx_q: int
 
 
-def _joint_from_pinocchio(model: Any, jid: int) -> _Joint:
+def _joint_from_pinocchio(model: pin.Model, jid: int) -> _Joint:
     joint = model.joints[jid]
     name = joint.shortname()
     placement = model.jointPlacements[jid]
