@@ -59,9 +59,9 @@ def key_configurations(robot: RobotModel, ik: PoseIK, grasp: Grasp, start: np.nd
         p = grasp.box_pose
         inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
         raise UnreachableError(
-            f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(x_base, y_base):.3f} m from the base axis) cannot be picked "
-            f"top-down: {exc}. Picks need {inner:.2f}-{outer:.2f} m from the base axis (the arm's link lengths and "
-            "joint 4's limit; the other joints' limits narrow it)", status=exc.status, binding=exc.binding,
+            f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(x_base, y_base):.3f} m from the base axis) cannot be "
+            f"picked top-down: {exc}. Picks need {inner:.2f}-{outer:.2f} m from the base axis (the arm's link "
+            "lengths and joint 4's limit; the other joints' limits narrow it)", status=exc.status, binding=exc.binding,
             value=float(np.hypot(x_base, y_base)), limit=outer) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)
