@@ -435,7 +435,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     args.workers = 2 if args.workers is None else args.workers
     args.drake = args.drake or "auto"
     if page.is_dir():
-        raise InvalidValueError(f"--page {args.page}: is a directory; give the page's file name, e.g. docs/results.md")
+        raise InvalidValueError(f"--page {args.page}: is a directory; give the page's file name, "
+                                "e.g. docs/results/README.md")
     _check_out_dir(str(page.parent), "--page")
     if args.make_runs:
         _check_out_dir(args.results, "--results")
@@ -769,9 +770,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_executor_arguments(rob)
     rob.set_defaults(run=_cmd_robustness)
 
-    rep = sub.add_parser("report", help="write docs/results.md from the standard runs (with --run: make them first)")
+    rep = sub.add_parser("report",
+                         help="write docs/results/README.md from the standard runs (with --run: make them first)")
     rep.add_argument("--results", default="docs/results", help="where the runs are (default: docs/results)")
-    rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
+    rep.add_argument("--page", default="docs/results/README.md",
+                     help="the page to write (default: docs/results/README.md)")
     rep.add_argument("--run", action="store_true", dest="make_runs",
                      help="make every run of the suite first (long: see docs/benchmark.md)")
     rep.add_argument("--workers", type=int, default=None, help="with --run: worker processes (default 2)")

@@ -336,7 +336,7 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
 
 
 def test_results_page_is_what_flipopt_report_writes():
-    """``docs/results.md`` is generated: regenerate it with ``flipopt report``, never edit its figures."""
+    """``docs/results/README.md`` is generated: regenerate it with ``flipopt report``, never edit its figures."""
     from flipopt.bench.report import write_page
 
     class Captured(type(Path())):
@@ -346,13 +346,13 @@ def test_results_page_is_what_flipopt_report_writes():
             Captured.text = data
             return len(data)
 
-    page = ROOT / "docs" / "results.md"
+    page = RESULTS / "README.md"
     write_page(RESULTS, Captured(page))
-    assert Captured.text == page.read_text(), "docs/results.md differs from what `flipopt report` writes"
+    assert Captured.text == page.read_text(), "docs/results/README.md differs from what `flipopt report` writes"
 
 
 def test_no_citation_of_files_outside_the_project():
-    """Code and docs cite the project's own pages (``docs/experiments.md``), not a notes file outside it."""
+    """Code and docs cite the project's own pages (``docs/notebook/experiments.md``), not a notes file outside it."""
     outside = "NOTES" + ".md"
     files = [README, *(ROOT / "docs").rglob("*.md"), *(ROOT / "flipopt").rglob("*.py"), *(ROOT / "tests").rglob("*.py")]
     citing = [f.relative_to(ROOT).as_posix() for f in files if outside in f.read_text()]

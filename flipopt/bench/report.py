@@ -1,4 +1,4 @@
-"""The results page: ``docs/results.md`` written from the benchmark's own output.
+"""The results page: ``docs/results/README.md`` written from the benchmark's own output.
 
 The page is assembled from run directories, each written by ``flipopt bench`` or ``flipopt
 robustness`` (``run.json`` says how it was made; ``results.csv`` or ``robustness.csv`` holds every
@@ -127,7 +127,7 @@ SUITE = (
     SuiteRun("hard-sim", "Simulated flips: the hard set", "hard", ("auto",), simulate=True),
     SuiteRun("robustness", "Robustness", "random100", ("ik", "ruckig", "opt"), study=True, poses=20),
 )
-"""The standard runs behind ``docs/results.md``, in page order."""
+"""The standard runs behind ``docs/results/README.md``, in page order."""
 
 OPTIONAL_COMPARATOR = SuiteRun("random100-drake", "The paper's method: Drake KinematicTrajectoryOptimization + SNOPT",
                                "random100", ("drake-kto", "opt"), simulate=True)
@@ -213,15 +213,16 @@ def suite_commands(results: Path, workers: int, drake: bool,
 
 
 def write_page(results: Path, page: Path) -> Path:
-    """``docs/results.md`` from every run of the suite found under ``results``."""
+    """``docs/results/README.md`` from every run of the suite found under ``results``."""
     from flipopt.scenario import load_problem_set
 
+    where = _relative(results, page.parent)
     lines = ["# Results", "",
-             "Written by `flipopt report` from the runs under "
-             f"`{_relative(results, page.parent)}/` (each made by the command shown with it; "
+             "Written by `flipopt report` from the runs "
+             f"{'in this folder' if where == '.' else f'under `{where}/`'} (each made by the command shown with it; "
              "`flipopt report --run --workers 2` makes them all again). Hand-written reading of these "
-             "figures: [benchmark.md](benchmark.md); how they changed, and the experiments behind flipopt's "
-             "choices: [experiments.md](experiments.md).", ""]
+             "figures: [benchmark.md](../benchmark.md); how they changed, and the experiments behind flipopt's "
+             "choices: [notebook/experiments.md](../notebook/experiments.md).", ""]
     found = [run for run in list(SUITE) + [OPTIONAL_COMPARATOR] if (results / run.name / RUN_FILE).exists()]
     if not found:
         raise ResultsFileError(f"no runs under {results}: make them with flipopt report --run")
