@@ -94,8 +94,6 @@ def _benchmark_figures() -> list[tuple[str, str]]:
 
     import numpy as np
 
-    from flipopt.physics import TURNS_TO_UPRIGHT
-    from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
     from flipopt.scenario import load_problem_set
 
     figures = []
@@ -146,12 +144,16 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     planning_half = _by_planner(_rows("random200-planning-half"))
     figures.append(("half: " + ", ".join(f"`{p}` {_solved(planning_half[p])}" for p in ("ik", "opt", "ruckig")),
                     "random200-planning-half"))
-    figures.append((f"`ik` plans the half flip on {_solved(planning_half['ik'])}, `opt` on "
-                    f"{_solved(planning_half['opt'])} and `ruckig` on {_solved(planning_half['ruckig'])}",
-                    "random200-planning-half"))
     if (RESULTS / "random100-drake").exists():
         drake = _by_planner(_rows("random100-drake"))["drake-kto"]
         figures.append((f"{_solved(drake)}/{len(drake)} planned, {_upright(drake)} upright", "random100-drake"))
+        ratios = json.loads((RESULTS / "random100-drake" / "run.json").read_text())["comparator_ratios"]["opt"]
+        figures.append((f"`opt` takes {ratios['plan_time_ratio']:.2f}x its plan time for "
+                        f"{ratios['duration_ratio']:.2f}x its motion", "random100-drake/run.json"))
+    place = _rows("place100-sim")
+    stood = [r for r in place if r.sim_success == "true"]
+    figures.append((f"{_upright(place)} upright, at rest a median "
+                    f"{1000 * np.median([r.landing_error_m for r in stood]):.1f} mm from the target", "place100-sim"))
     told = _rows("random100-sim-com-offset")
     unaware = _rows("random100-sim-cell-com-offset")
     figures.append((f"stood {_upright(told)} planned for it from the true pose", "random100-sim-com-offset"))
@@ -162,23 +164,12 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     envelope = json.loads((RESULTS / "envelope" / "envelope.json").read_text())
     full = next(m for m in envelope["margins"] if m["margin"] == 1.0)
     planned = next(m for m in envelope["margins"] if m["margin"] == envelope["planning_margin"])
-    joints = sorted(int(b.split()[0].rsplit("_", 1)[1]) for b in full["binding"] if b.endswith("velocity"))
-    flips = envelope["flips"]
-    three = flips["three-quarter"]
-    largest_turn = planned["largest_rotation_rad"] + RELEASE_ANGLE_BAND_RAD + (
-        TURNS_TO_UPRIGHT["three-quarter"] - three["rotation_rad"])
+    three = envelope["flips"]["three-quarter"]
     figures += [
         (f"at most {full['largest_rotation_rad']:.2f} rad ({math.degrees(full['largest_rotation_rad']):.0f} deg)",
          "envelope"),
-        (f"({planned['largest_rotation_rad']:.2f} rad at the {envelope['planning_margin']:g} planning margin), "
-         f"with joints {joints[0]}-{joints[-1]} on their velocity limits", "envelope"),
-        (f"thrown up at about {full['release_vertical_speed_m_s']:.1f} m/s", "envelope"),
-        (f"quarter turn ({flips['quarter']['rotation_rad']:.2f} rad in the air", "envelope"),
-        (f"half turn ({flips['half']['rotation_rad']:.2f} rad", "envelope"),
-        (f"up to about {math.floor(100 * largest_turn) / 100:.2f} rad to upright", "envelope"),
         (f"three-quarter turn ({three['rotation_rad']:.2f} rad in the air) is about "
          f"{100 * (three['least_rotation_rad'] / planned['largest_rotation_rad'] - 1):.0f} % beyond reach", "envelope"),
-        (f"at its {flips['half']['impact_speed_m_s']:.0f} m/s impact", "envelope"),
     ]
     return figures
 
@@ -276,10 +267,10 @@ def _subcommand_options() -> dict[str, set[str]]:
     return {name: set(p._option_string_actions) for name, p in sub.choices.items()}
 
 
-def _readme_commands() -> list[str]:
-    """Every ``flipopt SUBCOMMAND ...`` the README quotes: in code spans and in shell blocks (comments and
-    the ``pip install ... &&`` in front dropped)."""
-    text = README.read_text()
+def _readme_commands(page: Path = README) -> list[str]:
+    """Every ``flipopt SUBCOMMAND ...`` the README (or ``page``) quotes: in code spans and in shell blocks
+    (comments and the ``pip install ... &&`` in front dropped)."""
+    text = page.read_text()
     commands = re.findall(r"`(flipopt [^`]+)`", text)
     for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
         for line in block.splitlines():
@@ -292,11 +283,21 @@ def _readme_commands() -> list[str]:
 def test_readme_commands_name_real_subcommands_and_options():
     """Each quoted command's subcommand exists and each of its ``--options`` is one of that subcommand's;
     a command with arguments and without placeholders (``[...]``, ``X``, ``DIR``) parses as written."""
+    commands = _readme_commands()
+    assert any(c.startswith("flipopt demo --out out") for c in commands) and len(commands) > 8
+    assert _wrong_commands(commands) == []
+
+
+def test_quickstart_commands_name_real_subcommands_and_options():
+    commands = _readme_commands(ROOT / "docs" / "quickstart.md")
+    assert any(c.startswith("flipopt demo --out out") for c in commands) and len(commands) > 5
+    assert _wrong_commands(commands) == []
+
+
+def _wrong_commands(commands: list[str]) -> list[str]:
     from flipopt.cli import build_parser
 
     options = _subcommand_options()
-    commands = _readme_commands()
-    assert any(c.startswith("flipopt demo --out out") for c in commands) and len(commands) > 8
     wrong = []
     for command in commands:
         words = command.split()
@@ -315,7 +316,7 @@ def test_readme_commands_name_real_subcommands_and_options():
                 build_parser().parse_args(words[1:])
             except SystemExit:
                 wrong.append(f"{command!r}: does not parse")
-    assert wrong == []
+    return wrong
 
 
 def test_readme_options_in_prose_exist():
@@ -385,8 +386,37 @@ def test_benchmark_reading_quotes_the_results_files():
     assert missing == [], f"docs/benchmark.md does not say what docs/results/ holds: {missing}"
 
 
+def _envelope_prose(envelope: dict) -> list[str]:
+    """The envelope's figures as ``docs/planners.md``'s paragraph quotes them."""
+    import math
+
+    from flipopt.physics import TURNS_TO_UPRIGHT
+    from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
+
+    full = next(m for m in envelope["margins"] if m["margin"] == 1.0)
+    planned = next(m for m in envelope["margins"] if m["margin"] == envelope["planning_margin"])
+    joints = sorted(int(b.split()[0].rsplit("_", 1)[1]) for b in full["binding"] if b.endswith("velocity"))
+    flips = envelope["flips"]
+    three = flips["three-quarter"]
+    largest_turn = planned["largest_rotation_rad"] + RELEASE_ANGLE_BAND_RAD + (
+        TURNS_TO_UPRIGHT["three-quarter"] - three["rotation_rad"])
+    return [
+        f"at most {full['largest_rotation_rad']:.2f} rad ({math.degrees(full['largest_rotation_rad']):.0f} deg)",
+        f"({planned['largest_rotation_rad']:.2f} rad at the {envelope['planning_margin']:g} planning margin), "
+        f"with joints {joints[0]}-{joints[-1]} on their velocity limits",
+        f"thrown up at about {full['release_vertical_speed_m_s']:.1f} m/s",
+        f"quarter turn ({flips['quarter']['rotation_rad']:.2f} rad in the air",
+        f"half turn ({flips['half']['rotation_rad']:.2f} rad",
+        f"up to about {math.floor(100 * largest_turn) / 100:.2f} rad to upright",
+        f"three-quarter turn ({three['rotation_rad']:.2f} rad in the air) is about "
+        f"{100 * (three['least_rotation_rad'] / planned['largest_rotation_rad'] - 1):.0f} % beyond reach",
+        f"at its {flips['half']['impact_speed_m_s']:.0f} m/s impact",
+    ]
+
+
 def test_planners_envelope_tables_are_those_of_flipopt_feasibility():
-    """``docs/planners.md``'s envelope and named-flip rows are ``docs/results/envelope/envelope.json``'s."""
+    """``docs/planners.md``'s envelope and named-flip rows, its paragraph on them and its half-flip counts are
+    ``docs/results/envelope/envelope.json``'s and ``random200-planning-half``'s."""
     import json
     import math
 
@@ -400,6 +430,35 @@ def test_planners_envelope_tables_are_those_of_flipopt_feasibility():
     quarter = envelope["flips"]["quarter"]
     phrases.append(f"feasible: {quarter['spin_rad_s']:.2f} rad/s, {quarter['flight_s']:.3f} s of flight, "
                    f"{quarter['impact_speed_m_s']:.2f} m/s impact")
+    phrases += _envelope_prose(envelope)
+    half = _by_planner(_rows("random200-planning-half"))
+    phrases.append(f"`ik` plans the half flip on {_solved(half['ik'])}, `opt` on {_solved(half['opt'])} and "
+                   f"`ruckig` on {_solved(half['ruckig'])}")
     text = _page("planners.md")
     missing = [p for p in phrases if p not in text]
     assert missing == [], f"docs/planners.md does not say what envelope.json holds: {missing}"
+
+
+def _relative_links(page: Path) -> list[str]:
+    """The relative targets of ``page``'s markdown links and images (web addresses and in-page anchors left out),
+    code spans and fenced blocks skipped."""
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    targets = re.findall(r"\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)", text)
+    return [t for t in targets if not re.match(r"[a-z]+:", t) and not t.startswith("#")]
+
+
+PENDING_PAGES = {ROOT / "docs" / "cli.md"}
+"""Pages written in parallel on another branch of issue 29 (the CLI reference): linked before they land.
+Once a page exists this changes nothing; then drop it from the set."""
+
+
+def test_every_relative_link_in_the_readme_and_docs_points_to_a_file():
+    pages = [README, ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    broken = []
+    for page in pages:
+        for target in _relative_links(page):
+            path = (page.parent / target.split("#", 1)[0]).resolve()
+            if not path.exists() and path not in PENDING_PAGES:
+                broken.append(f"{page.relative_to(ROOT).as_posix()}: {target}")
+    assert broken == [], f"links to files that do not exist: {broken}"

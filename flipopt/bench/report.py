@@ -42,7 +42,7 @@ class SuiteRun:
             (the largest rotation per margin, the named flips) instead of a benchmark; flip: the flip
             for every pose (None: the set's own). Runs that only plan use one
             worker: their figures are planning times, and two processes on two cores inflate them
-            (docs/experiments.md).
+            (docs/notebook/experiments.md).
         release_delay_s, grasp_offset_m, release_jitter_s, tracking: a simulated run's cell errors
             (``flipopt bench --release-delay/--grasp-offset/--release-jitter/--tracking``; 0 and
             "ideal": none); engine: who judges the landings (``--engine``).
@@ -339,7 +339,7 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
             f"{np.median([r.plan_time_s + r.duration_s for r in planned]):.2f} | "
             f"{ramp * 1e3:.0f} ms{'' if current else ' (an older run)'} |")
     return lines + ["", "Written from each run's results.csv and run.json; why the objects that fall short do: "
-                    f"[objects.md](objects.md). The cell now relaxes the grip over {today * 1e3:.0f} ms; a row "
+                    f"[objects.md](../objects.md). The cell now relaxes the grip over {today * 1e3:.0f} ms; a row "
                     "marked as an older run was measured with the earlier 5 ms (`docs/simulation.md`, "
                     '"Why 80 ms, not 5").', ""]
 
