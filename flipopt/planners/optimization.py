@@ -35,7 +35,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -48,6 +48,7 @@ from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, regist
 from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
+from flipopt.release.programme import VELOCITY_ROUND_OFF
 from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
 from flipopt.solver_threads import limit_solver_threads
 from flipopt.release.brake import (
@@ -67,6 +68,7 @@ if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
     from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
+    from flipopt.robot.symbolic import SymbolicKinematics
 
 SOLVERS_KEPT = 8
 """Programmes ready to solve that one ``opt`` planner keeps (each about 55 MB), the least recently used
@@ -131,17 +133,231 @@ own weight (how they were chosen: docs/experiments.md)."""
 
 
 @dataclass(frozen=True, eq=False)
-class _PhaseVariables:
+class PhaseVariables:
+    """One phase's decision variables: its duration ``T`` [s], and at its ``K + 1`` knots the joint
+    positions ``Q`` (7, K + 1) [rad] and velocities ``V`` [rad/s], with one constant acceleration per
+    interval ``A`` (7, K) [rad/s^2]."""
+
     name: str
-    T: ca.MX  # duration [s]
-    Q: ca.MX  # 7 x (K+1) positions
-    V: ca.MX  # 7 x (K+1) velocities
-    A: ca.MX  # 7 x K accelerations
+    T: ca.MX
+    Q: ca.MX
+    V: ca.MX
+    A: ca.MX
     K: int
 
 
+LAND_AT_GUESS_M = (0.6, 0.0)
+"""The target a programme built with ``land_at`` holds until :meth:`FlipSolver.set_problem` sets one
+(world x, y [m]; any value: every solve sets its own)."""
+
+
+@dataclass(eq=False)
+class FlipBuild:
+    """What the constraints of the whole-flip programme share while it is built: CasADi's ``Opti``, the
+    symbolic kinematics, the problem, the parameters (start [rad], the tcp above the box and at the pick
+    [m], the closing axis at the pick, the grasp frame, the landing end), the phases' variables, the scaled
+    limits, the table clearances' rows by kind (for :data:`~flipopt.planners.opt_key.EXACT_HESSIAN`); and
+    the expressions constraints add for those after them (the launch, the window, the brake, the target,
+    the smoothness term)."""
+
+    opti: Any
+    kin: SymbolicKinematics
+    problem: FlipProblem
+    geometry: LaunchGeometry
+    params: dict[str, Any]
+    phases: dict[str, PhaseVariables]
+    lower: np.ndarray
+    upper: np.ndarray
+    vmax: np.ndarray
+    amax: np.ndarray
+    clearance_rows: dict[str, list[range]]
+    smoothness: Any = 0.0
+    launch: Any = None
+    window: Any = None
+    brake: Any = None
+    land: Any = None
+
+    def tcp_at(self, qk: Any, position: Any, tol_m: float, tol_rad: float, xy_only: bool = False) -> None:
+        """The tcp at ``position`` [m] within ``tol_m`` (in x, y only with ``xy_only``), pointing down and
+        closing along the pick's closing axis within ``tol_rad``, at configuration ``qk``."""
+        import casadi as ca
+
+        p, R = self.kin.frame_pose(qk, self.kin.robot.description.tcp_frame)
+        d = p[:2] - position[:2] if xy_only else p - position
+        self.opti.subject_to(ca.sumsqr(d) <= tol_m**2)
+        self.opti.subject_to(ca.dot(R[:, 2], ca.DM([0.0, 0.0, -1.0])) >= math.cos(tol_rad))
+        self.opti.subject_to(ca.dot(R[:, 1], self.params["closing"]) >= math.cos(tol_rad))
+
+
+class FlipConstraint(Protocol):
+    """One family of the whole-flip programme's constraints: :meth:`add_to` adds its rows to the programme
+    being built (and the expressions later constraints read)."""
+
+    def add_to(self, build: FlipBuild) -> None: ...
+
+
+@dataclass(frozen=True)
+class PhaseMotion:
+    """Each phase's intervals of constant acceleration: exact positions and velocities at the knots,
+    durations within :data:`DURATION_BOUNDS_S` (the release window's part before the release exactly
+    :data:`flipopt.release.window.BEFORE_S`), accelerations, velocities and positions (between knots too)
+    within the scaled limits, and each phase joined to the one before it; the smoothness term sums the
+    squared changes of acceleration."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        import casadi as ca
+
+        opti, lim = build.opti, build.kin.robot.limits
+        lo, hi, vmax, amax = build.lower, build.upper, build.vmax, build.amax
+        order = list(build.phases)
+        for i, name in enumerate(order):
+            ph = build.phases[name]
+            h = ph.T / ph.K
+            if name in TRAJECTORY_PHASE:
+                opti.subject_to(ph.T == BEFORE_S)
+            else:
+                opti.subject_to(opti.bounded(DURATION_BOUNDS_S[0], ph.T, DURATION_BOUNDS_S[1]))
+            for k in range(ph.K):
+                opti.subject_to(ph.Q[:, k + 1] == ph.Q[:, k] + h * ph.V[:, k] + 0.5 * h**2 * ph.A[:, k])
+                opti.subject_to(ph.V[:, k + 1] == ph.V[:, k] + h * ph.A[:, k])
+                opti.subject_to(opti.bounded(-amax, ph.A[:, k], amax))
+                opti.subject_to(opti.bounded(lo, ph.Q[:, k] + 0.5 * h * ph.V[:, k], hi))
+                if k > 0:
+                    build.smoothness += ca.sumsqr((ph.A[:, k] - ph.A[:, k - 1]) / lim.acceleration)
+            for k in range(ph.K + 1):
+                opti.subject_to(opti.bounded(lo, ph.Q[:, k], hi))
+                opti.subject_to(opti.bounded(-vmax, ph.V[:, k], vmax))
+            if i > 0:
+                prev = build.phases[order[i - 1]]
+                opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
+                opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
+
+
+@dataclass(frozen=True)
+class PickLine:
+    """From the start at rest: at rest above the box, down the vertical line through the pick with the
+    pick's orientation, at rest at the pick, and back up the line to rest above it (tolerances
+    :data:`POSE_TOL_M`, :data:`ORIENTATION_TOL_RAD`)."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        opti, params = build.opti, build.params
+        approach, descend, lift = (build.phases[n] for n in ("approach", "descend", "lift"))
+        opti.subject_to(approach.Q[:, 0] == params["start"])
+        opti.subject_to(approach.V[:, 0] == 0)
+        opti.subject_to(approach.V[:, approach.K] == 0)
+        build.tcp_at(approach.Q[:, approach.K], params["above"], POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+        for k in range(1, descend.K):
+            build.tcp_at(descend.Q[:, k], params["pick"], POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"],
+                         xy_only=True)
+            build.tcp_at(lift.Q[:, k], params["pick"], POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
+        opti.subject_to(descend.V[:, descend.K] == 0)
+        build.tcp_at(descend.Q[:, descend.K], params["pick"], POSE_TOL_M["pick"], ORIENTATION_TOL_RAD["pick"])
+        opti.subject_to(lift.V[:, lift.K] == 0)
+        build.tcp_at(lift.Q[:, lift.K], params["above"], POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
+
+
+def _release_state(build: FlipBuild) -> tuple[Any, Any]:
+    """The release configuration and joint velocity: the last knot of the window's part before it."""
+    before = build.phases["hold_in"]
+    return before.Q[:, before.K], before.V[:, before.K]
+
+
+@dataclass(frozen=True)
+class LaunchAtRelease:
+    """The launch condition (:func:`flipopt.release.condition.add_launch_constraints`) at the release, with
+    the grasp frame and the landing end as parameters."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        q, qd = _release_state(build)
+        build.launch = add_launch_constraints(build.opti, build.kin, q, qd, build.geometry,
+                                              T_link7_box=build.params["T_link7_box"], end=build.params["end"])
+
+
+@dataclass(frozen=True)
+class RestAtTarget:
+    """A flip to a place: the box comes to rest within :data:`LAND_AT_TOL_M` per axis of a target that is a
+    parameter (world x, y [m]; :func:`flipopt.release.condition.rest_point`)."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        opti = build.opti
+        build.land = opti.parameter(2)
+        opti.set_value(build.land, list(LAND_AT_GUESS_M))
+        miss = rest_point(build.launch, build.geometry) - build.land
+        opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
+
+
+@dataclass(frozen=True)
+class WindowAtRelease:
+    """The release window (:func:`flipopt.release.window.add_release_window`); its part before the release
+    is the ``hold_in`` phase, at the window's one acceleration."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        q, qd = _release_state(build)
+        lim = build.kin.robot.limits
+        build.window = add_release_window(build.opti, build.kin, q, qd, com_frame(build.params["T_link7_box"],
+                                          build.geometry), build.lower, build.upper, build.vmax,
+                                          build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
+        build.opti.subject_to(build.phases["hold_in"].A[:, 0] == build.window.qdd)
+
+
+@dataclass(frozen=True)
+class HeldBoxAboveTheTable:
+    """The held box and the wrist above the table over the throw and the window's part before the release,
+    at each interval's middle and end (a straight low swing dragged half flips' boxes across the table)."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        opti, problem = build.opti, build.problem
+        first = opti.ng
+        for ph in (build.phases["throw"], build.phases["hold_in"]):
+            h = ph.T / ph.K
+            for k in range(ph.K):
+                middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
+                for qk in (middle, ph.Q[:, k + 1]):
+                    add_table_clearance(opti, build.kin, qk, build.params["T_link7_box"], problem.box,
+                                        problem.table_height)
+        build.clearance_rows.setdefault("table", []).append(range(first, opti.ng))
+
+
+@dataclass(frozen=True)
+class BrakeClearOfTheBox:
+    """After the release the release programme's brake to rest (:func:`flipopt.release.brake.add_brake`),
+    at least :data:`BRAKE_MIN_S` long, its samples :data:`BRAKE_POSITION_MARGIN_RAD` inside the position
+    limits, with the hand clear of the flying box."""
+
+    def add_to(self, build: FlipBuild) -> None:
+        lim, problem = build.kin.robot.limits, build.problem
+        q_out, qd_out = build.window.end
+        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=AFTER_S)
+        limits = BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD,
+                             build.vmax, build.amax, problem.table_height)
+        add_brake(build.opti, build.kin, build.brake, build.launch, problem.box, problem.spin_axis,
+                  build.params["T_link7_box"], limits, min_duration_s=BRAKE_MIN_S,
+                  clearance_rows=build.clearance_rows)
+
+
+def flip_constraints(land_at: bool) -> tuple[FlipConstraint, ...]:
+    """The whole-flip programme's constraints, in the order they are added."""
+    return (PhaseMotion(), PickLine(), LaunchAtRelease(), *((RestAtTarget(),) if land_at else ()),
+            WindowAtRelease(), HeldBoxAboveTheTable(), BrakeClearOfTheBox())
+
+
+def flip_cost(build: FlipBuild) -> tuple[Any, Any]:
+    """The programme's cost (:data:`COST_WEIGHTS`) and the motion's duration [s] it weighs."""
+    import casadi as ca
+
+    launch, W = build.launch, COST_WEIGHTS
+    impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
+    duration = sum(ph.T for ph in build.phases.values()) + AFTER_S + build.brake.total
+    horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
+    cost = (W["duration"] * duration + W["smoothness"] * build.smoothness + W["impact_speed"] * impact2
+            + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
+            + W["free_flight_mismatch"] * ca.sumsqr(build.window.mismatch))
+    return cost, duration
+
+
 class FlipProgramme:
-    """The whole-flip NLP for one box, flip and set of margins; solve it for any start and box pose.
+    """The whole-flip NLP for one flip problem; solve it for any start and box pose: the constraints of
+    :func:`flip_constraints` and the cost of :func:`flip_cost`.
 
     Args:
         robot: the robot model (in the world, at its base pose).
@@ -159,120 +375,31 @@ class FlipProgramme:
 
         from flipopt.robot.symbolic import SymbolicKinematics
 
-        box, spec, spin_axis, table_height = problem.box, problem.flip, problem.spin_axis, problem.table_height
-        velocity_margin, acceleration_margin = problem.velocity_margin, problem.acceleration_margin
-        self.robot, self.box, self.spec, self.problem = robot, box, spec, problem
+        self.robot, self.box, self.spec, self.problem = robot, problem.box, problem.flip, problem
         self.grasp_dwell_s = grasp_dwell_s
-        kin = SymbolicKinematics(robot)
         lim = robot.limits
         opti = ca.Opti()
         self.opti = opti
-        # parameters: start, key poses, grasp frame
-        self.p_start = opti.parameter(7)
-        self.p_above = opti.parameter(3)
-        self.p_pick = opti.parameter(3)
-        self.p_closing = opti.parameter(3)  # tcp y at the pick (world)
-        self.p_T_link7_box = opti.parameter(4, 4)
-        self.p_end = opti.parameter()  # the landing end, +1 or -1 (flipopt.release.condition.LANDING_ENDS)
-        self.geometry = LaunchGeometry.of(box, spec, np.eye(4), spin_axis, table_height)
-        phases = {}
-        for name, K in INTERVALS.items():
-            phases[name] = _PhaseVariables(name, opti.variable(), opti.variable(7, K + 1), opti.variable(7, K + 1),
-                                           opti.variable(7, K), K)
-        self.phases = phases
-        vmax, amax = lim.velocity * velocity_margin, lim.acceleration * acceleration_margin
-        lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
-        tcp = robot.description.tcp_frame
-        down = ca.DM([0.0, 0.0, -1.0])
-
-        def tcp_pose(qk):
-            return kin.frame_pose(qk, tcp)
-
-        def pose_constraints(qk, position, tol_m, tol_rad, xy_only=False):
-            p, R = tcp_pose(qk)
-            d = p[:2] - position[:2] if xy_only else p - position
-            opti.subject_to(ca.sumsqr(d) <= tol_m**2)
-            opti.subject_to(ca.dot(R[:, 2], down) >= math.cos(tol_rad))
-            opti.subject_to(ca.dot(R[:, 1], self.p_closing) >= math.cos(tol_rad))
-
-        smooth: ca.MX | float = 0
-        order = list(INTERVALS)
-        for i, name in enumerate(order):
-            ph = phases[name]
-            h = ph.T / ph.K
-            if name in TRAJECTORY_PHASE:
-                opti.subject_to(ph.T == BEFORE_S)
-            else:
-                opti.subject_to(opti.bounded(DURATION_BOUNDS_S[0], ph.T, DURATION_BOUNDS_S[1]))
-            for k in range(ph.K):
-                opti.subject_to(ph.Q[:, k + 1] == ph.Q[:, k] + h * ph.V[:, k] + 0.5 * h**2 * ph.A[:, k])
-                opti.subject_to(ph.V[:, k + 1] == ph.V[:, k] + h * ph.A[:, k])
-                opti.subject_to(opti.bounded(-amax, ph.A[:, k], amax))
-                opti.subject_to(opti.bounded(lo, ph.Q[:, k] + 0.5 * h * ph.V[:, k], hi))
-                if k > 0:
-                    smooth += ca.sumsqr((ph.A[:, k] - ph.A[:, k - 1]) / lim.acceleration)
-            for k in range(ph.K + 1):
-                opti.subject_to(opti.bounded(lo, ph.Q[:, k], hi))
-                opti.subject_to(opti.bounded(-vmax, ph.V[:, k], vmax))
-            if i > 0:
-                prev = phases[order[i - 1]]
-                opti.subject_to(ph.Q[:, 0] == prev.Q[:, prev.K])
-                opti.subject_to(ph.V[:, 0] == prev.V[:, prev.K])
-        a, d, up = (phases[n] for n in ("approach", "descend", "lift"))
-        t_throw, t = phases["throw"], phases["hold_in"]
-        opti.subject_to(a.Q[:, 0] == self.p_start)
-        opti.subject_to(a.V[:, 0] == 0)
-        # rest above the box, descend on the vertical line, rest at the pick, lift back on it
-        opti.subject_to(a.V[:, a.K] == 0)
-        pose_constraints(a.Q[:, a.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
-        for k in range(1, d.K):
-            pose_constraints(d.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
-            pose_constraints(up.Q[:, k], self.p_pick, POSE_TOL_M["line"], ORIENTATION_TOL_RAD["line"], xy_only=True)
-        opti.subject_to(d.V[:, d.K] == 0)
-        pose_constraints(d.Q[:, d.K], self.p_pick, POSE_TOL_M["pick"], ORIENTATION_TOL_RAD["pick"])
-        opti.subject_to(up.V[:, up.K] == 0)
-        pose_constraints(up.Q[:, up.K], self.p_above, POSE_TOL_M["above"], ORIENTATION_TOL_RAD["above"])
-        # the release and the launch condition
-        launch = add_launch_constraints(opti, kin, t.Q[:, t.K], t.V[:, t.K], self.geometry,
-                                        T_link7_box=self.p_T_link7_box, end=self.p_end)
-        self.launch = launch
-        self.p_land = None
-        if land_at:
-            self.p_land = opti.parameter(2)
-            opti.set_value(self.p_land, [0.6, 0.0])
-            miss = rest_point(launch, self.geometry) - self.p_land
-            opti.subject_to(opti.bounded(-LAND_AT_TOL_M, miss, LAND_AT_TOL_M))
-        # the release window: hold_in is its part before the release, at its one acceleration
-        clearance_rows: dict[str, list[range]] = {}  # rows of each kind of clearance (opt_key.EXACT_HESSIAN)
-        self.clearance_rows = clearance_rows
-        self.window = add_release_window(opti, kin, t.Q[:, t.K], t.V[:, t.K],
-                                         com_frame(self.p_T_link7_box, self.geometry), lo, hi, vmax,
-                                         amax * (1.0 - 1e-6), lim.jerk)
-        opti.subject_to(t.A[:, 0] == self.window.qdd)
-        # the held box and the wrist above the table from the lift to the release (a straight low swing
-        # dragged half flips' boxes across the table)
-        first = opti.ng
-        for ph in (t_throw, t):
-            h = ph.T / ph.K
-            for k in range(ph.K):
-                middle = ph.Q[:, k] + 0.5 * h * ph.V[:, k] + 0.125 * h**2 * ph.A[:, k]
-                for qk in (middle, ph.Q[:, k + 1]):
-                    add_table_clearance(opti, kin, qk, self.p_T_link7_box, box, table_height)
-        clearance_rows.setdefault("table", []).append(range(first, opti.ng))
-        # after the release: the release programme's brake, to rest clear of the flying box
-        q_out, qd_out = self.window.end
-        self.brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=AFTER_S)
-        add_brake(opti, kin, self.brake, launch, box, spin_axis, self.p_T_link7_box,
-                  BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD, vmax, amax,
-                              table_height), min_duration_s=BRAKE_MIN_S, clearance_rows=clearance_rows)
-        impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
-        W = COST_WEIGHTS
-        duration = sum(ph.T for ph in phases.values()) + AFTER_S + self.brake.total
-        horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
-        opti.minimize(W["duration"] * duration + W["smoothness"] * smooth + W["impact_speed"] * impact2
-                      + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
-                      + W["free_flight_mismatch"] * ca.sumsqr(self.window.mismatch))
-        self.duration = duration
+        params = {"start": opti.parameter(7), "above": opti.parameter(3), "pick": opti.parameter(3),
+                  "closing": opti.parameter(3),  # the tcp's y axis at the pick (world)
+                  "T_link7_box": opti.parameter(4, 4),
+                  "end": opti.parameter()}  # the landing end, +1 or -1 (flipopt.release.condition.LANDING_ENDS)
+        self.params = params
+        self.geometry = LaunchGeometry.of(problem.box, problem.flip, np.eye(4), problem.spin_axis,
+                                          problem.table_height)
+        self.phases = {name: PhaseVariables(name, opti.variable(), opti.variable(7, K + 1), opti.variable(7, K + 1),
+                                            opti.variable(7, K), K) for name, K in INTERVALS.items()}
+        self.clearance_rows: dict[str, list[range]] = {}  # rows of each kind of clearance (opt_key.EXACT_HESSIAN)
+        build = FlipBuild(opti=opti, kin=SymbolicKinematics(robot), problem=problem, geometry=self.geometry,
+                          params=params, phases=self.phases, lower=lim.lower + POSITION_MARGIN_RAD,
+                          upper=lim.upper - POSITION_MARGIN_RAD, vmax=lim.velocity * problem.velocity_margin,
+                          amax=lim.acceleration * problem.acceleration_margin, clearance_rows=self.clearance_rows)
+        self.constraints = flip_constraints(land_at)
+        for constraint in self.constraints:
+            constraint.add_to(build)
+        self.launch, self.window, self.brake, self.p_land = build.launch, build.window, build.brake, build.land
+        cost, self.duration = flip_cost(build)
+        opti.minimize(cost)
 
     def functions(self, exact_hessian: bool | None = None) -> NlpFunctions:
         """The programme as CasADi functions of numbers (what :class:`FlipSolver` solves), IPOPT's
@@ -284,8 +411,7 @@ class FlipProgramme:
         variables.update({"window.qdd": self.window.qdd, "flight_time": self.launch.flight_time,
                           "brake.q_rest": self.brake.q_rest, "brake.duration": self.brake.duration,
                           "brake.line_ratio": self.brake.line_ratio})
-        parameters = {"start": self.p_start, "above": self.p_above, "pick": self.p_pick, "closing": self.p_closing,
-                      "T_link7_box": self.p_T_link7_box, "end": self.p_end}
+        parameters = dict(self.params)
         if self.p_land is not None:
             parameters["land"] = self.p_land
         readout = {f"{name}.{part}": getattr(ph, part) for name, ph in self.phases.items() for part in "TQVA"}

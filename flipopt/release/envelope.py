@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
+from flipopt.release import store
 from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
 from flipopt.release.programme import ReleaseObjective, ReleaseProgramme, ReleaseTarget
 
@@ -95,9 +96,33 @@ def _acceleration_margin(velocity_margin: float) -> float:
     return min(1.0, velocity_margin)
 
 
-LargestRotations = dict[tuple[str, float | None], "RotationLimit"]
-"""Largest rotations already found, by the largest-rotation problem's key and the continuation's margin
-(the memo a caller holds: :class:`flipopt.release.targets.ReleaseTargets`)."""
+LargestRotations = dict[tuple["FlipProblem", float | None], "RotationLimit"]
+"""Largest rotations already found, by the largest-rotation problem and the continuation's margin (the
+memo a caller holds: :class:`flipopt.release.targets.ReleaseTargets`)."""
+
+
+def _stored_name(continue_from: float | None) -> str:
+    """How the release store names a largest rotation's release (beside the problem's key)."""
+    return "largest rotation" + ("" if continue_from is None else f", continued from {continue_from:.6g}")
+
+
+def known_largest_rotation(robot: RobotModel, problem: FlipProblem, memo: LargestRotations,
+                           continue_from: float | None = 1.0) -> RotationLimit | None:
+    """:func:`largest_rotation`, if it is in ``memo`` or the release store already (no solve); else None."""
+    problem = _max_problem(problem)
+    entry = (problem, None if continue_from is None else float(continue_from))
+    if entry not in memo:
+        target = store.load(store.entry_key(problem, rest=_stored_name(entry[1])))
+        if target is None:
+            return None
+        memo[entry] = _limit_of(robot, problem, target)
+    return memo[entry]
+
+
+def _limit_of(robot: RobotModel, problem: FlipProblem, target: ReleaseTarget) -> RotationLimit:
+    return RotationLimit(target.rotation, target.spin, target.flight_time, target.impact_speed,
+                         _binding(robot, target, problem.velocity_margin), problem.velocity_margin,
+                         problem.acceleration_margin, target)
 
 
 def largest_rotation(robot: RobotModel, problem: FlipProblem, *, continue_from: float | None = 1.0,
@@ -109,16 +134,20 @@ def largest_rotation(robot: RobotModel, problem: FlipProblem, *, continue_from: 
         robot: the robot model ``problem`` is posed for.
         continue_from: also follow the optimum from this larger velocity margin down (None: seeded
             starts only); the better of the two is kept.
-        memo: where solved largest rotations are kept (None: nowhere).
+        memo: where solved largest rotations are kept in the process (None: nowhere); they are kept in the
+            release store on disk too (:mod:`flipopt.release.store`), so a later process reads them.
 
     Raises:
         InfeasibleFlipError: no release lands any flip within these limits.
     """
     memo = {} if memo is None else memo
+    known = known_largest_rotation(robot, problem, memo, continue_from)
+    if known is not None:
+        return known
     problem = _max_problem(problem)
-    entry = (problem.key(), None if continue_from is None else float(continue_from))
-    if entry not in memo:
-        memo[entry] = _largest_rotation(robot, problem, entry[1], memo)
+    entry = (problem, None if continue_from is None else float(continue_from))
+    memo[entry] = _largest_rotation(robot, problem, entry[1], memo)
+    store.save(store.entry_key(problem, rest=_stored_name(entry[1])), memo[entry].target)
     return memo[entry]
 
 
@@ -155,9 +184,7 @@ def _largest_rotation(robot: RobotModel, problem: FlipProblem, continue_from: fl
     if not candidates:
         raise InfeasibleFlipError(f"no release within {velocity_margin:.2f} of the velocity limits lands any flip "
                                   "of this box on either end", velocity_margin=velocity_margin)
-    best = max(candidates, key=lambda t: t.rotation)
-    return RotationLimit(best.rotation, best.spin, best.flight_time, best.impact_speed,
-                         _binding(robot, best, velocity_margin), velocity_margin, problem.acceleration_margin, best)
+    return _limit_of(robot, problem, max(candidates, key=lambda t: t.rotation))
 
 
 def envelope(robot: RobotModel, problem: FlipProblem, margins: tuple[float, ...] = (1.0, 0.9), *,

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -43,6 +43,14 @@ from flipopt.solver_threads import limit_solver_threads
 if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
+    from flipopt.robot.symbolic import SymbolicKinematics
+
+
+class ReleaseConstraint(Protocol):
+    """One family of the release programme's constraints: :meth:`add_to` adds its rows to the programme
+    being built (and the expressions later constraints read, e.g. the launch or the window)."""
+
+    def add_to(self, build: ReleaseBuild) -> None: ...
 
 RUN_UP_SLACK = 1.15
 """Run-up and follow-through are this much longer than uniform acceleration at the limit needs."""
@@ -212,16 +220,180 @@ class ReleaseObjective(Enum):
     LARGEST_ROTATION = "largest rotation"
 
 
-MAX_ITERATIONS = 400
-"""IPOPT's iteration limit for one start of the release programme."""
+@dataclass(frozen=True)
+class ReleaseSolverOptions:
+    """IPOPT's options for the release programme.
+
+    Attributes:
+        max_iterations: IPOPT's iteration limit for one start.
+        print_level: IPOPT's output (0: none).
+    """
+
+    max_iterations: int = 400
+    print_level: int = 0
+
+    def ipopt(self) -> dict[str, Any]:
+        """The options as CasADi's ``ipopt`` plugin takes them."""
+        return {"print_level": self.print_level, "sb": "yes", "max_iter": self.max_iterations}
+
+
+LARGEST_ROTATION_ANGLE_BAND_RAD = math.pi - 0.05
+"""The band of release angles about the spin axis the largest-rotation programme allows [rad]: any angle
+(k = 1, phi0 = 0), short of the half turn that would make the landing end ambiguous."""
 
 REST_RADIUS_GUESS_M = 0.6
 """The rest radius a programme built with ``rest_radius`` holds until :meth:`ReleaseProgramme.set_rest_radius`
 sets one [m] (any value: every solve sets its own)."""
 
 
+@dataclass(eq=False)
+class ReleaseBuild:
+    """What the constraints of one release programme share while it is built: CasADi's ``Opti``, the
+    symbolic kinematics, the problem, the decision variables (release configuration ``q`` [rad] and joint
+    velocity ``qd`` [rad/s], the run-up's time ``t_run`` [s]), the landing end (a parameter) and the scaled
+    limits; and the expressions each constraint adds for those after it (the launch, the window, the
+    brake, the rest radius)."""
+
+    opti: Any
+    kin: SymbolicKinematics
+    problem: FlipProblem
+    geometry: LaunchGeometry
+    q: Any
+    qd: Any
+    t_run: Any
+    end: Any
+    lower: np.ndarray
+    upper: np.ndarray
+    vmax: np.ndarray
+    amax: np.ndarray
+    launch: Any = None
+    window: Any = None
+    brake: Any = None
+    rest_radius: Any = None
+
+
+@dataclass(frozen=True)
+class Launch:
+    """The launch condition (:func:`flipopt.release.condition.add_launch_constraints`) on the landing end
+    ``build.end``; ``angle_band`` [rad]: the release angles allowed about the spin axis (None: the
+    condition's own band)."""
+
+    angle_band: float | None = None
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        extra = {} if self.angle_band is None else {"angle_band": self.angle_band}
+        build.launch = add_launch_constraints(build.opti, build.kin, build.q, build.qd, build.geometry,
+                                              end=build.end, **extra)
+
+
+@dataclass(frozen=True)
+class JointLimitsAtRelease:
+    """The release's joint velocity within the scaled limits and its configuration within the position
+    limits (less :data:`POSITION_MARGIN_RAD`)."""
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        build.opti.subject_to(build.opti.bounded(-build.vmax, build.qd, build.vmax))
+        build.opti.subject_to(build.opti.bounded(build.lower, build.q, build.upper))
+
+
+@dataclass(frozen=True)
+class Window:
+    """The release window about the release (:func:`flipopt.release.window.add_release_window`)."""
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        geometry, lim = build.geometry, build.kin.robot.limits
+        build.window = add_release_window(build.opti, build.kin, build.q, build.qd,
+                                          com_frame(build.problem.grasp_frame, geometry), build.lower, build.upper,
+                                          build.vmax, build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
+
+
+@dataclass(frozen=True)
+class RunUp:
+    """The straight joint-space run-up from rest to the window's start at the acceleration limits
+    (:data:`RUN_UP_SLACK` longer), within the position limits, the held box and the wrist above the table
+    at :data:`RUN_UP_SAMPLES` of it."""
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        opti, t_run = build.opti, build.t_run
+        q_in, qd_in = build.window.start
+        opti.subject_to(t_run * build.amax >= qd_in)
+        opti.subject_to(t_run * build.amax >= -qd_in)
+        run_up = 0.5 * RUN_UP_SLACK * t_run * qd_in
+        opti.subject_to(opti.bounded(build.lower, q_in - run_up, build.upper))
+        problem = build.problem
+        for f in RUN_UP_SAMPLES:
+            add_table_clearance(opti, build.kin, q_in - f * run_up, problem.grasp_frame, problem.box,
+                                problem.table_height)
+
+
+@dataclass(frozen=True)
+class BrakeToRest:
+    """The brake after the window (:class:`flipopt.release.brake.SymbolicBrake`: a line brake, then a
+    Hermite to rest) within the limits and above the table; with ``in_flight_clearance``, the hand clear
+    of the flying box (:func:`flipopt.release.brake.add_brake`)."""
+
+    in_flight_clearance: bool = True
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        q_out, qd_out = build.window.end
+        problem = build.problem
+        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=build.window.after_s)
+        limits = BrakeLimits(build.lower, build.upper, build.vmax, build.amax, problem.table_height)
+        add_brake(build.opti, build.kin, build.brake, build.launch, problem.box, problem.spin_axis,
+                  problem.grasp_frame, limits, in_flight_clearance=self.in_flight_clearance)
+
+
+@dataclass(frozen=True)
+class Joint1NearItsMiddle:
+    """Joint 1 within +-pi/2 at the release: it is turned towards the box afterwards
+    (:meth:`ReleaseTarget.turned`), so the release keeps room either way."""
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        build.opti.subject_to(build.opti.bounded(-math.pi / 2, build.q[0], math.pi / 2))
+
+
+@dataclass(frozen=True)
+class RestRadius:
+    """The box comes to rest standing at a distance from the base axis that is a parameter
+    (:meth:`ReleaseProgramme.set_rest_radius`; :func:`flipopt.release.condition.rest_point`)."""
+
+    def add_to(self, build: ReleaseBuild) -> None:
+        import casadi as ca
+
+        build.rest_radius = build.opti.parameter()
+        build.opti.set_value(build.rest_radius, REST_RADIUS_GUESS_M)
+        build.opti.subject_to(ca.sumsqr(rest_point(build.launch, build.geometry)) == build.rest_radius**2)
+
+
+def release_constraints(objective: ReleaseObjective, *, in_flight_clearance: bool = True,
+                        rest_radius: bool = False) -> tuple[ReleaseConstraint, ...]:
+    """The release programme's constraints, in the order they are added."""
+    band = LARGEST_ROTATION_ANGLE_BAND_RAD if objective is ReleaseObjective.LARGEST_ROTATION else None
+    constraints: tuple[ReleaseConstraint, ...] = (
+        Launch(band), JointLimitsAtRelease(), Window(), RunUp(), BrakeToRest(in_flight_clearance),
+        Joint1NearItsMiddle())
+    return constraints + ((RestRadius(),) if rest_radius else ())
+
+
+def release_objective(objective: ReleaseObjective, build: ReleaseBuild) -> Any:
+    """The programme's cost: the objective's terms and a small regulariser (joint speeds, the run-up's and
+    the brake's durations, the posture)."""
+    import casadi as ca
+
+    lim, launch = build.kin.robot.limits, build.launch
+    regulariser = (1e-3 * ca.sumsqr(build.qd / lim.velocity) + 1e-2 * (build.t_run + build.brake.duration)
+                   + posture_cost(build.q))
+    if objective is ReleaseObjective.LARGEST_ROTATION:
+        return -launch.spin * launch.flight_time + regulariser
+    horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
+    impact_speed2 = launch.impact_vz**2 + horizontal2
+    return (impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + build.window.cost
+            + regulariser)
+
+
 class ReleaseProgramme:
-    """The release-state programme for one :class:`flipopt.problem.FlipProblem` (built once).
+    """The release-state programme for one :class:`flipopt.problem.FlipProblem` (built once): the
+    constraints of :func:`release_constraints` and the cost of :func:`release_objective`.
 
     Args:
         robot: the robot model the problem is posed for (its base where ``problem.robot`` puts it: the
@@ -233,82 +405,43 @@ class ReleaseProgramme:
         rest_radius: the box comes to rest standing at a given distance from the base axis
             (:meth:`set_rest_radius`; :func:`flipopt.release.condition.rest_point`): the programme of a
             flip to a place, turned afterwards to the place's azimuth.
+        options: IPOPT's options (:class:`ReleaseSolverOptions`).
     """
 
     def __init__(self, robot: RobotModel, problem: FlipProblem, *,
                  objective: ReleaseObjective = ReleaseObjective.LAND_SOFTLY, in_flight_clearance: bool = True,
-                 rest_radius: bool = False):
+                 rest_radius: bool = False, options: ReleaseSolverOptions = ReleaseSolverOptions()):
         import casadi as ca
-
-        self.problem, self.objective = problem, objective
-        self.in_flight_clearance = in_flight_clearance
-        self._rest_radius_wanted = rest_radius
-        self._core: ReleaseProgramme | None = None
 
         from flipopt.robot.symbolic import SymbolicKinematics
 
-        box, spec, spin_axis, table_height = problem.box, problem.flip, problem.spin_axis, problem.table_height
-        T_link7_box = problem.grasp_frame
-        self.robot, self.spec, self.box = robot, spec, box
+        self.problem, self.objective, self.options = problem, objective, options
+        self.in_flight_clearance = in_flight_clearance
+        self._rest_radius_wanted = rest_radius
+        self._core: ReleaseProgramme | None = None
+        self.robot, self.spec, self.box = robot, problem.flip, problem.box
         self.velocity_margin, self.acceleration_margin = problem.velocity_margin, problem.acceleration_margin
         lim = robot.limits
-        kin = SymbolicKinematics(robot)
-        self.geometry = LaunchGeometry.of(box, spec, T_link7_box, spin_axis, table_height)
+        self.geometry = LaunchGeometry.of(problem.box, problem.flip, problem.grasp_frame, problem.spin_axis,
+                                          problem.table_height)
         opti = ca.Opti()
-        q, qd, t_run = opti.variable(7), opti.variable(7), opti.variable()
-        end = opti.parameter()
-        maximise_rotation = objective is ReleaseObjective.LARGEST_ROTATION
-        # maximising the rotation: any release angle about the spin axis (k = 1, phi0 = 0, wide band)
-        band = math.pi - 0.05 if maximise_rotation else None
-        launch = add_launch_constraints(opti, kin, q, qd, self.geometry, end=end,
-                                        **({"angle_band": band} if band else {}))
-        vmax = lim.velocity * self.velocity_margin * (1.0 - VELOCITY_ROUND_OFF)
-        amax = lim.acceleration * self.acceleration_margin
-        lo, hi = lim.lower + POSITION_MARGIN_RAD, lim.upper - POSITION_MARGIN_RAD
-        opti.subject_to(opti.bounded(-vmax, qd, vmax))
-        opti.subject_to(opti.bounded(lo, q, hi))
-        # the release window about the release, then the straight run-up from rest to its start
-        window = add_release_window(opti, kin, q, qd, com_frame(T_link7_box, self.geometry), lo, hi, vmax,
-                                    amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
-        q_in, qd_in = window.start
-        opti.subject_to(t_run * amax >= qd_in)
-        opti.subject_to(t_run * amax >= -qd_in)
-        run_up = 0.5 * RUN_UP_SLACK * t_run * qd_in
-        opti.subject_to(opti.bounded(lo, q_in - run_up, hi))
-        for f in RUN_UP_SAMPLES:
-            self._table_clearance(opti, kin, q_in - f * run_up, table_height)
-        # the brake after the window: a line brake, then a Hermite to rest, within the limits, above the table
-        # and clear of the box
-        q_out, qd_out = window.end
-        brake = SymbolicBrake.of(opti, q_out, qd_out, start_s=window.after_s)
-        limits = BrakeLimits(lo, hi, vmax, amax, table_height)
-        add_brake(opti, kin, brake, launch, box, spin_axis, T_link7_box, limits,
-                  in_flight_clearance=in_flight_clearance)
-        self._brake, self._window = brake, window
-        # joint 1 is turned towards the box afterwards: keep the release near its middle
-        opti.subject_to(opti.bounded(-math.pi / 2, q[0], math.pi / 2))
-        self._rest_radius = None
-        if rest_radius:
-            self._rest_radius = opti.parameter()
-            opti.set_value(self._rest_radius, REST_RADIUS_GUESS_M)
-            opti.subject_to(ca.sumsqr(rest_point(launch, self.geometry)) == self._rest_radius**2)
-        horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
-        impact_speed2 = launch.impact_vz**2 + horizontal2
-        regulariser = 1e-3 * ca.sumsqr(qd / lim.velocity) + 1e-2 * (t_run + brake.duration) + posture_cost(q)
-        if maximise_rotation:
-            opti.minimize(-launch.spin * launch.flight_time + regulariser)
-        else:
-            opti.minimize(impact_speed2 + 0.05 * launch.spin**2 + HORIZONTAL_SPEED_WEIGHT * horizontal2 + window.cost
-                          + regulariser)
+        build = ReleaseBuild(
+            opti=opti, kin=SymbolicKinematics(robot), problem=problem, geometry=self.geometry,
+            q=opti.variable(7), qd=opti.variable(7), t_run=opti.variable(), end=opti.parameter(),
+            lower=lim.lower + POSITION_MARGIN_RAD, upper=lim.upper - POSITION_MARGIN_RAD,
+            vmax=lim.velocity * self.velocity_margin * (1.0 - VELOCITY_ROUND_OFF),
+            amax=lim.acceleration * self.acceleration_margin)
+        self.constraints = release_constraints(objective, in_flight_clearance=in_flight_clearance,
+                                               rest_radius=rest_radius)
+        for constraint in self.constraints:
+            constraint.add_to(build)
+        opti.minimize(release_objective(objective, build))
         limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
-        opti.solver("ipopt", {"print_time": False, "expand": True},
-                    {"print_level": 0, "sb": "yes", "max_iter": MAX_ITERATIONS})
-        self._opti, self._q, self._qd, self._t_run, self._launch, self._end = opti, q, qd, t_run, launch, end
+        opti.solver("ipopt", {"print_time": False, "expand": True}, options.ipopt())
+        self._opti, self._q, self._qd, self._t_run, self._launch, self._end = (
+            opti, build.q, build.qd, build.t_run, build.launch, build.end)
+        self._brake, self._window, self._rest_radius = build.brake, build.window, build.rest_radius
         self._lim = lim
-
-    def _table_clearance(self, opti, kin, qk, table_height: float) -> None:
-        """The held box's lowest corner and the wrist above the table at configuration ``qk``."""
-        add_table_clearance(opti, kin, qk, self.geometry.T_link7_box, self.box, table_height)
 
     def set_rest_radius(self, radius_m: float) -> None:
         """The distance from the base axis [m] at which the box must come to rest (a programme built with
@@ -396,7 +529,7 @@ class ReleaseProgramme:
     def _core_programme(self) -> ReleaseProgramme:
         if self._core is None:
             self._core = ReleaseProgramme(self.robot, self.problem, objective=self.objective, in_flight_clearance=False,
-                                          rest_radius=self._rest_radius_wanted)
+                                          rest_radius=self._rest_radius_wanted, options=self.options)
             if self._rest_radius is not None:
                 self._core.set_rest_radius(float(self._opti.value(self._rest_radius)))
         return self._core

@@ -31,6 +31,7 @@ from flipopt.release.envelope import (
     envelope,
     explain_infeasible,
     flip_rotation,
+    known_largest_rotation,
     largest_rotation,
 )
 from flipopt.release.programme import POSITION_MARGIN_RAD, ReleaseProgramme, ReleaseTarget
@@ -50,6 +51,11 @@ BAND_STEP_M = 0.05
 BAND_BISECTIONS = 3
 """The reachable band of rest radii is found by continuation from the flip's best release in steps of
 BAND_STEP_M [m], each edge then closed by BAND_BISECTIONS halvings (to about 6 mm)."""
+
+ENVELOPE_SLACK_RAD = 0.02
+"""A flip whose least in-air rotation exceeds the known largest rotation within the limits by more than
+this [rad] is refused without solving its programme (the largest rotation comes from seeded starts and
+continuation, so a flip just beyond it is still tried)."""
 
 PLACE_PROGRAMMES_KEPT = 8
 """Built release programmes of flips to a place kept per :class:`ReleaseTargets` (each holds a CasADi
@@ -137,10 +143,19 @@ class ReleaseTargets:
             entry = store.entry_key(problem)
             target = store.load(entry)
             if target is None:
+                self._refuse_beyond_the_envelope(problem)
                 target = self._solve_best(problem)
                 store.save(entry, target)
             self._best[key] = target
         return self._best[key]
+
+    def _refuse_beyond_the_envelope(self, problem: FlipProblem) -> None:
+        """Refuse at once a flip that needs more rotation than the largest within the limits, where that is
+        known already (kept here or on disk: no solve); the refusal names the largest rotation."""
+        limit = known_largest_rotation(self.base_robot, problem, self._largest)
+        least = flip_rotation(problem.box, problem.flip, problem.spin_axis)[1]
+        if limit is not None and least > limit.rotation + ENVELOPE_SLACK_RAD:
+            raise explain_infeasible(self.base_robot, problem, self._largest)
 
     def _solve_best(self, problem: FlipProblem) -> ReleaseTarget:
         robot = self.base_robot

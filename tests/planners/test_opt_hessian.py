@@ -67,9 +67,7 @@ def test_the_hessian_handed_to_ipopt_is_ipopts_own_exact_one_without_the_clearan
     opti = prog.opti
     functions = solved[False][0].functions
     p = solved[False][0].parameter_values
-    symbols = {"start": prog.p_start, "above": prog.p_above, "pick": prog.p_pick, "closing": prog.p_closing,
-               "T_link7_box": prog.p_T_link7_box, "end": prog.p_end}
-    for name, symbol in symbols.items():
+    for name, symbol in prog.params.items():
         opti.set_value(symbol, p[functions.parameters[name]])
     opti.set_initial(opti.x, solved[False][1].x)
     opti.solver("ipopt", {"expand": True, "detect_simple_bounds": True}, {"max_iter": 0, "print_level": 0, "sb": "yes"})

@@ -86,8 +86,7 @@ def test_the_functions_solve_as_opti_solves_the_same_programme(problem):
     prog, functions = problem["programme"], problem["functions"]
     solver, solution = _solve(functions, problem)
     opti = prog.opti.copy()
-    for name, symbol in {"start": prog.p_start, "above": prog.p_above, "pick": prog.p_pick,
-                         "closing": prog.p_closing, "T_link7_box": prog.p_T_link7_box, "end": prog.p_end}.items():
+    for name, symbol in prog.params.items():
         opti.set_value(symbol, solver.parameter_values[functions.parameters[name]])
     opti.set_initial(opti.x, solver.initial_guess)
     opti.solver("ipopt", {"expand": True, "detect_simple_bounds": True, "print_time": False,
