@@ -7,32 +7,17 @@ instant on (``brake``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
+from flipopt.segment import Segment
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from flipopt.release.programme import Brake
-
-
-@dataclass(frozen=True, eq=False)
-class Segment:
-    """One phase of the motion: sample times from 0 [s], positions, velocities, accelerations (N, 7)."""
-
-    phase: str
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1] - self.t[0])
+    from flipopt.release.brake import Brake
 
 
 def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segment:
@@ -44,7 +29,7 @@ def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segmen
 
 
 def brake_segment(brake: Brake, dt: float = 0.01) -> Segment:
-    """The release programme's brake (:class:`flipopt.release.programme.Brake`: a coast at the release
+    """The release programme's brake (:class:`flipopt.release.brake.Brake`: a coast at the release
     velocity, a straight-line deceleration, then a cubic Hermite to rest) sampled exactly, every ``dt`` [s] or
     finer and at the end of the coast and of the line brake (where the acceleration steps), as the ``brake``
     phase (its first sample is the release)."""

@@ -52,10 +52,11 @@ from numpy.typing import ArrayLike
 
 from flipopt.errors import FailureKind, MissingExtraError, PlanningError, RobotDescriptionError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, hold
+from flipopt.planners.assembly import assemble, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
+from flipopt.segment import Segment
 
 if TYPE_CHECKING:
     from pydrake.multibody.tree import Frame

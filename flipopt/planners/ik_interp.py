@@ -56,12 +56,13 @@ from numpy.typing import ArrayLike
 
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
+from flipopt.planners.assembly import assemble, brake_segment, hold
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
 from flipopt.robot.limits import JointLimits
+from flipopt.segment import Segment
 
 if TYPE_CHECKING:
     from toppra import SplineInterpolator

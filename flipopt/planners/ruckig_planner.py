@@ -48,11 +48,12 @@ import ruckig
 
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
+from flipopt.planners.assembly import assemble, brake_segment, hold
 from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
+from flipopt.segment import Segment
 
 if TYPE_CHECKING:
     from flipopt.robot.model import RobotModel

@@ -36,11 +36,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flipopt.release.brake import GRAVITY
+from flipopt.segment import Segment
 
 if TYPE_CHECKING:
     import casadi as ca
-
-    from flipopt.planners.assembly import Segment
 
 BEFORE_S = 0.010
 """How long before the release the joints keep the window's acceleration [s]: a release up to this early
@@ -140,8 +139,6 @@ class ReleaseWindow:
         """The window as segments sampled exactly, every ``dt`` [s] or finer, at its ends and at the
         release: ``throw`` (held, up to the release) and, if the window lasts past the release, ``brake``
         (the fingers open from its first sample, the release, on)."""
-        from flipopt.planners.assembly import Segment
-
         out = []
         for phase, lo, hi in (("throw", -self.before_s, 0.0), ("brake", 0.0, self.after_s)):
             if hi - lo <= 0.0:
