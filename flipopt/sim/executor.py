@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.errors import InvalidValueError, TrackingError
-from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S
+from flipopt.sim.track import REST_SPEED_M_S, REST_SPIN_RAD_S, BoxTrack
 from flipopt.sim.tracking import TRACKING_MODELS, TrackingModel
 from flipopt.trajectory import Trajectory
 
@@ -90,16 +90,6 @@ class ExecutionConfig:
         if not isinstance(self.tracking, TrackingModel):
             raise InvalidValueError(f"ExecutionConfig.tracking must be a TrackingModel (e.g. "
                                     f"TrackingModel.named('lag')), got {self.tracking!r}")
-
-
-@dataclass(frozen=True, eq=False)
-class BoxTrack:
-    """The box after the release: times [s] (trajectory time), states, and table contact per sample."""
-
-    t: np.ndarray
-    states: tuple
-    on_table: np.ndarray
-    touching_robot: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flipopt.sim.track import REST_SPEED_M_S, REST_SPIN_RAD_S, BoxTrack
+
 if TYPE_CHECKING:
     from flipopt.box import Box
-    from flipopt.sim.executor import BoxTrack, Execution
+    from flipopt.sim.executor import Execution
 
 UPRIGHT_TOL_DEG = 10.0
-REST_SPEED_M_S = 5e-3
-REST_SPIN_RAD_S = 0.05
 BOUNCE_AIR_S = 0.02
 
 

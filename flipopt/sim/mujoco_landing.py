@@ -25,17 +25,15 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics.flight import GRAVITY, BoxState, matrix_from_quaternion, quaternion_from_matrix
-from flipopt.sim.judge import REST_SPEED_M_S, REST_SPIN_RAD_S, Verdict, judge_track
-
-if TYPE_CHECKING:
-    from flipopt.sim.executor import BoxTrack
+from flipopt.sim.judge import Verdict, judge_track
+from flipopt.sim.track import REST_SPEED_M_S, REST_SPIN_RAD_S, BoxTrack
 
 INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
 """MuJoCo's integrators, by their MJCF names."""
@@ -206,11 +204,9 @@ def land(box: Box, state: BoxState, *, table_height: float = 0.0, table_friction
             ``config.rest_stop_s`` on the table.
 
     Returns:
-        A :class:`flipopt.sim.executor.BoxTrack` sampled every ``config.record_dt_s`` from the
+        A :class:`flipopt.sim.track.BoxTrack` sampled every ``config.record_dt_s`` from the
         hand-over (times in trajectory time [s]); ``touching_robot`` is all False (no arm here).
     """
-    from flipopt.sim.executor import BoxTrack
-
     mujoco = import_mujoco()
     model = build_model(box, float(table_height), float(table_friction), config)
     data = mujoco.MjData(model)
