@@ -25,9 +25,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from flipopt.errors import FlipoptError
-from flipopt.io.flipfile import LandingTolerance
+from flipopt.held_box import box_state_at
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
 from flipopt.physics.standing import StandingBand, standing_band
+from flipopt.records import LandingTolerance
 
 if TYPE_CHECKING:
     from flipopt.physics import Landing
@@ -111,8 +112,6 @@ def largest_error(margin: Callable[[float], float], limit: float, resolution: fl
 
 
 def _state_at(robot: RobotModel, plan: FlipPlan, t: float, T_link7_box: np.ndarray) -> BoxState:
-    from flipopt.planners.base import box_state_at
-
     return box_state_at(robot, plan.trajectory, T_link7_box, t)
 
 

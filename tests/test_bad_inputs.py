@@ -23,8 +23,9 @@ from flipopt.errors import (
     TrajectoryLimitError,
     UnreachableError,
 )
-from flipopt.io import FlipRecord, PredictedLanding, ReleaseState, write_flip
+from flipopt.io import write_flip
 from flipopt.io.flipfile import write_atomically
+from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
 from flipopt.trajectory import Trajectory, first_limit_violation
 
 PROJECT = Path(__file__).resolve().parents[1]

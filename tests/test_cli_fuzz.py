@@ -23,8 +23,9 @@ from hypothesis import strategies as st
 import flipopt.cli as cli
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError, ScenarioFileError, TrajectoryFormatError
-from flipopt.io import FlipRecord, PredictedLanding, ReleaseState, read_flip, read_trajectory_csv, write_flip
+from flipopt.io import read_flip, read_trajectory_csv, write_flip
 from flipopt.io.flipfile import record_to_json, write_trajectory_csv
+from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
 from flipopt.trajectory import Trajectory
 
 LONG_WORK = ("flipopt.planning.plan_flip", "flipopt.run.run_flip", "flipopt.demo.run_demo",

@@ -20,15 +20,12 @@ from flipopt.errors import InvalidValueError, TrajectoryFormatError
 from flipopt.io import (
     CSV_HEADER,
     SCHEMA,
-    FlipRecord,
-    LandingTolerance,
-    PredictedLanding,
-    ReleaseState,
     read_flip,
     read_trajectory_csv,
     write_flip,
     write_trajectory_csv,
 )
+from flipopt.records import FlipRecord, LandingTolerance, PredictedLanding, ReleaseState
 from flipopt.trajectory import NUMERIC_COLUMNS, Trajectory
 
 HEADER = (

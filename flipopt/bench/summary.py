@@ -24,7 +24,7 @@ from flipopt.errors import ResultsFileError
 from flipopt.scenario import ProblemSet
 
 TOLERANCE_COLUMNS = ("tolerance_late_ms", "tolerance_early_ms", "tolerance_offset_mm", "tolerance_spin_pct")
-"""The plan's predicted tolerances (:class:`flipopt.io.flipfile.LandingTolerance`; the spin either way)."""
+"""The plan's predicted tolerances (:class:`flipopt.records.LandingTolerance`; the spin either way)."""
 
 TARGET_COLUMNS = ("target_x", "target_y", "landing_error_m")
 """A flip to a place: the target [m] and how far from it the box came to rest in the cell [m]."""

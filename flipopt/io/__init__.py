@@ -1,15 +1,10 @@
-"""Export and import: the exchange files ``flip.csv`` (trajectory) and ``flip.json`` (metadata).
-
-See ``docs/exchange-format.md`` for the format.
+"""Export and import: the exchange files ``flip.csv`` (trajectory) and ``flip.json`` (metadata); the records they hold
+are :mod:`flipopt.records`. See ``docs/exchange-format.md`` for the format.
 """
 
 from flipopt.io.flipfile import (
     CSV_HEADER,
     SCHEMA,
-    FlipRecord,
-    LandingTolerance,
-    PredictedLanding,
-    ReleaseState,
     flip_paths,
     read_flip,
     read_trajectory_csv,
@@ -20,10 +15,6 @@ from flipopt.io.flipfile import (
 __all__ = [
     "CSV_HEADER",
     "SCHEMA",
-    "FlipRecord",
-    "LandingTolerance",
-    "PredictedLanding",
-    "ReleaseState",
     "flip_paths",
     "read_flip",
     "read_trajectory_csv",

@@ -145,7 +145,7 @@ def timing_sweep(planner: str = "ik", pose: BoxPose = POSES[0],
     """``planner``'s plan for ``pose`` (planned for the true pose) flown in the cell with the fingers
     opening each of ``delays`` [s] after the planned release."""
     from flipopt.physics import evaluate_landing, simulate_flight
-    from flipopt.planners.base import box_state_at
+    from flipopt.held_box import box_state_at
     from flipopt.planning import plan_flip
     from flipopt.robot.model import RobotModel
     from flipopt.sim.executor import ExecutionConfig, execute

@@ -10,7 +10,7 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.physics import evaluate_landing, simulate_flight
-from flipopt.planners.base import box_state_at
+from flipopt.held_box import box_state_at
 from flipopt.planning import plan_flip
 from flipopt.release.window import ReleaseWindow, mismatch_function
 from flipopt.robot.symbolic import SymbolicKinematics
