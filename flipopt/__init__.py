@@ -14,8 +14,8 @@ __version__ = "0.1.0"
 _PUBLIC = {
     # planning
     "plan_flip": "flipopt.planning",
-    "available_planners": "flipopt.planners.base",
-    "get_planner": "flipopt.planners.base",
+    "available_planners": "flipopt.planners.registry",
+    "get_planner": "flipopt.planners.registry",
     "PlanRequest": "flipopt.planners.base",
     "FlipPlan": "flipopt.planners.base",
     # values
@@ -38,7 +38,7 @@ _PUBLIC = {
     "sensitivity": "flipopt.physics",
     # trajectories and files
     "Trajectory": "flipopt.trajectory",
-    "FlipRecord": "flipopt.io.flipfile",
+    "FlipRecord": "flipopt.records",
     "read_flip": "flipopt.io.flipfile",
     "write_flip": "flipopt.io.flipfile",
     # errors

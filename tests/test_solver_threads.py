@@ -29,7 +29,7 @@ def test_the_opt_programme_limits_the_threads_before_it_solves():
     code = ("import ctypes\n"
             "from flipopt.planners.optimization import FlipProgramme, FlipSolver\n"
             "from flipopt.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
-            "from flipopt.planners.base import get_planner\n"
+            "from flipopt.planners.registry import get_planner\n"
             "from flipopt import Box, FlipSpec\n"
             "functions = FlipProgramme(get_planner('ruckig')().robot, Box(), FlipSpec('quarter'), 1).functions()\n"
             "FlipSolver(functions, grasp_dwell_s=0.3, land_at=False, exact_hessian=False)\n"

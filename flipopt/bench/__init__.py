@@ -39,7 +39,7 @@ def check_planners(planner_names: list[str]) -> None:
     """Fail before any work if a planner does not exist (the error lists those that do) or needs an
     extra that is not installed (the error says how to install it)."""
     from flipopt.errors import InvalidValueError
-    from flipopt.planners.base import get_planner
+    from flipopt.planners.registry import get_planner
 
     if not planner_names:
         raise InvalidValueError("no planner named: give one or more, e.g. --planners opt,ik,ruckig")

@@ -21,9 +21,12 @@ from flipopt.errors import (
     InvalidValueError,
     PlanningError,
     TargetOutOfReachError,
+    UnknownNameError,
     UnreachableError,
 )
-from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest, get_planner, register_planner
+# the planners an order may name, each registered by its import (auto lies below flipopt.planners.registry)
+from flipopt.planners import drake_kto, ik_interp, optimization, ruckig_planner  # noqa: F401
+from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest, register_planner, registered_planners
 from flipopt.robot.model import RobotModel
 
 FALLBACK_ORDER = ("ik", "ruckig", "opt")
@@ -57,11 +60,11 @@ class FallbackPlanner(FlipPlanner):
     @classmethod
     def check_available(cls) -> None:
         for name in FALLBACK_ORDER:
-            get_planner(name).check_available()
+            _planner_class(name).check_available()
 
     def _planner(self, name: str) -> FlipPlanner:
         if name not in self._planners:
-            self._planners[name] = get_planner(name)(self.robot)
+            self._planners[name] = _planner_class(name)(self.robot)
         return self._planners[name]
 
     def plan(self, request: PlanRequest) -> FlipPlan:
@@ -101,6 +104,14 @@ class FallbackPlanner(FlipPlanner):
                  *(f"{n} passed the contract but not the cell's errors" for n, _ in fragile),
                  *plan.diagnostics.notes)
         return replace(plan, diagnostics=replace(plan.diagnostics, notes=notes))
+
+
+def _planner_class(name: str) -> type[FlipPlanner]:
+    """The registered planner ``name`` (the built-in ones are imported above); an unknown name lists them."""
+    planners = registered_planners()
+    if name not in planners:
+        raise UnknownNameError("planner", name, sorted(planners))
+    return planners[name]
 
 
 __all__ = ["FALLBACK_ORDER", "FallbackPlanner"]

@@ -29,12 +29,13 @@ import numpy as np
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
+from flipopt.held_box import release_box_state
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from flipopt.io.flipfile import FlipRecord, PredictedLanding, ReleaseState
     from flipopt.physics import BoxState, Flight, FlipSpec, Landing
+    from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
     from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
@@ -200,11 +201,11 @@ class FlipPlan:
         request: what was asked.
         trajectory: the joint trajectory (release instant, gripper command and phases inside).
         grasp: the grasp and key poses.
-        release: the box at release (:class:`flipopt.io.flipfile.ReleaseState`: centre position [m],
+        release: the box at release (:class:`flipopt.records.ReleaseState`: centre position [m],
             velocity [m/s], angular velocity [rad/s], world frame), from forward kinematics of the
             trajectory's release sample.
         predicted_landing: the full flight simulation's first contact
-            (:class:`flipopt.io.flipfile.PredictedLanding`).
+            (:class:`flipopt.records.PredictedLanding`).
         landing: the :class:`flipopt.physics.Landing` at first contact (tilt, window, margin).
         diagnostics: how the plan was made.
         box_state: the box at release as a :class:`flipopt.physics.BoxState` (with its orientation).
@@ -235,8 +236,8 @@ class FlipPlan:
         return float(np.linalg.norm(self.release.angular_velocity))
 
     def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None) -> FlipRecord:
-        """The :class:`flipopt.io.flipfile.FlipRecord` of this plan (``flip.json``'s contents)."""
-        from flipopt.io.flipfile import FlipRecord
+        """The :class:`flipopt.records.FlipRecord` of this plan (``flip.json``'s contents)."""
+        from flipopt.records import FlipRecord
 
         return FlipRecord(
             planner=self.diagnostics.planner, robot_name=robot_name,
@@ -512,8 +513,8 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         PlanningError: kind ``CONTRACT_VIOLATION``, for the first clause the trajectory breaks (``quantity``:
             the clause's name; ``joint``, ``value`` and ``limit`` where it has them).
     """
-    from flipopt.io.flipfile import PredictedLanding, ReleaseState
     from flipopt.physics.edge_impact import rest_point
+    from flipopt.records import PredictedLanding, ReleaseState
 
     traj = result.trajectory
     contract = check_contract(robot, request, grasp, traj)
@@ -548,26 +549,6 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         notes=result.notes,
     )
     return FlipPlan(request, traj, grasp, release, predicted, landing, diagnostics, state)
-
-
-def release_box_state(robot: RobotModel, trajectory: Trajectory, grasp: Grasp) -> BoxState:
-    """The box's state at the trajectory's release instant, carried by the grasp
-    (:class:`flipopt.physics.BoxState`, world frame)."""
-    return box_state_at(robot, trajectory, grasp.T_link7_box, trajectory._require_release())
-
-
-def box_state_at(robot: RobotModel, trajectory: Trajectory, T_link7_box: np.ndarray, t: float) -> BoxState:
-    """The state of a box held at ``T_link7_box`` (4x4, link-7 frame) at time ``t`` [s] of the
-    trajectory: its pose and the hand's twist carried to its centre (world frame)."""
-    from flipopt.physics import BoxState
-
-    sample = trajectory.at_time(t)
-    link7 = robot.description.link7_frame
-    T_world_link7 = robot.frame_pose(sample.q, link7)
-    T_world_box = T_world_link7 @ T_link7_box
-    v_link7, w = robot.frame_velocity(sample.q, sample.qd, link7)
-    r = T_world_box[:3, 3] - T_world_link7[:3, 3]
-    return BoxState(T_world_box[:3, 3], T_world_box[:3, :3], v_link7 + np.cross(w, r), w)
 
 
 def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj: Trajectory,
@@ -607,22 +588,15 @@ def register_planner(cls: type[FlipPlanner]) -> type[FlipPlanner]:
     return cls
 
 
-def _load_builtin_planners() -> None:
-    import importlib
-
-    for module in ("optimization", "ik_interp", "ruckig_planner", "auto", "drake_kto"):
-        importlib.import_module(f"flipopt.planners.{module}")
-
-
-def available_planners() -> list[str]:
-    """Names of the registered planners."""
-    _load_builtin_planners()
-    return sorted(_REGISTRY)
+def registered_planners() -> dict[str, type[FlipPlanner]]:
+    """The planners registered so far, by name (:mod:`flipopt.planners.registry` registers the built-in ones)."""
+    return dict(_REGISTRY)
 
 
 def get_planner(name: str) -> type[FlipPlanner]:
-    """The planner class registered as ``name``; an unknown name lists the available ones."""
-    _load_builtin_planners()
-    if name not in _REGISTRY:
-        raise UnknownNameError("planner", name, sorted(_REGISTRY))
-    return _REGISTRY[name]
+    """:func:`flipopt.planners.registry.get_planner`, kept here only until ``flipopt/planning.py`` and
+    ``flipopt/planners/optimization.py`` import it from there (an upward import, listed as a known exception
+    in ``tests/test_layers.py``)."""
+    from flipopt.planners.registry import get_planner as registry_get_planner
+
+    return registry_get_planner(name)

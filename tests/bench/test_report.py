@@ -18,7 +18,7 @@ PROJECT = Path(__file__).resolve().parents[2]
 
 
 def test_suite_runs_name_built_in_sets_and_real_planners():
-    from flipopt.planners.base import available_planners
+    from flipopt.planners.registry import available_planners
 
     for run in SUITE:
         if run.envelope:

@@ -18,7 +18,8 @@ import pytest
 
 from flipopt.errors import FailureKind, MissingExtraError, PlanningError, SolverStatus
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
-from flipopt.planners.base import PHASES, PlanRequest, available_planners, get_planner
+from flipopt.planners.base import PHASES, PlanRequest
+from flipopt.planners.registry import available_planners, get_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.release.targets import find_release_target
 from flipopt.robot.ik import pose_error
@@ -30,7 +31,7 @@ major iterations; docs/drake-comparator.md)."""
 
 
 def test_registered_without_importing_pydrake():
-    code = ("import sys; from flipopt.planners.base import available_planners; "
+    code = ("import sys; from flipopt.planners.registry import available_planners; "
             "print('drake-kto' in available_planners(), 'pydrake' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["True", "False"]
