@@ -7,7 +7,8 @@ in :func:`check_contract` with its tolerances in :data:`CONTRACT`: limits and ma
 velocities the derivative of positions, phases, rest and gripper, the pick pose reached, the held box
 above the table through the throw, and the box's release state (from the trajectory through forward
 kinematics and the grasp) landing inside the window, at the aim, in the full flight simulation.
-Register a planner with :func:`register_planner`; look one up with :func:`get_planner`.
+Register a planner with :func:`register_planner`; look one up with
+:func:`flipopt.planners.registry.get_planner`.
 
 Phases of a flip, in order (the ``phase`` label of each trajectory sample): ``approach`` (start to
 above the box), ``descend`` (to the pick), ``grasp`` (fingers closing, arm still), ``lift`` (back above

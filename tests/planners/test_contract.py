@@ -26,11 +26,10 @@ from flipopt.planners.base import (
     CONTRACT_CLAUSES,
     PlanRequest,
     TrajectoryResult,
-    available_planners,
     check_contract,
-    get_planner,
     verify_plan,
 )
+from flipopt.planners.registry import available_planners, get_planner
 from flipopt.trajectory import Trajectory
 
 PLANNERS = ["opt", "ik", "ruckig", "auto"]
