@@ -2,7 +2,8 @@
 
 Every import of a flipopt module counts: at module level, inside a function, under ``if TYPE_CHECKING:``,
 absolute or relative. A module belongs to the layer of the longest name in :data:`LAYERS` that is it or
-a package above it; it may import its own layer (without a cycle) and the layers below. The list is the
+a sub-package above it (the top package's name is only its ``__init__.py``); it may import its own layer
+(without a cycle) and the layers below. The list is the
 one in ``docs/architecture.md`` ("Layers").
 """
 
@@ -17,7 +18,7 @@ PACKAGE = ROOT / "flipopt"
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     # bottom first; a name is a module or a package (all of its modules)
-    ("flipopt", "flipopt.errors", "flipopt.validation", "flipopt.resources"),
+    ("flipopt.errors", "flipopt.validation", "flipopt.resources"),
     ("flipopt.box", "flipopt.objects", "flipopt.robot.limits", "flipopt.trajectory", "flipopt.segment",
      "flipopt.records"),
     ("flipopt.disk_cache", "flipopt.interrupts", "flipopt.solver_threads", "flipopt.deferred"),
@@ -33,13 +34,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("flipopt.planning",),
     ("flipopt.sim", "flipopt.perception"),
     ("flipopt.run", "flipopt.scenario", "flipopt.demo", "flipopt.problemsets", "flipopt.bench"),
-    ("flipopt.cli",),
+    ("flipopt.cli", "flipopt"),
 )
 """flipopt's layers, bottom first: foundations (errors, checks of values, data files); values (the box,
 the objects, the joint limits, trajectories and segments, the records of a plan); runtime (disk stores,
 interrupts, solver threads, deferred modules); the exchange files; physics; the robot; grasps and places;
 releases; planners; the predicted tolerances; ``auto``; the registry of planners by name; ``plan_flip``;
-simulation and perception; runs, scenarios and the benchmark; the command line."""
+simulation and perception; runs, scenarios and the benchmark; the command line and the package's lazy
+public names (``flipopt/__init__.py`` imports from every layer on first use, by name)."""
 
 KNOWN_EXCEPTIONS: frozenset[tuple[str, str]] = frozenset({
     # (importer, imported), each a cycle or an upward import in a file being rewritten; remove an entry
@@ -91,11 +93,13 @@ def import_graph(root: Path) -> dict[str, dict[str, int]]:
 
 
 def layer_of(module: str, layers: tuple[tuple[str, ...], ...]) -> int | None:
-    """The index of the layer of the longest name that is ``module`` or a package above it."""
+    """The index of the layer of the longest name that is ``module`` or a sub-package above it (a top
+    package's name covers only itself, so that a new module must be placed)."""
     best: tuple[int, int] | None = None
     for index, names in enumerate(layers):
         for name in names:
-            if (module == name or module.startswith(name + ".")) and (best is None or len(name) > best[0]):
+            covers = module == name or ("." in name and module.startswith(name + "."))
+            if covers and (best is None or len(name) > best[0]):
                 best = (len(name), index)
     return None if best is None else best[1]
 
@@ -229,3 +233,4 @@ def test_the_checker_finds_a_cycle_and_an_upward_import(tmp_path):
     layers = (("pkg", "pkg.low"), ("pkg.mid",), ("pkg.top",))
     assert upward_imports(graph, layers) == ["pkg.low:2 -> pkg.top"]
     assert layer_of("pkg.mid.a", layers) == 1 and layer_of("pkg.low", layers) == 0
+    assert layer_of("pkg.new", layers) is None  # the top package's name places only its __init__.py
