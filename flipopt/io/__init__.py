@@ -1,5 +1,5 @@
-"""Export and import: the exchange files ``flip.csv`` (trajectory) and ``flip.json`` (metadata); the records they hold
-are :mod:`flipopt.records`. See ``docs/exchange-format.md`` for the format.
+"""Export and import: the exchange files ``flip.csv`` (trajectory) and ``flip.json`` (metadata, the
+records of :mod:`flipopt.records`). See ``docs/exchange-format.md`` for the format.
 """
 
 from flipopt.io.flipfile import (
