@@ -29,7 +29,7 @@ def test_the_opt_programme_limits_the_threads_before_it_solves():
     code = ("import ctypes\n"
             "from flipopt.planners.optimization import FlipProgramme, FlipSolver\n"
             "from flipopt.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
-            "from flipopt.planners.base import get_planner\n"
+            "from flipopt.planners.registry import get_planner\n"
             "from flipopt import Box, FlipSpec\n"
             "from flipopt.problem import FlipProblem, RobotIdentity\n"
             "robot = get_planner('ruckig')().robot\n"
