@@ -101,7 +101,8 @@ def _cell_error_arguments(parser: argparse.ArgumentParser) -> None:
 
 if TYPE_CHECKING:
     from flipopt.box import Box
-    from flipopt.planners.base import FlipPlan, PlanRequest
+    from flipopt.planners.base import FlipPlan
+    from flipopt.problem import PlanRequest
     from flipopt.problem import FlipProblem
     from flipopt.release.targets import ReleaseTargets
 

@@ -14,14 +14,15 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from flipopt.physics.landing import FlipSpec
-    from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest
+    from flipopt.planners.base import FlipPlan, FlipPlanner
+    from flipopt.problem import PlanRequest
 
 
 @functools.lru_cache(maxsize=8)
 def shared_planner(name: str) -> FlipPlanner:
     """This process's planner called ``name`` for flipopt's iiwa 14 at the origin (built once: a planner
     keeps its releases and programmes)."""
-    from flipopt.planners.base import get_planner
+    from flipopt.planners.registry import get_planner
 
     return get_planner(name)()
 
@@ -36,7 +37,8 @@ def flip_request(box_pose: BoxPose | tuple[float, float, float], *, box: Box | s
                  table_height: float = 0.0, land_at: tuple[float, float] | None = None) -> PlanRequest:
     """The :class:`flipopt.planners.base.PlanRequest` :func:`plan_flip` plans (its arguments, as there)."""
     from flipopt.physics import FlipSpec
-    from flipopt.planners.base import HOME_Q, PlanRequest
+    from flipopt.problem import PlanRequest
+    from flipopt.robot.model import HOME_Q
 
     if not isinstance(box_pose, BoxPose):
         box_pose = BoxPose(*box_pose)

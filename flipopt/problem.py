@@ -1,4 +1,5 @@
-"""The flip problem as a value: what every release, envelope and programme computed for a flip depends on.
+"""What to plan, as values: :class:`PlanRequest` (a box lying at a pose, the flip, the start, the margins)
+and :class:`FlipProblem`, what every release, envelope and programme computed for a flip depends on.
 
 A :class:`FlipProblem` is the flip of one box, held in one grasp frame, by one robot standing at one
 place, wherever on the table the box lies: the robot's identity (:class:`RobotIdentity`: its
@@ -19,22 +20,22 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flipopt.box import Box
+from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
+from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 
 if TYPE_CHECKING:
     from flipopt.grasp import Grasp
     from flipopt.physics.landing import FlipSpec
-    from flipopt.planners.base import PlanRequest
     from flipopt.robot.model import RobotModel
 
-__all__ = ["ACCELERATION_MARGIN", "BASE_TILT_TOLERANCE", "VELOCITY_MARGIN", "FlipProblem", "RobotIdentity",
-           "matrix_key"]
+__all__ = ["ACCELERATION_MARGIN", "BASE_TILT_TOLERANCE", "VELOCITY_MARGIN", "FlipProblem", "PlanRequest",
+           "RobotIdentity", "matrix_key"]
 
 KEY_DIGITS = 12
 """Transforms enter a problem rounded to this many decimals (a round-off apart is the same problem)."""
@@ -53,6 +54,61 @@ standing upright, turned about z only (gravity along the base's -z)."""
 def matrix_key(T: np.ndarray) -> tuple[float, ...]:
     """A 4x4 transform as 16 floats, row by row, rounded to :data:`KEY_DIGITS` (hashable)."""
     return tuple(round(float(v), KEY_DIGITS) for v in np.asarray(T, dtype=float).reshape(16))
+
+
+def _quarter_flip() -> FlipSpec:
+    from flipopt.physics import FlipSpec  # late: flipopt.physics imports SciPy
+
+    return FlipSpec("quarter")
+
+
+@dataclass(frozen=True, eq=False)
+class PlanRequest:
+    """What to plan.
+
+    Attributes:
+        box: the box.
+        box_pose: where it rests on the table (world x, y [m], yaw [rad]).
+        flip: the flip asked for (:class:`flipopt.physics.FlipSpec`); None: ``FlipSpec()``, the quarter turn.
+        start: the arm's start configuration (7,) [rad], at rest.
+        table_height: the table plane's height [m].
+        velocity_margin, acceleration_margin: fractions in (0, 1] of the robot's limits planned for.
+        grasp_dwell_s: time the arm stays still at the pick while the fingers close [s].
+        land_at: a flip to a place: where the box's centre must come to rest standing, world x, y [m]
+            (:mod:`flipopt.placement`); None: wherever the flip's best release puts it.
+    """
+
+    box: Box
+    box_pose: BoxPose
+    flip: FlipSpec = field(default_factory=_quarter_flip)  # None is taken too: the quarter turn
+    start: np.ndarray = field(default_factory=lambda: np.array(HOME_Q))
+    table_height: float = 0.0
+    velocity_margin: float = VELOCITY_MARGIN
+    acceleration_margin: float = ACCELERATION_MARGIN
+    grasp_dwell_s: float = 0.3
+    land_at: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        from flipopt.physics import FlipSpec
+        from flipopt.placement import as_target
+
+        object.__setattr__(self, "land_at", as_target(self.land_at))
+
+        flip = FlipSpec() if self.flip is None else self.flip
+        if not isinstance(flip, FlipSpec):
+            raise InvalidValueError(f"PlanRequest.flip must be a FlipSpec or None, got {self.flip!r}")
+        object.__setattr__(self, "flip", flip)
+        start = np.array(self.start, dtype=float).reshape(-1)
+        if start.shape != (7,) or not np.all(np.isfinite(start)):
+            raise InvalidValueError(f"PlanRequest.start must be 7 finite joint angles [rad], got {self.start!r}")
+        start.setflags(write=False)
+        object.__setattr__(self, "start", start)
+        for name in ("velocity_margin", "acceleration_margin"):
+            value = getattr(self, name)
+            if not 0 < value <= 1:
+                raise InvalidValueError(f"PlanRequest.{name} must lie in (0, 1], got {value}")
+        if not self.grasp_dwell_s > 0:
+            raise InvalidValueError(f"PlanRequest.grasp_dwell_s must be positive [s], got {self.grasp_dwell_s}")
 
 
 @dataclass(frozen=True)

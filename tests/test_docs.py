@@ -213,7 +213,7 @@ def test_readme_robustness_figures_are_those_of_the_study():
 def test_readme_figures_of_the_code_and_other_pages():
     """Figures the README takes from the code's defaults, from a test or from another page."""
     from flipopt.box import Box
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.scenario import load_scenario
     from flipopt.sim.scene import SimConfig
 

@@ -25,7 +25,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("flipopt.io",),
     ("flipopt.physics",),
     ("flipopt.robot",),
-    ("flipopt.grasp", "flipopt.placement", "flipopt.held_box"),
+    ("flipopt.grasp", "flipopt.placement", "flipopt.held_box", "flipopt.problem"),
     ("flipopt.release",),
     ("flipopt.planners",),
     ("flipopt.tolerance",),
@@ -46,10 +46,6 @@ public names (``flipopt/__init__.py`` imports from every layer on first use, by 
 KNOWN_EXCEPTIONS: frozenset[tuple[str, str]] = frozenset({
     # (importer, imported), each a cycle or an upward import in a file being rewritten; remove an entry
     # with the import it names.
-    # flipopt/planners/optimization.py:528 `from flipopt.planners.base import get_planner` (opt builds an
-    # `ik` planner to warm up): base keeps a get_planner that forwards to the registry until that line and
-    # flipopt/planning.py:20 import flipopt.planners.registry (or opt takes the ik planner's class).
-    ("flipopt.planners.base", "flipopt.planners.registry"),
 })
 
 

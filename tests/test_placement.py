@@ -11,7 +11,8 @@ from flipopt.errors import InvalidValueError, TargetOutOfReachError
 from flipopt.physics import BoxState, FlipSpec, simulate_flight
 from flipopt.physics.edge_impact import rest_point
 from flipopt.placement import TABLE_HALF_SIZE_M, as_target, check_target
-from flipopt.planners.base import CONTRACT, PlanRequest, check_contract
+from flipopt.planners.base import CONTRACT, check_contract
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 
 POSE = BoxPose(0.6, 0.1, 0.3)

@@ -11,7 +11,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.physics import BoxState, FlipSpec, simulate_flight
 from flipopt.physics.standing import BAND_IMPACTS_M_S, BAND_SPINS_RAD_S, standing_band
 from flipopt.held_box import box_state_at
-from flipopt.planners.base import PlanRequest
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.tolerance import (
     CELL_ERRORS,

@@ -31,7 +31,7 @@ import json, sys, time
 started = time.perf_counter()
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError
-from flipopt.planners.base import PlanRequest
+from flipopt.problem import PlanRequest
 from flipopt.planning import read_ahead, shared_planner
 from flipopt.physics import FlipSpec
 spec = json.loads(sys.argv[1])

@@ -195,7 +195,7 @@ _warmed: set[str] = set()
 def run_task(task: BenchTask) -> BenchRow:
     """Plan ``task`` (and with ``task.simulate``, perceive, execute and judge it); a FlipoptError
     becomes an unsolved row carrying the error's type and message."""
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.planning import shared_planner
 
     planner = shared_planner(task.planner)

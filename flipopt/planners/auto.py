@@ -27,7 +27,8 @@ from flipopt.errors import (
 )
 # the planners an order may name, each registered by its import (auto lies below flipopt.planners.registry)
 from flipopt.planners import drake_kto, ik_interp, optimization, ruckig_planner  # noqa: F401
-from flipopt.planners.base import FlipPlan, FlipPlanner, PlanRequest, register_planner, registered_planners
+from flipopt.planners.base import FlipPlan, FlipPlanner, register_planner, registered_planners
+from flipopt.problem import PlanRequest
 from flipopt.robot.model import RobotModel
 
 if TYPE_CHECKING:

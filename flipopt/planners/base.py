@@ -27,16 +27,14 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
-from flipopt.problem import ACCELERATION_MARGIN, VELOCITY_MARGIN
+from flipopt.problem import PlanRequest
 from flipopt.held_box import release_box_state
-from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
-    from flipopt.physics import BoxState, Flight, FlipSpec, Landing
+    from flipopt.physics import BoxState, Flight, Landing
     from flipopt.release.targets import ReleaseTargets
     from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
     from flipopt.robot.model import RobotModel
@@ -92,61 +90,6 @@ class ContractTolerances:
 
 CONTRACT = ContractTolerances()
 """The tolerances every planner's plan is checked with."""
-
-
-def _quarter_flip() -> FlipSpec:
-    from flipopt.physics import FlipSpec  # late: flipopt.physics imports SciPy
-
-    return FlipSpec("quarter")
-
-
-@dataclass(frozen=True, eq=False)
-class PlanRequest:
-    """What to plan.
-
-    Attributes:
-        box: the box.
-        box_pose: where it rests on the table (world x, y [m], yaw [rad]).
-        flip: the flip asked for (:class:`flipopt.physics.FlipSpec`); None: ``FlipSpec()``, the quarter turn.
-        start: the arm's start configuration (7,) [rad], at rest.
-        table_height: the table plane's height [m].
-        velocity_margin, acceleration_margin: fractions in (0, 1] of the robot's limits planned for.
-        grasp_dwell_s: time the arm stays still at the pick while the fingers close [s].
-        land_at: a flip to a place: where the box's centre must come to rest standing, world x, y [m]
-            (:mod:`flipopt.placement`); None: wherever the flip's best release puts it.
-    """
-
-    box: Box
-    box_pose: BoxPose
-    flip: FlipSpec = field(default_factory=_quarter_flip)  # None is taken too: the quarter turn
-    start: np.ndarray = field(default_factory=lambda: np.array(HOME_Q))
-    table_height: float = 0.0
-    velocity_margin: float = VELOCITY_MARGIN
-    acceleration_margin: float = ACCELERATION_MARGIN
-    grasp_dwell_s: float = 0.3
-    land_at: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        from flipopt.physics import FlipSpec
-        from flipopt.placement import as_target
-
-        object.__setattr__(self, "land_at", as_target(self.land_at))
-
-        flip = FlipSpec() if self.flip is None else self.flip
-        if not isinstance(flip, FlipSpec):
-            raise InvalidValueError(f"PlanRequest.flip must be a FlipSpec or None, got {self.flip!r}")
-        object.__setattr__(self, "flip", flip)
-        start = np.array(self.start, dtype=float).reshape(-1)
-        if start.shape != (7,) or not np.all(np.isfinite(start)):
-            raise InvalidValueError(f"PlanRequest.start must be 7 finite joint angles [rad], got {self.start!r}")
-        start.setflags(write=False)
-        object.__setattr__(self, "start", start)
-        for name in ("velocity_margin", "acceleration_margin"):
-            value = getattr(self, name)
-            if not 0 < value <= 1:
-                raise InvalidValueError(f"PlanRequest.{name} must lie in (0, 1], got {value}")
-        if not self.grasp_dwell_s > 0:
-            raise InvalidValueError(f"PlanRequest.grasp_dwell_s must be positive [s], got {self.grasp_dwell_s}")
 
 
 @dataclass(frozen=True)
@@ -593,12 +536,3 @@ def register_planner(cls: type[FlipPlanner]) -> type[FlipPlanner]:
 def registered_planners() -> dict[str, type[FlipPlanner]]:
     """The planners registered so far, by name (:mod:`flipopt.planners.registry` registers the built-in ones)."""
     return dict(_REGISTRY)
-
-
-def get_planner(name: str) -> type[FlipPlanner]:
-    """:func:`flipopt.planners.registry.get_planner`, kept here only until ``flipopt/planning.py`` and
-    ``flipopt/planners/optimization.py`` import it from there (an upward import, listed as a known exception
-    in ``tests/test_layers.py``)."""
-    from flipopt.planners.registry import get_planner as registry_get_planner
-
-    return registry_get_planner(name)

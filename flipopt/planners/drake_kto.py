@@ -53,7 +53,8 @@ from numpy.typing import ArrayLike
 from flipopt.errors import FailureKind, MissingExtraError, PlanningError, RobotDescriptionError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, hold
-from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.base import Planner, TrajectoryResult, register_planner
+from flipopt.problem import PlanRequest
 from flipopt.planners.keyposes import key_configurations
 from flipopt.segment import Segment
 

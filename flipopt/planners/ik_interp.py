@@ -57,7 +57,8 @@ from numpy.typing import ArrayLike
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, brake_segment, hold
-from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.base import Planner, TrajectoryResult, register_planner
+from flipopt.problem import PlanRequest
 from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
 from flipopt.robot.limits import JointLimits

@@ -25,7 +25,7 @@ from flipopt.errors import FlipoptError
 from flipopt.planners import nlp_functions
 
 if TYPE_CHECKING:
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
 

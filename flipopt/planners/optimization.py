@@ -43,8 +43,10 @@ from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.interrupts import raise_if_interrupted
 from flipopt.planners import nlp_functions, opt_key
-from flipopt.planners.assembly import Segment, assemble, brake_segment, hold
-from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.assembly import assemble, brake_segment, hold
+from flipopt.segment import Segment
+from flipopt.planners.base import Planner, TrajectoryResult, register_planner
+from flipopt.problem import PlanRequest
 from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
@@ -637,12 +639,10 @@ class OptimizationPlanner(Planner):
 
     def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
         super().__init__(robot, releases)
-        from flipopt.planners.base import get_planner
+        from flipopt.planners.ik_interp import IKInterpolationPlanner
 
         # built here, with its models: not in the first plan's time; it shares this planner's releases
-        warm = get_planner("ik")(self.robot, self.releases)
-        assert isinstance(warm, Planner)  # ik plans a trajectory
-        self._warm: Planner = warm
+        self._warm: Planner = IKInterpolationPlanner(self.robot, self.releases)
         self._solvers: OrderedDict[tuple[str, bool], FlipSolver] = OrderedDict()
 
     def _solver(self, problem: FlipProblem, dwell: float, land_at: bool, exact_hessian: bool) -> FlipSolver:

@@ -50,7 +50,8 @@ from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, brake_segment, hold
 from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
-from flipopt.planners.base import Planner, PlanRequest, TrajectoryResult, register_planner
+from flipopt.planners.base import Planner, TrajectoryResult, register_planner
+from flipopt.problem import PlanRequest
 from flipopt.planners.keyposes import key_configurations
 from flipopt.segment import Segment
 

@@ -39,7 +39,7 @@ from flipopt.release.programme import POSITION_MARGIN_RAD, ReleaseProgramme, Rel
 if TYPE_CHECKING:
     from flipopt.grasp import Grasp
     from flipopt.physics.landing import FlipSpec
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.problem import FlipProblem, RobotIdentity
     from flipopt.robot.model import RobotModel
 

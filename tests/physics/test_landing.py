@@ -139,7 +139,7 @@ def test_one_default_flip_everywhere():
     from flipopt.bench.tasks import BenchTask
     from flipopt.box import Box, BoxPose
     from flipopt.physics import DEFAULT_TURN
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.scenario import Scenario
 
     assert FlipSpec().turn == DEFAULT_TURN == "quarter"

@@ -11,7 +11,7 @@ from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners.clearance import CHECK_STEP_RAD, clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.keyposes import key_configurations
-from flipopt.planners.base import PlanRequest
+from flipopt.problem import PlanRequest
 from flipopt.robot.ik import PoseIK
 
 BOX = Box()

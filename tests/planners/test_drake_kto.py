@@ -18,7 +18,8 @@ import pytest
 
 from flipopt.errors import FailureKind, MissingExtraError, PlanningError, SolverStatus
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
-from flipopt.planners.base import PHASES, PlanRequest
+from flipopt.planners.base import PHASES
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import available_planners, get_planner
 from flipopt.planners.keyposes import key_configurations
 from flipopt.robot.ik import pose_error

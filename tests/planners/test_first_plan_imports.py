@@ -55,7 +55,7 @@ def test_the_one_off_work_is_done_in_prepare_and_counted_within_the_plan_time():
     from flipopt.box import Box, BoxPose
     from flipopt.grasp import plan_grasp
     from flipopt.physics import FlipSpec
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.planners.optimization import OptimizationPlanner
     from flipopt.planners.ruckig_planner import RuckigPlanner
 

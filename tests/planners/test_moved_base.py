@@ -14,7 +14,8 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError, InvalidValueError
-from flipopt.planners.base import PlanRequest, get_planner
+from flipopt.planners.registry import get_planner
+from flipopt.problem import PlanRequest
 from flipopt.problem import FlipProblem, RobotIdentity
 from flipopt.release.targets import ReleaseTargets
 

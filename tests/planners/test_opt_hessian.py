@@ -13,7 +13,7 @@ import pytest
 from flipopt.box import Box, BoxPose
 from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
-from flipopt.planners.base import PlanRequest
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 import flipopt.planners.optimization as optimization
 from flipopt.planners.opt_key import EXACT_HESSIAN, FLAT_CLEARANCES

@@ -22,7 +22,7 @@ from flipopt.grasp import plan_grasp
 from flipopt.physics import FlipSpec
 from flipopt.planners import nlp_functions
 from flipopt.planners import opt_key, optimization
-from flipopt.planners.base import PlanRequest
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.planners.optimization import (
@@ -125,7 +125,7 @@ def _plan_in_a_new_process(extra_code: str = "") -> subprocess.CompletedProcess:
             f"{extra_code}"
             "from flipopt.box import Box, BoxPose\n"
             "from flipopt.physics import FlipSpec\n"
-            "from flipopt.planners.base import PlanRequest\n"
+            "from flipopt.problem import PlanRequest\n"
             "from flipopt.planners.registry import get_planner\n"
             "plan = get_planner('opt')().plan(PlanRequest(Box(), BoxPose(0.55, -0.1, -0.4), FlipSpec('quarter')))\n"
             "print(plan.diagnostics.iterations)")

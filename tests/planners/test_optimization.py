@@ -12,7 +12,8 @@ import pytest
 from flipopt.box import Box, BoxPose
 from flipopt.grasp import SQUEEZE_M, GripperGeometry
 from flipopt.physics import FlipSpec, simulate_flight
-from flipopt.planners.base import FlipPlan, PlanRequest
+from flipopt.planners.base import FlipPlan
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.planners.optimization import BRAKE_MIN_S, DURATION_BOUNDS_S
 from flipopt.release.window import AFTER_S, BEFORE_S

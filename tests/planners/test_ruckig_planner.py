@@ -15,7 +15,8 @@ import pytest
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FailureKind, InfeasibleFlipError, PlanningError, SolverStatus, UnreachableError
 from flipopt.physics import FlipSpec
-from flipopt.planners.base import PHASES, FlipPlan, PlanRequest
+from flipopt.planners.base import PHASES, FlipPlan
+from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.release.targets import ReleaseTargets
 from flipopt.planners.ruckig_planner import (

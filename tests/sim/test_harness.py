@@ -223,7 +223,7 @@ def test_sim_config_is_validated():
 
 @pytest.fixture(scope="module")
 def half_flip_release(robot):
-    from flipopt.planners.base import PlanRequest
+    from flipopt.problem import PlanRequest
     from flipopt.planners.registry import get_planner
 
     plan = get_planner("ik")(robot).plan(PlanRequest(BOX, BoxPose(0.55, 0.1, 0.3), flip=FlipSpec("half")))
