@@ -221,7 +221,7 @@ def _cmd_flip(args: argparse.Namespace) -> int:
     load_s = _load_planner(args.planner, _flip_request(args, box, turn))
     plan = plan_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, flip=turn, tolerance=True,
                      land_at=args.land_at)
-    csv_path, json_path = plan.to_csv(args.out)
+    csv_path, json_path = plan.write(args.out)
     print(f"{_plan_line(plan, load_s)}; wrote {csv_path} and {json_path}")
     return 0
 

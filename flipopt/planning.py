@@ -90,7 +90,7 @@ def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str 
 
     Returns:
         a :class:`flipopt.planners.base.FlipPlan`: trajectory, release state, predicted landing,
-        diagnostics, and ``to_csv(path)``.
+        diagnostics, and ``write(path)`` (flip.csv and flip.json).
 
     Raises:
         UnreachableError, GraspError, InfeasibleFlipError, PlanningError: with what failed and why;

@@ -6,7 +6,7 @@ spin between calls. flipopt's systems are small (a few thousand rows), so the wo
 measured on this project's 2-core machines, a solve of ``opt``'s programme took as long with it as
 without it, but used twice the CPU time, and two benchmark workers (each with its spinning thread) took
 25 s for a 20-pose ``opt`` run that takes 10 s with one BLAS thread each (median plan 0.52 -> 0.43 s,
-p95 1.86 -> 0.54 s; docs/planners.md, "How fast `opt` plans").
+p95 1.86 -> 0.54 s; docs/notebook/performance.md, "How fast `opt` plans").
 
 :func:`limit_solver_threads` sets that OpenBLAS to one thread before the first solve. It changes only
 CasADi's private copy (NumPy's and SciPy's BLAS are left as they are), and nothing at all when

@@ -131,7 +131,7 @@ def test_auto_passes_a_refused_target_on_at_once(robot):
 def test_flip_json_keeps_the_target_and_the_point_at_rest(tmp_path, ik_plan):
     from flipopt.io.flipfile import read_flip
 
-    ik_plan.to_csv(tmp_path)
+    ik_plan.write(tmp_path)
     _, record = read_flip(tmp_path)
     assert record.land_at == TARGET
     np.testing.assert_allclose(record.predicted_landing.rest_xy, ik_plan.predicted_landing.rest_xy)

@@ -46,11 +46,11 @@ MAX_TURN_RAD = 4.0 * math.pi
 DEFAULT_AIM = 0.9
 """Fraction of the window's top aimed at by a quarter flip (and any shorter one) [-]: the middle of the
 first-contact tilts that stand in flipopt's cell (docs/simulation.md; how it was chosen:
-docs/experiments.md)."""
+docs/notebook/experiments.md)."""
 
 HALF_FLIP_AIM = 0.975
 """Fraction of the window's top aimed at by a half flip (and any longer one) [-]: its faster impact
-stands only higher in the window, and 0.975 is the middle of the tilts that stood (docs/experiments.md)."""
+stands only higher in the window, and 0.975 is the middle of the tilts that stood (docs/notebook/experiments.md)."""
 
 _TINY = 1e-12
 

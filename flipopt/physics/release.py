@@ -7,7 +7,7 @@ refined with Brent's method to find first contact. :func:`flipopt.physics.flight
 (Euler's equations) checks the result in the tests; :func:`sensitivity` uses that full simulation.
 
 Unknowns: the spin magnitude [rad/s]; the release centre, orientation, horizontal velocity (default zero:
-uncancelled horizontal speed topples the landings, docs/experiments.md) and vertical velocity are given.
+uncancelled horizontal speed topples the landings, docs/notebook/experiments.md) and vertical velocity are given.
 :func:`release_solutions` and :func:`best_release` scan the vertical velocity.
 """
 

@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 FALLBACK_ORDER = ("ik", "ruckig", "opt")
 """The order ``auto`` tries. Simulated success with perception in the loop on the 200 random poses
-(``flipopt bench --problems random200 --planners ik,ruckig,opt --sim``, docs/results.md): ``ik`` 196/200,
+(``flipopt bench --problems random200 --planners ik,ruckig,opt --sim``, docs/results/README.md): ``ik`` 196/200,
 ``ruckig`` 196/200, ``opt`` 198/200, within each other's 95 % intervals; ``ik`` plans in a tenth of
 ``opt``'s time (37 ms against 0.39 s, median) and its motions are 1.4x shorter than ``ruckig``'s, so it
 goes first. All three plan every pose within the limits."""

@@ -23,6 +23,7 @@ import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -142,24 +143,31 @@ class FlipPlan:
         request: what was asked.
         trajectory: the joint trajectory (release instant, gripper command and phases inside).
         grasp: the grasp and key poses.
-        release: the box at release (:class:`flipopt.records.ReleaseState`: centre position [m],
+        box_state: the box at release (:class:`flipopt.physics.BoxState`: centre position [m], orientation,
             velocity [m/s], angular velocity [rad/s], world frame), from forward kinematics of the
-            trajectory's release sample.
+            trajectory's release sample and the grasp; :attr:`release` is the same as flip.json records it.
         predicted_landing: the full flight simulation's first contact
             (:class:`flipopt.records.PredictedLanding`).
         landing: the :class:`flipopt.physics.Landing` at first contact (tilt, window, margin).
         diagnostics: how the plan was made.
-        box_state: the box at release as a :class:`flipopt.physics.BoxState` (with its orientation).
     """
 
     request: PlanRequest
     trajectory: Trajectory
     grasp: Grasp
-    release: ReleaseState
+    box_state: BoxState
     predicted_landing: PredictedLanding
     landing: Landing
     diagnostics: PlanDiagnostics
-    box_state: BoxState
+
+    @property
+    def release(self) -> ReleaseState:
+        """The box at release as flip.json records it (:class:`flipopt.records.ReleaseState`: centre
+        position [m], velocity [m/s], angular velocity [rad/s], world frame), from :attr:`box_state`."""
+        from flipopt.records import ReleaseState
+
+        s = self.box_state
+        return ReleaseState(position=s.position, velocity=s.velocity, angular_velocity=s.omega_world)
 
     @property
     def T_link7_box(self) -> np.ndarray:
@@ -192,8 +200,9 @@ class FlipPlan:
                          "flip": {"turn": self.request.flip.turn, "aim": self.request.flip.aim}},
         )
 
-    def to_csv(self, path):
-        """Write ``flip.csv`` and ``flip.json`` (``path``: a directory or the csv's path); returns both paths."""
+    def write(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``flip.csv`` (the trajectory) and ``flip.json`` (the record) (``path``: a directory, or the
+        csv's path); returns both paths."""
         from flipopt.io.flipfile import write_flip
 
         return write_flip(path, self.trajectory, self.record())
@@ -459,7 +468,7 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
             the clause's name; ``joint``, ``value`` and ``limit`` where it has them).
     """
     from flipopt.physics.edge_impact import rest_point
-    from flipopt.records import PredictedLanding, ReleaseState
+    from flipopt.records import PredictedLanding
 
     traj = result.trajectory
     contract = check_contract(robot, request, grasp, traj)
@@ -474,7 +483,6 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         )
     state, flight, landing = contract.box_state, contract.flight, contract.landing
     assert state is not None and flight is not None and landing is not None  # a passed contract computed them
-    release = ReleaseState(position=state.position, velocity=state.velocity, angular_velocity=state.omega_world)
     predicted = PredictedLanding(
         time=traj._require_release() + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
         window_deg=(0.0, math.degrees(landing.window_top)), xy=flight.contact_state.position[:2],
@@ -493,7 +501,7 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         },
         notes=result.notes,
     )
-    return FlipPlan(request, traj, grasp, release, predicted, landing, diagnostics, state)
+    return FlipPlan(request, traj, grasp, state, predicted, landing, diagnostics)
 
 
 def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj: Trajectory,

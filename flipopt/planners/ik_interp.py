@@ -34,7 +34,7 @@ by :data:`TOPPRA_SHRINK` (the release velocity itself is never shrunk: it is the
 is TOPP-RA's constant-path-acceleration parametrisation (``ParametrizeConstAccel``): positions and
 velocities are exactly ``p(s(t))`` and ``p'(s) sd(t)``, and its samples stay within the limits given
 to TOPP-RA (its default spline output, a cubic spline through a profile whose acceleration jumps,
-overshoots the limits near the switches: docs/experiments.md). The price is that
+overshoots the limits near the switches: docs/notebook/experiments.md). The price is that
 accelerations step at the switches (TOPP-RA is not jerk limited): samples are taken every
 <= :data:`SAMPLE_DT_S`, at every TOPP-RA grid time, and :data:`KNOT_OFFSET_S` either side of it, so
 that the velocity-consistency residual stays far below 1e-3 rad/s (at a grid time the acceleration is

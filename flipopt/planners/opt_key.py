@@ -33,7 +33,7 @@ EXACT_HESSIAN = False
 """Whether IPOPT's Hessian of the Lagrangian includes the curvature of the :data:`FLAT_CLEARANCES`. Their
 rows made 80 % of the exact Hessian's instructions (750 000 of 950 000) and most are inactive, so by
 default their multipliers enter every other derivative but not the Hessian: the same optima, about 1.5x
-less time per solve (docs/planners.md, "How fast `opt` plans"). True: the exact Hessian. A solve without
+less time per solve (docs/notebook/performance.md, "How fast `opt` plans"). True: the exact Hessian. A solve without
 that curvature that fails is tried again with the exact Hessian
 (:data:`flipopt.planners.optimization.PARTIAL_HESSIAN_MAX_ITERATIONS`). Part of the store's key."""
 

@@ -93,7 +93,7 @@ BRAKE_MIN_S = 0.3
 ``opt`` checks the hand's clearance from the flying box along its own brake, and with 0.3 s it stood
 40/40 on random200's r000-r039 (r029 among them, the pose 0.1 s brakes struck) and 30/30 on r100-r129
 in the cell with perception, its median motion 3.91 -> 3.26 s. ``ik``'s interpolated brake with the
-same bound stood 37/40, so the shorter bound is ``opt``'s alone (docs/planners.md, "Faster motions")."""
+same bound stood 37/40, so the shorter bound is ``opt``'s alone (docs/notebook/performance.md, "Faster motions")."""
 
 DURATION_BOUNDS_S = (0.08, 8.0)
 POSITION_MARGIN_RAD = 0.005
@@ -114,7 +114,7 @@ IPOPT_TOLERANCES = {"tol": 1e-6, "constr_viol_tol": 1e-7, "acceptable_tol": 1e-4
                     "acceptable_constr_viol_tol": 1e-6}
 """IPOPT's stopping tests: the optimality error 1e-6 with constraints met to 1e-7 (the pick's position
 tolerance is 3e-4 m, the joins' 1e-5), or five successive iterates at 1e-4 with constraints met to 1e-6
-(why not tighter: docs/experiments.md)."""
+(why not tighter: docs/notebook/experiments.md)."""
 
 PARTIAL_HESSIAN_MAX_ITERATIONS = 300
 """Iteration limit of a solve without the flat clearances' curvature; one that does not converge is solved
@@ -131,7 +131,7 @@ COST_WEIGHTS = {"duration": 1.0, "smoothness": 1e-4, "impact_speed": 30.0, "spin
 
 The release terms keep the release programme's ratio (impact speed^2 + 0.05 spin^2 +
 MISMATCH_WEIGHT mismatch^2) and outweigh the duration; the horizontal speed of the box centre gets its
-own weight (how they were chosen: docs/experiments.md)."""
+own weight (how they were chosen: docs/notebook/experiments.md)."""
 
 
 @dataclass(frozen=True, eq=False)

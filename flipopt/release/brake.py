@@ -34,20 +34,20 @@ _SymbolicTau = TypeVar("_SymbolicTau", float, "ca.MX")
 
 TABLE_CLEARANCE_M = 0.02
 """Least height of the box's lowest point above the table along the run-up and follow-through [m].
-Imposed on the run-up and the brake (docs/experiments.md)."""
+Imposed on the run-up and the brake (docs/notebook/experiments.md)."""
 
 WRIST_CLEARANCE_M = 0.10
 """Least height of the link-7 origin above the table along the run-up and the brake [m]."""
 
 COAST_S = 0.0
 """How long the joints keep the release velocity before braking [s]; 0: the brake slows along the
-release velocity from the release on (docs/experiments.md)."""
+release velocity from the release on (docs/notebook/experiments.md)."""
 
 LINE_BRAKE_S = 0.04
 """After the coast the joints first decelerate along the release velocity (a straight joint-space line,
 so the hand slows within the box's plane of motion: the pads slide along its faces instead of closing on
 them) for this long [s], while the fingers finish opening; then the Hermite takes the arm anywhere
-(docs/experiments.md)."""
+(docs/notebook/experiments.md)."""
 
 BRAKE_SAMPLES = 9
 """Points of the brake's Hermite at which the position limits and the table clearance are imposed."""
@@ -73,12 +73,12 @@ PALM_RETREAT_M_S = 0.1
 
 PALM_CHECK_S = tuple(round(0.02 * k, 2) for k in range(1, 13))
 """Times after the release at which the palm clearance is imposed [s] (0.02-0.24 s; why so long:
-docs/experiments.md)."""
+docs/notebook/experiments.md)."""
 
 FINGER_CHECK_S = tuple(round(0.03 + 0.02 * k, 2) for k in range(12))
 """Times after the release (0.03-0.25 s) at which the fingers must stay outside the slab the spinning box
 sweeps along its grip axis [s]. The box spins about that axis, so it stays within +-W/2 along it; fingers
-that move or tilt into the slab strike it (docs/experiments.md)."""
+that move or tilt into the slab strike it (docs/notebook/experiments.md)."""
 
 FINGER_MARGIN_M = 0.004
 """Least distance of the finger points from the box's slab along the grip axis [m]."""

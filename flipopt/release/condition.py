@@ -54,7 +54,7 @@ _Frame = TypeVar("_Frame", "np.ndarray", "ca.MX")
 
 MAX_HORIZONTAL_SPEED_M_S = 0.01
 """Largest horizontal speed of the box centre at release, per world axis [m/s]: uncancelled horizontal
-speed topples the landings (docs/experiments.md)."""
+speed topples the landings (docs/notebook/experiments.md)."""
 
 RELEASE_ANGLE_BAND_RAD = math.radians(20.0)
 """How far the release orientation may turn from the flip's nominal one, about the spin axis [rad]."""

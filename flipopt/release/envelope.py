@@ -4,7 +4,7 @@ is refused.
 :func:`largest_rotation` solves the release-state programme of :mod:`flipopt.release.programme` with the
 release angle about the spin axis free and the in-air rotation maximised, on both landing ends, from
 seeded starts and by continuation from the next larger margin (the optimum at 1.00 of the limits,
-followed down in small steps, beats random starts at 0.9: docs/experiments.md). The joints on their (scaled)
+followed down in small steps, beats random starts at 0.9: docs/notebook/experiments.md). The joints on their (scaled)
 velocity limits at the optimum are the binding limits. :func:`explain_infeasible` says why a flip is refused.
 """
 

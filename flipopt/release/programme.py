@@ -73,11 +73,11 @@ SAME_COST = 1e-3
 
 HORIZONTAL_SPEED_WEIGHT = 1e3
 """Weight of the box centre's horizontal speed^2 at release in the cost [s^2/m^2], beside impact speed^2
-(weight 1): it drives the speed well inside its bound per axis (docs/experiments.md)."""
+(weight 1): it drives the speed well inside its bound per axis (docs/notebook/experiments.md)."""
 
 POSTURE_WEIGHT = 1e-3
 """Weight of the release posture's distance from the home configuration (joints 2-7) in the cost
-[1/rad^2]: of postures that give the box the same release, the one near home (docs/experiments.md)."""
+[1/rad^2]: of postures that give the box the same release, the one near home (docs/notebook/experiments.md)."""
 
 RUN_UP_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 """Fractions of the straight run-up at which the table clearance is imposed."""

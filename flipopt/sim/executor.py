@@ -43,7 +43,7 @@ class ExecutionConfig:
 
     Attributes:
         settle_s: simulated time after the release before judging [s] (a landed box can rock on its
-            end for seconds: docs/experiments.md).
+            end for seconds: docs/notebook/experiments.md).
         tracking_bound_rad: largest error allowed between the joints reached and the joints commanded
             until the release [rad]; above it the run fails rather than scoring a flip the real arm
             could not do. With the ``ideal`` tracking model the command is the plan; with ``lag`` it is
