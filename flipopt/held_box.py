@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 def release_box_state(robot: RobotModel, trajectory: Trajectory, grasp: Grasp) -> BoxState:
     """The box's state at the trajectory's release instant, carried by the grasp
     (:class:`flipopt.physics.BoxState`, world frame)."""
-    return box_state_at(robot, trajectory, grasp.T_link7_box, trajectory._require_release())
+    return box_state_at(robot, trajectory, grasp.T_link7_box, trajectory.require_release())
 
 
 def box_state_at(robot: RobotModel, trajectory: Trajectory, T_link7_box: np.ndarray, t: float) -> BoxState:

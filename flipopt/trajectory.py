@@ -566,15 +566,16 @@ class Trajectory:
     @property
     def release_index(self) -> int:
         """Index of the last sample at or before the release time."""
-        release = self._require_release()
+        release = self.require_release()
         return int(np.searchsorted(self.t, release, side="right") - 1)
 
     @property
     def release_sample(self) -> TrajectorySample:
         """The (interpolated) state at the release time."""
-        return self.at_time(self._require_release())
+        return self.at_time(self.require_release())
 
-    def _require_release(self) -> float:
+    def require_release(self) -> float:
+        """The release instant [s]; raises InvalidValueError for a trajectory without one."""
         if self.release_time is None:
             raise InvalidValueError("this trajectory has no release_time (None); it is a segment without a release")
         return self.release_time

@@ -177,7 +177,7 @@ class FlipPlan:
     @property
     def release_time(self) -> float:
         """The release instant [s]."""
-        return self.trajectory._require_release()
+        return self.trajectory.require_release()
 
     @property
     def spin(self) -> float:
@@ -484,7 +484,7 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
     state, flight, landing = contract.box_state, contract.flight, contract.landing
     assert state is not None and flight is not None and landing is not None  # a passed contract computed them
     predicted = PredictedLanding(
-        time=traj._require_release() + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
+        time=traj.require_release() + flight.contact_time, tilt_deg=math.degrees(landing.tilt),
         window_deg=(0.0, math.degrees(landing.window_top)), xy=flight.contact_state.position[:2],
         rest_xy=rest_point(request.box, flight.contact_state, grasp.grip_axis),
     )

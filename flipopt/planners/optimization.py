@@ -71,6 +71,7 @@ if TYPE_CHECKING:
     from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
     from flipopt.robot.symbolic import SymbolicKinematics
+    from flipopt.trajectory import Trajectory
 
 SOLVERS_KEPT = 8
 """Programmes ready to solve that one ``opt`` planner keeps (each about 55 MB), the least recently used
@@ -493,12 +494,12 @@ class FlipSolver:
             index = self.functions.parameters[name]
             self._p[index] = np.reshape(value, index.shape)
 
-    def _set(self, name: str, value) -> None:
+    def _set(self, name: str, value: float | np.ndarray) -> None:
         index = self.functions.variables[name]
         self._x0[index] = np.reshape(np.asarray(value, dtype=float), index.shape)
 
     def set_initial_guess(self, guess: dict[str, tuple[float, np.ndarray, np.ndarray]], flight_time: float = 0.3,
-                          brake: BrakeGuess | None = None):
+                          brake: BrakeGuess | None = None) -> None:
         """Warm start: per phase (duration [s], positions (K+1, 7), velocities (K+1, 7)) at its knots, the
         flight time [s] and the brake. What is not set keeps its last initial value."""
         for name, (T, Q, V) in guess.items():
@@ -594,7 +595,8 @@ class BrakeGuess:
     line_ratio: float
 
 
-def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, np.ndarray, np.ndarray]], BrakeGuess]:
+def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS
+               ) -> tuple[dict[str, tuple[float, np.ndarray, np.ndarray]], BrakeGuess]:
     """Sample a flip trajectory at each programme phase's knots, and read its brake: a warm start.
 
     Phase boundaries follow :func:`flipopt.planners.assembly.assemble`: a phase runs from the last
@@ -608,7 +610,7 @@ def knot_guess(trajectory, intervals=INTERVALS) -> tuple[dict[str, tuple[float, 
     if missing:
         raise PlanningError(f"warm start: the trajectory has no {', '.join(missing)} phase",
                             kind="contract violation", binding="warm start", quantity="phases")
-    release = float(trajectory.release_time)
+    release = trajectory.require_release()
     bounds = {
         "approach": (float(trajectory.t[0]), last["approach"]),
         "descend": (last["approach"], last["descend"]),
@@ -684,7 +686,7 @@ class OptimizationPlanner(Planner):
         prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
         return prog
 
-    def warm_start(self, request: PlanRequest, grasp: Grasp):
+    def warm_start(self, request: PlanRequest, grasp: Grasp) -> Trajectory:
         """The ``ik`` planner's trajectory for the same request (the warm start)."""
         return self._warm.plan_trajectory(request, grasp).trajectory
 

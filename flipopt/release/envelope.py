@@ -22,6 +22,8 @@ from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
 from flipopt.release.programme import ReleaseObjective, ReleaseProgramme, ReleaseTarget
 
 if TYPE_CHECKING:
+    from flipopt.box import Box
+    from flipopt.physics.landing import FlipSpec
     from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
 
@@ -74,7 +76,7 @@ class RotationLimit:
                 "release_vertical_speed_m_s": float(self.target.centre_velocity[2])}
 
 
-def _binding(robot, target: ReleaseTarget, velocity_margin: float) -> tuple[str, ...]:
+def _binding(robot: RobotModel, target: ReleaseTarget, velocity_margin: float) -> tuple[str, ...]:
     lim = robot.limits
     ratios = np.abs(target.qd) / (lim.velocity * velocity_margin)
     binding = [f"{lim.names[i]} velocity" for i in np.flatnonzero(ratios > VELOCITY_BINDING_RATIO)]
@@ -200,7 +202,7 @@ def envelope(robot: RobotModel, problem: FlipProblem, margins: tuple[float, ...]
                              continue_from=top if m < top else None, memo=memo) for m in margins]
 
 
-def flip_rotation(box, spec, spin_axis: int) -> tuple[float, float]:
+def flip_rotation(box: Box, spec: FlipSpec, spin_axis: int) -> tuple[float, float]:
     """(nominal, least) in-air rotation of ``spec`` [rad]: ``turn - aim * atan(W/H)``, and that less the
     release-angle band."""
     from flipopt.physics import window_top_for_spin

@@ -165,7 +165,7 @@ class ReleaseTarget:
         R, p = T[:3, :3], T[:3, 3]
         return replace(self, centre=R @ self.centre + p, centre_velocity=R @ self.centre_velocity, omega=R @ self.omega)
 
-    def mirrored(self, robot) -> ReleaseTarget | None:
+    def mirrored(self, robot: RobotModel) -> ReleaseTarget | None:
         """The same release in the other shoulder posture (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`),
         turned half a turn about the base, with its window, brake and cost (the posture term changes);
         None where joint 3 would leave its limits (less :data:`POSITION_MARGIN_RAD`) along the run-up, the
@@ -453,7 +453,7 @@ class ReleaseProgramme:
             self._core.set_rest_radius(radius_m)
 
     @property
-    def opti(self):
+    def opti(self) -> Any:
         """The CasADi ``Opti`` problem (for inspection in tests)."""
         return self._opti
 
@@ -573,7 +573,8 @@ class ReleaseProgramme:
                                       velocity_margin=self.velocity_margin, status=result)
         return result
 
-    def _solve_from(self, end: int, q0, qd0, t_run0: float, flight_time0: float, q_rest0,
+    def _solve_from(self, end: int, q0: np.ndarray, qd0: np.ndarray, t_run0: float, flight_time0: float,
+                    q_rest0: np.ndarray,
                     t_brake0: float) -> ReleaseTarget | str:
         """One IPOPT run; the target, or IPOPT's status where it failed."""
         opti = self._opti
@@ -591,7 +592,7 @@ class ReleaseProgramme:
             return str(opti.stats()["return_status"])
         return self._target(sol, end)
 
-    def _target(self, sol, end: int) -> ReleaseTarget:
+    def _target(self, sol: Any, end: int) -> ReleaseTarget:
         L = self._launch
         vc = np.asarray(sol.value(L.centre_velocity)).ravel()
         qd = np.asarray(sol.value(self._qd)).ravel()

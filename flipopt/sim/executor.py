@@ -168,7 +168,7 @@ def execute(scene: Scene, trajectory: Trajectory, box_pose: BoxPose, config: Exe
     dt = scene.config.time_step_s
     scene.reset_arm(trajectory.q[0], float(trajectory.gripper[0]))
     scene.place_box(box_pose)
-    release = trajectory._require_release()
+    release = trajectory.require_release()
     opening = release + config.release_delay_s
     relaxing, closed = opening - config.release_ramp_s, _grip_closed_time(trajectory, release)
     if relaxing <= closed:

@@ -61,7 +61,7 @@ def plot_joint_velocities(trajectory: Trajectory, path: str | Path, robot: Robot
 
     robot = robot or RobotModel()
     t, qd = trajectory.t, trajectory.qd
-    release = trajectory._require_release()
+    release = trajectory.require_release()
     mask = (t >= release - window_s) & (t <= release + 0.5)
     fig, ax = plt.subplots(figsize=(7, 3.6), dpi=110)
     for j in range(qd.shape[1]):

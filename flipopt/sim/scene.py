@@ -79,7 +79,8 @@ class SimConfig:
     """The simulation's settings.
 
     Attributes:
-        time_step_s: physics step [s] (1 kHz by default: release outcomes differ at 240 Hz, docs/notebook/experiments.md).
+        time_step_s: physics step [s] (1 kHz by default: release outcomes differ at 240 Hz,
+            docs/notebook/experiments.md).
         solver_iterations: PyBullet's constraint solver iterations per step.
         table_friction: Coulomb coefficient of the table [-]; table_restitution [-].
         overhead, side: the cameras.
