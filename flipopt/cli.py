@@ -830,7 +830,7 @@ def _refuse_empty_values(parser: argparse.ArgumentParser, args: argparse.Namespa
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flipopt`` console script; returns the exit status."""
-    from flipopt.interrupts import caused_by_interrupt, interrupts_noted
+    from flipopt.runtime.interrupts import caused_by_interrupt, interrupts_noted
 
     command = "flipopt"
     try:

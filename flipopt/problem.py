@@ -131,7 +131,7 @@ class RobotIdentity:
     @classmethod
     def of(cls, robot: RobotModel) -> RobotIdentity:
         """The identity of ``robot`` as it stands (its base pose included)."""
-        from flipopt.disk_cache import files_fingerprint
+        from flipopt.runtime.disk_cache import files_fingerprint
 
         description, lim = robot.description, robot.limits
         return cls(
@@ -242,7 +242,7 @@ class FlipProblem:
 
     def key_inputs(self) -> dict[str, object]:
         """What :meth:`key` hashes, as JSON-ready values (a store adds its own inputs beside them)."""
-        from flipopt.disk_cache import box_inputs
+        from flipopt.runtime.disk_cache import box_inputs
 
         turn = self.flip.turn
         return {

@@ -347,7 +347,7 @@ def test_an_interrupt_a_library_turned_into_another_error_is_still_an_interrupt(
 def test_the_solvers_interrupt_warning_is_kept_off_stderr():
     import io
 
-    from flipopt.interrupts import SOLVER_INTERRUPT_WARNING, _WithoutSolverInterruptWarnings
+    from flipopt.runtime.interrupts import SOLVER_INTERRUPT_WARNING, _WithoutSolverInterruptWarnings
 
     stream = io.StringIO()
     filtered = _WithoutSolverInterruptWarnings(stream)
@@ -378,7 +378,7 @@ def _cli_import_s(env: dict) -> float:
 def test_an_interrupt_lost_while_a_programme_was_built_stops_the_next_solve(robot):
     # CasADi's bindings drop a KeyboardInterrupt raised while they convert an argument (as the programme is
     # built); the SIGINT is still noted, and the next solve raises it instead of running
-    from flipopt import interrupts
+    from flipopt.runtime import interrupts
     from flipopt.grasp import plan_grasp
     from flipopt.physics import FlipSpec
     from flipopt.problem import FlipProblem, RobotIdentity

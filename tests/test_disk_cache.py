@@ -1,4 +1,4 @@
-"""Where the stores live and what names their entries (flipopt.disk_cache)."""
+"""Where the stores live and what names their entries (flipopt.runtime.disk_cache)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from flipopt import disk_cache
+from flipopt.runtime import disk_cache
 from flipopt.planners import opt_key
 from flipopt.release import store
 
-PACKAGE = Path(disk_cache.__file__).resolve().parent
+PACKAGE = Path(disk_cache.__file__).resolve().parent.parent  # flipopt/
 
 
 @pytest.mark.parametrize("value", ["off", "OFF", "", "  "])

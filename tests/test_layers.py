@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("flipopt.errors", "flipopt.validation", "flipopt.resources"),
     ("flipopt.box", "flipopt.objects", "flipopt.robot.limits", "flipopt.trajectory", "flipopt.segment",
      "flipopt.records"),
-    ("flipopt.disk_cache", "flipopt.interrupts", "flipopt.solver_threads", "flipopt.deferred"),
+    ("flipopt.runtime",),
     ("flipopt.io",),
     ("flipopt.physics",),
     ("flipopt.robot",),

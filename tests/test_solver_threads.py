@@ -5,7 +5,7 @@ import os
 import subprocess
 import sys
 
-from flipopt.solver_threads import limit_solver_threads
+from flipopt.runtime.solver_threads import limit_solver_threads
 
 
 def test_casadis_openblas_is_set_to_one_thread():
@@ -19,7 +19,7 @@ def test_casadis_openblas_is_set_to_one_thread():
 
 def test_the_users_setting_is_left_alone():
     code = ("import os; os.environ['OPENBLAS_NUM_THREADS'] = '2'\n"
-            "from flipopt.solver_threads import limit_solver_threads\n"
+            "from flipopt.runtime.solver_threads import limit_solver_threads\n"
             "print(limit_solver_threads())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "None"
@@ -28,7 +28,7 @@ def test_the_users_setting_is_left_alone():
 def test_the_opt_programme_limits_the_threads_before_it_solves():
     code = ("import ctypes\n"
             "from flipopt.planners.optimization import FlipProgramme, FlipSolver\n"
-            "from flipopt.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
+            "from flipopt.runtime.solver_threads import LIBRARY_PATTERN, limit_solver_threads\n"
             "from flipopt.planners.registry import get_planner\n"
             "from flipopt import Box, FlipSpec\n"
             "from flipopt.problem import FlipProblem, RobotIdentity\n"

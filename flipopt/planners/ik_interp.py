@@ -76,9 +76,9 @@ logger = logging.getLogger(__name__)
 
 def import_toppra() -> ModuleType:
     """TOPP-RA, with the ``matplotlib.pyplot`` it imports for its plots (never made here) deferred to first
-    use (:mod:`flipopt.deferred`)."""
+    use (:mod:`flipopt.runtime.deferred`)."""
     if "toppra" not in sys.modules:
-        from flipopt.deferred import defer_import
+        from flipopt.runtime.deferred import defer_import
 
         defer_import("matplotlib.pyplot")
     import toppra

@@ -17,7 +17,7 @@ two largest files load side by side). What an :class:`NlpFunctions` holds:
   default initial guess.
 
 The store (:func:`load`, :func:`save`) keeps one folder per key under
-:func:`flipopt.disk_cache.cache_root`'s ``opt-programmes/``: CasADi's own serialisation of each function
+:func:`flipopt.runtime.disk_cache.cache_root`'s ``opt-programmes/``: CasADi's own serialisation of each function
 (about 55 MB for ``opt``'s quarter flip) and a JSON layout, at most :data:`MAX_STORED` folders (the least
 recently used removed). The caller makes the key (it must hash everything the functions depend on); a
 folder that cannot be read is built again. :func:`read_ahead` starts reading an entry on a background
@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flipopt.disk_cache import cache_root
+from flipopt.runtime.disk_cache import cache_root
 
 if TYPE_CHECKING:
     import casadi as ca

@@ -20,7 +20,7 @@ import hashlib
 import json
 from typing import TYPE_CHECKING
 
-from flipopt.disk_cache import source_fingerprint
+from flipopt.runtime.disk_cache import source_fingerprint
 from flipopt.errors import FlipoptError
 from flipopt.planners import nlp_functions
 

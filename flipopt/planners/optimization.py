@@ -41,7 +41,7 @@ import numpy as np
 
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.interrupts import raise_if_interrupted
+from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.planners import nlp_functions, opt_key
 from flipopt.planners.assembly import assemble, brake_segment, hold
 from flipopt.segment import Segment
@@ -52,7 +52,7 @@ from flipopt.release.condition import LaunchGeometry, add_launch_constraints, co
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
 from flipopt.release.programme import VELOCITY_ROUND_OFF
 from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
-from flipopt.solver_threads import limit_solver_threads
+from flipopt.runtime.solver_threads import limit_solver_threads
 from flipopt.release.brake import (
     BRAKE_TIME_S,
     COAST_S,
@@ -460,7 +460,7 @@ class FlipSolver:
         self._x0 = functions.x0.copy()
         self._p = np.zeros(sum(v.size for v in functions.parameters.values()))
         self.last_stats: dict = {}
-        limit_solver_threads()  # MUMPS's BLAS: one thread, before the first solve (flipopt.solver_threads)
+        limit_solver_threads()  # MUMPS's BLAS: one thread, before the first solve (flipopt.runtime.solver_threads)
 
     @property
     def parameter_values(self) -> np.ndarray:
@@ -518,7 +518,7 @@ class FlipSolver:
 
     def solve(self) -> FlipSolution:
         """Run IPOPT. Raises PlanningError with IPOPT's status on failure."""
-        raise_if_interrupted()  # one swallowed while the programme was built (see flipopt.interrupts)
+        raise_if_interrupted()  # one swallowed while the programme was built (see flipopt.runtime.interrupts)
         max_iterations = MAX_ITERATIONS if self.exact_hessian else PARTIAL_HESSIAN_MAX_ITERATIONS
         x, stats = self.functions.solve(self._x0, self._p, {"print_level": 0, "sb": "yes", "max_iter": max_iterations,
                                                             **IPOPT_TOLERANCES, **IPOPT_OPTIONS})

@@ -34,11 +34,11 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
-from flipopt.interrupts import raise_if_interrupted
+from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
-from flipopt.solver_threads import limit_solver_threads
+from flipopt.runtime.solver_threads import limit_solver_threads
 
 if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
@@ -436,7 +436,7 @@ class ReleaseProgramme:
         for constraint in self.constraints:
             constraint.add_to(build)
         opti.minimize(release_objective(objective, build))
-        limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.solver_threads)
+        limit_solver_threads()  # MUMPS's BLAS: one thread (flipopt.runtime.solver_threads)
         opti.solver("ipopt", {"print_time": False, "expand": True}, options.ipopt())
         self._opti, self._q, self._qd, self._t_run, self._launch, self._end = (
             opti, build.q, build.qd, build.t_run, build.launch, build.end)
@@ -584,7 +584,7 @@ class ReleaseProgramme:
         opti.set_initial(self._qd, qd0)
         opti.set_initial(self._t_run, t_run0)
         opti.set_initial(self._launch.flight_time, flight_time0)
-        raise_if_interrupted()  # one swallowed while the programme was built (see flipopt.interrupts)
+        raise_if_interrupted()  # one swallowed while the programme was built (see flipopt.runtime.interrupts)
         try:
             sol = opti.solve()
         except RuntimeError:

@@ -10,7 +10,7 @@ changed is a different key, so an entry is never stale; an unreadable entry is s
 rewritten. Entries are JSON (floats written with full precision, so they read back bit for bit),
 written atomically.
 
-Where: under :func:`flipopt.disk_cache.cache_root` (``$FLIPOPT_CACHE_DIR``, ``off`` for no store), in
+Where: under :func:`flipopt.runtime.disk_cache.cache_root` (``$FLIPOPT_CACHE_DIR``, ``off`` for no store), in
 ``release-targets/``.
 """
 
@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flipopt.disk_cache import CACHE_ENV, cache_root, source_fingerprint
+from flipopt.runtime.disk_cache import CACHE_ENV, cache_root, source_fingerprint
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
 from flipopt.release.window import ReleaseWindow

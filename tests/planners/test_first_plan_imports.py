@@ -8,7 +8,7 @@ CODE = """
 import sys
 import flipopt
 plan = flipopt.plan_flip((0.6, 0.0, 0.0), planner=sys.argv[1])
-from flipopt.deferred import DeferredModule
+from flipopt.runtime.deferred import DeferredModule
 print(sorted(m for m, module in sys.modules.items() if m.split('.')[0] in ('matplotlib', 'PIL', 'pybullet')
              and not isinstance(module, DeferredModule)))  # a stand-in is not the library
 """
@@ -24,7 +24,7 @@ def test_planning_with_ruckig_imports_no_plotting_or_simulation_library():
 
 
 def test_planning_with_ik_imports_no_plotting_library():
-    # TOPP-RA 0.6.10 imports matplotlib.pyplot at module level; flipopt.deferred stands in for it
+    # TOPP-RA 0.6.10 imports matplotlib.pyplot at module level; flipopt.runtime.deferred stands in for it
     assert _modules_after_plan("ik") == "[]"
 
 

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 CACHE_ENV = "FLIPOPT_CACHE_DIR"
 """Environment variable naming the cache directory (``off`` or empty turns every store off)."""
 
-_PACKAGE_ROOT = Path(__file__).resolve().parent
+_PACKAGE_ROOT = Path(__file__).resolve().parent.parent  # flipopt/
 
 
 def cache_root() -> Path | None:

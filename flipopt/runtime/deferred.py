@@ -22,7 +22,7 @@ class DeferredModule(types.ModuleType):
     the real module (leaving ``sys.modules`` to it) and forwards every attribute read to it."""
 
     def __init__(self, name: str, children: dict[str, DeferredModule] | None = None):
-        super().__init__(name, f"deferred import of {name} (flipopt.deferred)")
+        super().__init__(name, f"deferred import of {name} (flipopt.runtime.deferred)")
         self.__dict__["_flipopt_real"] = None
         self.__dict__.update(children or {})  # ``import a.b as c`` reads a.b: keep that a stand-in too
 
