@@ -24,7 +24,7 @@ from flipopt.errors import (
     UnreachableError,
 )
 from flipopt.io import write_flip
-from flipopt.io.flipfile import write_atomically
+from flipopt.runtime.files import write_atomically
 from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
 from flipopt.trajectory import Trajectory, first_limit_violation
 

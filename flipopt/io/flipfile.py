@@ -19,17 +19,15 @@ import contextlib
 import json
 import math
 import os
-import signal
-import tempfile
-import threading
 from pathlib import Path
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, TrajectoryFormatError
+from flipopt.runtime.files import write_atomically
 from flipopt.records import FlipRecord, LandingTolerance, PredictedLanding, ReleaseState, homogeneous_transform
 from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
 
@@ -61,72 +59,6 @@ def flip_paths(path: str | os.PathLike) -> tuple[Path, Path]:
     return p / CSV_NAME, p / JSON_NAME
 
 
-def _write_temp(target: Path, chunks: Iterable[str]) -> Path:
-    """Write ``chunks`` to a new fsynced temporary file beside ``target``; on failure remove it and re-raise."""
-    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    temp = Path(name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            for chunk in chunks:
-                f.write(chunk)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(temp, 0o644)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
-    return temp
-
-
-def _fsync_directory(directory: Path) -> None:
-    with contextlib.suppress(OSError):  # not every platform can open a directory
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-@contextlib.contextmanager
-def _interrupts_deferred() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back (on the main thread of a POSIX process) until the block ends, so
-    that Ctrl-C cannot land between creating a temporary file and taking note of it; elsewhere a no-op."""
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-def write_atomically(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
-    """Write every (path, text chunks) pair: all to temporary files first, then each moved over its
-    target with ``os.replace``. If producing or writing any chunk fails, no target is touched and no
-    temporary file remains; Ctrl-C is held back until the files are written (then it interrupts)."""
-    with _interrupts_deferred():
-        _write_all(files)
-
-
-def _write_all(files: Iterable[tuple[Path, Iterable[str]]]) -> None:
-    temps: list[tuple[Path, Path]] = []
-    try:
-        for target, chunks in files:
-            temps.append((_write_temp(target, chunks), target))
-        for temp, target in temps:
-            os.replace(temp, target)
-        for directory in {target.parent for _, target in temps}:
-            _fsync_directory(directory)
-    finally:
-        for temp, _ in temps:
-            temp.unlink(missing_ok=True)
-
-
-# ----- CSV ------------------------------------------------------------------------------------------
-
-
 def _format_row(values: np.ndarray, label: str, row: int) -> str:
     """One CSV line; TrajectoryFormatError naming the column and row for NaN, inf or a bad label."""
     for column, value in zip(NUMERIC_COLUMNS, values, strict=True):
@@ -136,6 +68,9 @@ def _format_row(values: np.ndarray, label: str, row: int) -> str:
             )
     check_phase_label(label, row)
     return ",".join(repr(float(v)) for v in values) + "," + label + "\n"
+
+
+# ----- CSV ------------------------------------------------------------------------------------------
 
 
 def _csv_lines(trajectory: Trajectory) -> Iterator[str]:

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flipopt.runtime.files import write_atomically
 from flipopt.runtime.disk_cache import CACHE_ENV, cache_root, source_fingerprint
 from flipopt.release.brake import Brake
 from flipopt.release.programme import ReleaseTarget
@@ -108,19 +107,13 @@ def load(key: str) -> ReleaseTarget | None:
 
 
 def save(key: str, target: ReleaseTarget) -> None:
-    """Store ``target`` under ``key`` (atomically; a store that cannot be written is skipped)."""
+    """Store ``target`` under ``key`` (atomically: :func:`flipopt.runtime.files.write_atomically`; a store
+    that cannot be written is skipped)."""
     directory = cache_dir()
     if directory is None:
         return
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{key}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as handle:
-                handle.write(to_json(target))
-            os.replace(tmp, directory / f"{key}.json")
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_atomically([(directory / f"{key}.json", [to_json(target)])])
     except OSError:
         return
