@@ -27,6 +27,10 @@ import numpy as np
 
 from flipopt.errors import InvalidValueError
 
+DEFAULT_FRICTION = 0.8
+"""Coulomb friction of a box against the table and the pads when none is given [-] (cardboard on the
+cell's surfaces; objects whose friction is not published take it too)."""
+
 MAX_REALISTIC_FRICTION = 2.0
 """Largest Coulomb friction coefficient accepted [-]; rubber on cardboard is about 1."""
 
@@ -52,7 +56,7 @@ class Box:
 
     size: tuple[float, float, float] = (0.20, 0.05, 0.08)
     mass: float = 0.2
-    friction: float = 0.8
+    friction: float = DEFAULT_FRICTION
     restitution: float = 0.0
     shape: str = "box"
     com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -141,7 +145,7 @@ class Box:
         return np.asarray(self.com_offset, dtype=float)
 
     @classmethod
-    def cylinder(cls, diameter: float, length: float, mass: float, friction: float = 0.8,
+    def cylinder(cls, diameter: float, length: float, mass: float, friction: float = DEFAULT_FRICTION,
                  restitution: float = 0.0, com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Box:
         """A cylinder ``diameter`` across and ``length`` long [m] of ``mass`` [kg], lying on its side:
         its axis is the box frame's x axis (size (length, diameter, diameter))."""

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from flipopt.box import Box
+from flipopt.box import DEFAULT_FRICTION, Box
 from flipopt.errors import UnknownNameError
 
 DEFAULT_OBJECT = "default-box"
@@ -47,7 +47,7 @@ class CatalogueObject:
     mass: float
     lies: str
     source: str
-    friction: float = 0.8
+    friction: float = DEFAULT_FRICTION
 
     def box(self) -> Box:
         """The object as a :class:`flipopt.box.Box` (a cylinder's axis along its box frame's x)."""

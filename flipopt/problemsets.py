@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flipopt.box import DEFAULT_FRICTION
 from flipopt.resources import data_dir
 
 RADIUS_M = (0.45, 0.78)
@@ -33,11 +34,11 @@ MEASURED_REACH_M = (0.418, 0.817)
 """Radii [m] between which every planner plans top-down picks of the default box, at every azimuth and
 yaw probed (``docs/problem-sets.md``); ``hard.toml`` lies just inside them."""
 
-_DEFAULT_BOX = """\
+_DEFAULT_BOX = f"""\
 [box]
 size = [0.20, 0.05, 0.08]
 mass = 0.2
-friction = 0.8
+friction = {DEFAULT_FRICTION}
 """
 
 _SHARED = """\
