@@ -18,7 +18,8 @@ from flipopt.bench.summary import RESULT_COLUMNS, read_results, summarise, wilso
 from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
 from flipopt.scenario import ProblemSet
 
-__all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "check_planners", "make_executor",
+__all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "check_planners", "first_poses",
+           "make_executor",
            "read_results", "run_benchmark", "summarise", "wilson_interval", "write_results"]
 
 
@@ -33,6 +34,27 @@ def bench_tasks(problems: ProblemSet, planner_names: list[str], *, simulate: boo
     return [BenchTask(pose_id, name, pose, base.box, base.turn, base.aim, base.table_height, simulate, perceive,
                       land_at=problems.land_at.get(pose_id), **extra)
             for name in planner_names for pose_id, pose in problems.poses]
+
+
+def first_poses(problems: ProblemSet, n: int | None) -> ProblemSet:
+    """``problems`` cut to its first ``n`` poses (None: all of them), with the paper's outcomes and the
+    targets of those poses only (``flipopt bench --limit``, the robustness study's ``n_poses``).
+
+    Raises:
+        InvalidValueError: ``n`` is below 1.
+    """
+    from dataclasses import replace
+
+    from flipopt.errors import InvalidValueError
+
+    if n is None:
+        return problems
+    if n < 1:
+        raise InvalidValueError(f"the number of poses must be at least 1, got {n}")
+    poses = problems.poses[:n]
+    kept = {pid for pid, _ in poses}
+    return replace(problems, poses=poses, paper_success={k: v for k, v in problems.paper_success.items() if k in kept},
+                   land_at={k: v for k, v in problems.land_at.items() if k in kept})
 
 
 def check_planners(planner_names: list[str]) -> None:

@@ -99,16 +99,16 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     """Every factor and level of :data:`FACTORS` over the first ``n_poses`` poses with every planner,
     perception in the loop. A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
     friction 0.8) is flown once and reported under every factor it belongs to."""
-    from flipopt.bench import bench_tasks, check_planners
+    from flipopt.bench import bench_tasks, check_planners, first_poses
 
     check_planners(planner_names)
     base = problems.base
-    poses = problems.poses[:n_poses]
+    subset = first_poses(problems, n_poses)
+    poses = subset.poses
     studied = conditions()
     unique: dict[Perturbation, int] = {}
     for _, _, p in studied:
         unique.setdefault(_canonical(p, base.box), len(unique))
-    subset = replace(problems, poses=poses)
     tasks = [task for p in unique for task in bench_tasks(subset, planner_names, simulate=True, perturbation=p)]
     rows = (executor or make_executor()).run(tasks, progress)
     per_condition = len(planner_names) * len(poses)

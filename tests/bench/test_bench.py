@@ -58,11 +58,33 @@ def test_rows_for_every_pose_and_planner_with_failures_recorded(problems, tmp_pa
 
 
 def test_bench_command(problems, tmp_path, capsys):
+    import json
+
     path = tmp_path / "tiny.toml"
-    assert main(["bench", "--problems", str(path), "--planners", "ruckig", "--out", str(tmp_path / "b")]) == 0
+    assert main(["bench", "--problems", str(path), "--planners", "ruckig", "--limit", "2", "--out",
+                 str(tmp_path / "b")]) == 0
     assert (tmp_path / "b" / "results.csv").exists() and (tmp_path / "b" / "summary.md").exists()
+    with (tmp_path / "b" / "results.csv").open() as f:
+        assert [row["problem_id"] for row in csv.DictReader(f)] == ["near", "far"]  # --limit 2: the first two
+    assert "--limit 2" in json.loads((tmp_path / "b" / "run.json").read_text())["command"]
+    assert main(["bench", "--problems", str(path), "--limit", "0", "--out", str(tmp_path / "b")]) == 2
+    assert "--limit 0" in capsys.readouterr().err
     assert main(["bench", "--problems", str(path), "--planners", "nope", "--out", str(tmp_path / "b")]) == 2
     assert "planner 'nope' does not exist" in capsys.readouterr().err
+
+
+def test_first_poses_keeps_the_first_n_and_their_targets(tmp_path):
+    from flipopt.bench import first_poses
+    from flipopt.errors import InvalidValueError
+
+    path = tmp_path / "placed.toml"
+    path.write_text(PLACED)
+    problems = load_problem_set(path)
+    two = first_poses(problems, 2)
+    assert [pid for pid, _ in two.poses] == ["near", "far"] and two.land_at == {"near": (0.45, -0.1)}
+    assert first_poses(problems, None) is problems and first_poses(problems, 10).poses == problems.poses
+    with pytest.raises(InvalidValueError, match="at least 1"):
+        first_poses(problems, 0)
 
 
 def test_shipped_problem_sets_load():
@@ -115,7 +137,7 @@ def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path
     assert seen["perturbation"] == Perturbation(release_delay_s=-0.005, grasp_offset_m=0.005, tracking="lag")
     info = json.loads((out / "run.json").read_text())
     assert (info["release_delay_s"], info["grasp_offset_m"], info["tracking"]) == (-0.005, 0.005, "lag")
-    assert "--release-delay=-0.005 --grasp-offset=0.005 --tracking=lag" in info["command"]
+    assert "--release-delay=-0.005 --grasp-offset 0.005 --tracking lag" in info["command"]
     summary = (out / "summary.md").read_text().splitlines()
     assert summary[2] == "Cell: release 5 ms early, grasp 5 mm off centre, lag tracking (docs/simulation.md)."
     assert main(["bench", "--problems", "paper_table1", "--planners", "ik", "--sim", "--no-plots", "--out",
