@@ -36,8 +36,8 @@ def run(args: argparse.Namespace) -> int:
         from flipopt.cli.parser import command_line
 
         out = Path(args.out)
-        write_run_info(out, command=command_line(args), wall_s=time.perf_counter() - started, executor="serial",
-                       machine=machine_summary())
+        write_run_info(out, command=command_line(args, always=("--margins", "--out")),
+                       wall_s=time.perf_counter() - started, executor="serial", machine=machine_summary())
         (out / ENVELOPE_FILE).write_text(json.dumps(data, indent=2) + "\n")
     if args.json:
         print(json.dumps(data, indent=2))
