@@ -26,7 +26,7 @@ from flipopt.cli.output import progress_printer
 from flipopt.errors import InvalidValueError
 
 if TYPE_CHECKING:
-    from flipopt.bench import Executor, Perturbation
+    from flipopt.bench import BenchRow, Executor, Perturbation
     from flipopt.scenario import ProblemSet
 
 SIM_ONLY = {"no_perception": "--no-perception", "engine": "--engine", "release_jitter": "--release-jitter",
@@ -128,10 +128,10 @@ def bench_cell(args: argparse.Namespace) -> tuple[Perturbation, dict[str, Any]]:
                           **({"cell_com_offset_m": list(com)} if com is not None else {})}
 
 
-def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list, perturbation: Perturbation, text: str,
-                        info: dict[str, Any]) -> None:
+def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[BenchRow], perturbation: Perturbation,
+                        text: str, info: dict[str, Any]) -> None:
     """summary.md (with the cell's errors when they are not nominal), run.json with the first plans and
-    the comparator ratios, the plots; prints the summary."""
+    the comparator ratios, the plots; prints what it found (:func:`printed_results`)."""
     from flipopt.bench import bench_tasks, summarise
     from flipopt.bench.first_plan import first_plans
     from flipopt.bench.plots import write_plots
@@ -156,9 +156,10 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list, pert
               for n, r in comparator_ratios(rows).items()}
     write_run_info(study.out, **info, first_plan={n: f.as_dict() for n, f in firsts.items()},
                    comparator_ratios=ratios)
+    written = [study.out / "results.csv", study.out / "summary.md", study.out / "run.json"]
     if not args.no_plots:
-        write_plots(rows, study.problems, study.out)
-    print(summary)
+        written += write_plots(rows, study.problems, study.out)
+    printed_results(rows, written, summary, args.verbose)
 
 
 def run_robustness(args: argparse.Namespace) -> int:
@@ -178,5 +179,29 @@ def run_robustness(args: argparse.Namespace) -> int:
     summary = summarise_study(rows, study.problems, args.poses, text)
     (study.out / "robustness.md").write_text(summary)
     plot_sensitivity(rows, study.out / "sensitivity.png")
-    print(summary)
+    files = [study.out / name for name in ("robustness.csv", "robustness.md", "sensitivity.png", "run.json")]
+    printed_results([r.row for r in rows], files, summary, args.verbose, " (every factor and level)")
     return 0
+
+
+def printed_results(rows: list[BenchRow], files: list[Path], page: str, verbose: bool, scope: str = "") -> None:
+    """Per planner: how many flips it planned (and, simulated, how many landed upright; ``scope`` says
+    over what) and its median plan time; then the files written; with ``verbose``, the page first."""
+    import statistics
+
+    from flipopt.cli.output import Report, add_files
+
+    if verbose:
+        print(page)
+    report = Report()
+    for name in dict.fromkeys(r.planner for r in rows):
+        mine = [r for r in rows if r.planner == name]
+        solved = [r.plan_time_s for r in mine if r.solved]
+        median = f", median plan time {statistics.median(solved):.3f} s" if solved else ""
+        report.line(name, f"{len(solved)}/{len(mine)} planned{median}")
+        judged = [r for r in mine if r.sim_success]
+        if judged:
+            upright = sum(r.sim_success == "true" for r in judged)
+            report.line(f"{name} in the cell", f"{upright}/{len(judged)} upright{scope}")
+    add_files(report, files)
+    report.emit()

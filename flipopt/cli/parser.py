@@ -114,8 +114,10 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_output_arguments(parser: argparse.ArgumentParser, *, json: bool = True) -> None:
-    """--verbose (details: the solver's status, residuals, load times) and --json (one JSON document)."""
-    parser.add_argument("--verbose", action="store_true", help="also print the details of how it was made")
+    """--verbose (details: the solver's status, residuals, load times; a run's summary page) and --json
+    (one JSON document)."""
+    parser.add_argument("--verbose", action="store_true",
+                        help="also print the details (how a plan was made; a benchmark's summary page)")
     if json:
         parser.add_argument("--json", action="store_true",
                             help="print one JSON document on stdout with the same facts instead of text")
@@ -213,6 +215,7 @@ def add_bench(sub: Commands) -> None:
     bench_.add_argument("--out", default="bench-out", help="output directory (default: bench-out)")
     bench_.add_argument("--no-plots", action="store_true",
                         help="skip outcomes_xy.png, outcomes_yaw.png, plan_times.png")
+    add_output_arguments(bench_, json=False)
     bench_.set_defaults(run=bench.run_bench)
 
     rob = sub.add_parser("robustness", help="Monte Carlo over what goes wrong on a real cell: success against "
@@ -222,6 +225,7 @@ def add_bench(sub: Commands) -> None:
     rob.add_argument("--poses", type=int, default=20, help="the set's first N poses (default 20)")
     add_executor_arguments(rob)
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
+    add_output_arguments(rob, json=False)
     rob.set_defaults(run=bench.run_robustness)
 
 

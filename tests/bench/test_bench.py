@@ -67,6 +67,9 @@ def test_bench_command(problems, tmp_path, capsys):
     with (tmp_path / "b" / "results.csv").open() as f:
         assert [row["problem_id"] for row in csv.DictReader(f)] == ["near", "far"]  # --limit 2: the first two
     assert "--limit 2" in json.loads((tmp_path / "b" / "run.json").read_text())["command"]
+    lines = capsys.readouterr().out.splitlines()  # short lines; the page is summary.md (printed with --verbose)
+    assert lines[0].startswith("ruckig: 1/2 planned, median plan time ") and lines[0].endswith(" s")
+    assert f"wrote: {tmp_path / 'b' / 'summary.md'}" in lines and "# Benchmark" not in "\n".join(lines)
     assert main(["bench", "--problems", str(path), "--limit", "0", "--out", str(tmp_path / "b")]) == 2
     assert "--limit 0" in capsys.readouterr().err
     assert main(["bench", "--problems", str(path), "--planners", "nope", "--out", str(tmp_path / "b")]) == 2
@@ -117,7 +120,7 @@ def test_a_planner_without_its_extra_fails_before_any_work(problems, monkeypatch
     assert executor.tasks == []
 
 
-def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path, monkeypatch):
+def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path, monkeypatch, capsys):
     import json
 
     import flipopt.bench
@@ -140,9 +143,12 @@ def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path
     assert "--release-delay=-0.005 --grasp-offset 0.005 --tracking lag" in info["command"]
     summary = (out / "summary.md").read_text().splitlines()
     assert summary[2] == "Cell: release 5 ms early, grasp 5 mm off centre, lag tracking (docs/simulation.md)."
-    assert main(["bench", "--problems", "paper_table1", "--planners", "ik", "--sim", "--no-plots", "--out",
-                 str(out)]) == 0
+    capsys.readouterr()
+    assert main(["bench", "--problems", "paper_table1", "--planners", "ik", "--sim", "--no-plots", "--verbose",
+                 "--out", str(out)]) == 0
     assert seen["perturbation"] == Perturbation()
+    printed = capsys.readouterr().out
+    assert printed.startswith("# Benchmark: paper_table1") and "\nik in the cell: 10/10 upright\n" in printed
     assert json.loads((out / "run.json").read_text())["tracking"] == "ideal"
 
 
