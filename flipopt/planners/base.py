@@ -264,13 +264,16 @@ class Planner(FlipPlanner):
 
     def prepare(self, request: PlanRequest, grasp: Grasp) -> None:
         """The one-off work for ``request``'s flip problem, kept for every later plan of this planner: the
-        release target (:meth:`flipopt.release.targets.ReleaseTargets.best`, kept in :attr:`releases` and
-        on disk). A planner that builds more (``opt``: its programme) extends this.
+        release target, and for a flip to a place the release at the target's distance
+        (:meth:`flipopt.release.targets.ReleaseTargets.prepare`, kept in :attr:`releases` and on disk). A
+        planner that builds more (``opt``: its programme) extends this.
 
         Raises:
             InfeasibleFlipError: no release within the limits lands the flip.
+            TargetOutOfReachError: no release within the limits brings the box to rest at the target's
+                distance from the base axis.
         """
-        self.releases.best(self.releases.problem(request, grasp))
+        self.releases.prepare(request, grasp)
 
     def plan(self, request: PlanRequest) -> FlipPlan:
         """Plan, then check the result against the planner contract (:func:`verify_plan`)."""

@@ -310,15 +310,28 @@ class ReleaseTargets:
             store.save(entry, edge)
         return _radius_of(edges[0]), _radius_of(edges[1])
 
-    def _release_to_place(self, problem: FlipProblem, land_at: tuple[float, float], q_pick: np.ndarray
-                          ) -> ReleaseTarget:
-        """The release (base frame) landing at ``land_at`` (world x, y [m]): at the target's distance from
-        the base axis, turned to its azimuth (joint 1 nearest its pick value)."""
+    def prepare(self, request: PlanRequest, grasp: Grasp) -> None:
+        """Solve (or read) what :meth:`for_request` needs for ``request``, before any IK: the flip's best
+        release and, for a flip to a place, the release at the target's distance from the base axis.
+
+        Raises:
+            InfeasibleFlipError, TargetOutOfReachError: as :meth:`for_request` would.
+        """
+        problem = self._base_problem(self.problem(request, grasp))
+        self._best_in_base(problem)
+        if request.land_at is not None:
+            self._place_target_at(problem, request.land_at)
+
+    def _in_base_plane(self, land_at: tuple[float, float]) -> tuple[float, float]:
+        """(distance from the base axis [m], azimuth about it from the base's x axis [rad]) of a world point."""
+        xb, yb = (np.linalg.inv(self.robot.T_world_base) @ np.array([land_at[0], land_at[1], 0.0, 1.0]))[:2]
+        return math.hypot(xb, yb), math.atan2(yb, xb)
+
+    def _place_target_at(self, problem: FlipProblem, land_at: tuple[float, float]) -> ReleaseTarget:
+        """The release (base frame, not yet turned) whose box rests at ``land_at``'s distance from the base
+        axis; raises TargetOutOfReachError (with the band) where none does."""
         x, y = land_at
-        T_base_world = np.linalg.inv(self.robot.T_world_base)
-        xb, yb = (T_base_world @ np.array([x, y, 0.0, 1.0]))[:2]
-        radius, azimuth = math.hypot(xb, yb), math.atan2(yb, xb)
-        world_azimuth = azimuth + math.atan2(self.robot.T_world_base[1, 0], self.robot.T_world_base[0, 0])
+        radius, _ = self._in_base_plane(land_at)
         known = self._bands.get(problem.key())
         target = None
         if known is None or known[0] <= radius <= known[1]:
@@ -331,6 +344,16 @@ class ReleaseTargets:
                 f"(the {problem.flip.turn} flip, this grasp)", target_xy=(x, y), reason="beyond the throw's reach",
                 quantity="distance from the base axis", value=radius, limit=band[0] if radius < band[0] else band[1],
                 reachable_radius_m=band)
+        return target
+
+    def _release_to_place(self, problem: FlipProblem, land_at: tuple[float, float], q_pick: np.ndarray
+                          ) -> ReleaseTarget:
+        """The release (base frame) landing at ``land_at`` (world x, y [m]): at the target's distance from
+        the base axis, turned to its azimuth (joint 1 nearest its pick value)."""
+        x, y = land_at
+        _, azimuth = self._in_base_plane(land_at)
+        world_azimuth = azimuth + math.atan2(self.robot.T_world_base[1, 0], self.robot.T_world_base[0, 0])
+        target = self._place_target_at(problem, land_at)
         lo, hi = _joint1_range(self.robot, target)
         rest_azimuth = math.atan2(target.rest_xy[1], target.rest_xy[0])
         reach = (rest_azimuth + lo - target.q[0], rest_azimuth + hi - target.q[0])
