@@ -90,13 +90,14 @@ def test_a_moved_robot_plans_what_the_default_robot_plans_seen_from_its_base(rob
         return
     # ik and ruckig to round-off; opt to IPOPT's tolerance: the two programmes differ in round-off (the base
     # pose is inside one's kinematics), so IPOPT takes another path to the same optimum and stops within
-    # its tolerances (1.2e-3 rad and 0.4 ms apart measured)
-    q_tol, duration_tol = (5e-3, 2e-3) if name == "opt" else (1e-9, 1e-9)
+    # its tolerances (1.2e-3 rad, 0.4 ms and 0.16 mm at the release apart measured)
+    q_tol, duration_tol, position_tol = (5e-3, 2e-3, 1e-3) if name == "opt" else (1e-9, 1e-9, 1e-9)
     assert there.trajectory.q.shape == here.trajectory.q.shape
     np.testing.assert_allclose(there.trajectory.q, here.trajectory.q, atol=q_tol)
     assert there.trajectory.duration == pytest.approx(here.trajectory.duration, abs=duration_tol)
     T = moved.T_world_base
-    np.testing.assert_allclose(there.release.position, T[:3, :3] @ here.release.position + T[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(there.release.position, T[:3, :3] @ here.release.position + T[:3, 3],
+                               atol=position_tol)
 
 
 def test_the_release_is_solved_in_the_base_frame_and_carried_into_the_world(robot, releases):
