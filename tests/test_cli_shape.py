@@ -49,7 +49,8 @@ def test_bench_and_robustness_share_one_command_builder():
 
 def test_a_run_records_a_command_that_parses_back_to_its_options():
     """command_line is the one place a command is written back from its options (run.json's ``command``)."""
-    from flipopt.cli.parser import build_parser, command_line, join_negative_numbers
+    from flipopt.cli.common import command_line
+    from flipopt.cli.parser import build_parser, join_negative_numbers
 
     for argv in (["bench", "--problems", "paper_table1", "--planners", "ik", "--sim", "--release-delay", "-0.005",
                   "--grasp-offset", "0.005", "--tracking", "lag", "--cell-com-offset=-0.02,0,0", "--limit", "3"],
@@ -59,7 +60,8 @@ def test_a_run_records_a_command_that_parses_back_to_its_options():
         command = command_line(args, always=("--workers",))
         assert command.startswith(f"flipopt {argv[0]} ")
         again = build_parser().parse_args(join_negative_numbers(command.split()[1:]))
-        assert vars(again) == vars(args), command
+        options = {k: v for k, v in vars(args).items() if k != "command_parser"}  # each parse has its parser
+        assert {k: v for k, v in vars(again).items() if k != "command_parser"} == options, command
     assert "--release-delay=-0.005 --grasp-offset 0.005 --tracking lag" in command_line(
         build_parser().parse_args(["bench", "--problems", "p", "--release-delay=-0.005", "--grasp-offset", "0.005",
                                    "--tracking", "lag"]))

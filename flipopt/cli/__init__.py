@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
             args = parser.parse_args(_join_negative_numbers(sys.argv[1:] if argv is None else list(argv)))
             _refuse_empty_values(parser, args)
             command = f"flipopt {args.command}"
+            args.run_command = main  # for the commands that run others (report --run)
             status: int = args.run(args)
             return status
     except KeyboardInterrupt:
@@ -51,9 +52,21 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{command}: interrupted", file=sys.stderr)
             return INTERRUPTED_STATUS
         if isinstance(exc, FlipoptError):
-            print(f"{command}: error: {exc}", file=sys.stderr)
+            print(f"{command}: error: {exc}{_flag_hint(exc)}", file=sys.stderr)
             return ERROR_STATUS
         raise
+
+
+def _flag_hint(error: FlipoptError) -> str:
+    """The option that would change what a library error refused, in the CLI's terms ("" where none)."""
+    import math
+
+    from flipopt.errors import InfeasibleFlipError
+
+    turn = getattr(error, "largest_turn_rad", None) if isinstance(error, InfeasibleFlipError) else None
+    if turn is None:
+        return ""
+    return f" (use --flip {math.floor(100 * turn) / 100:.2f} or less, or a named flip within reach)"
 
 
 def console() -> None:

@@ -52,7 +52,7 @@ class Study:
 def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
     """The shared part of ``bench`` and ``robustness``, after each command's own checks."""
     from flipopt.bench import first_poses, make_executor
-    from flipopt.cli.parser import command_line
+    from flipopt.cli.common import command_line
     from flipopt.scenario import load_problem_set
 
     check_out_dir(args.out)

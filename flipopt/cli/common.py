@@ -7,6 +7,7 @@ Every check here refuses an option by its flag (an :class:`flipopt.errors.Invali
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -143,3 +144,26 @@ def load_planner(name: str, request: PlanRequest | None = None) -> float:
         read_ahead(name, request)
     shared_planner(name)
     return time.perf_counter() - started
+
+
+def command_line(args: argparse.Namespace, always: Iterable[str] = ()) -> str:
+    """The command that parses to ``args`` (a run's record; ``args.command_parser``: its command's parser,
+    set by :func:`flipopt.cli.parser.build_parser`): ``flipopt COMMAND`` and each option that is
+    required, in ``always``, or not at its default, in the parser's order (``--flag value``, or
+    ``--flag=-value`` for a value that starts with a minus; lengths joined by commas; the values of an
+    ``nargs`` option space-separated)."""
+    words = ["flipopt", args.command]
+    for action in args.command_parser._actions:
+        if not action.option_strings or isinstance(action, argparse._HelpAction):
+            continue
+        value, flag = getattr(args, action.dest), action.option_strings[-1]
+        if value == action.default and not action.required and flag not in always:
+            continue
+        if action.nargs == 0:
+            words += [flag] if value else []
+        elif action.nargs is not None:
+            words += [flag, *map(str, value)]
+        else:
+            text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
+            words += [f"{flag}={text}"] if text.startswith("-") else [flag, text]
+    return " ".join(words)

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         from flipopt.bench.report import ENVELOPE_FILE, write_run_info
         from flipopt.bench.summary import machine_summary
-        from flipopt.cli.parser import command_line
+        from flipopt.cli.common import command_line
 
         out = Path(args.out)
         write_run_info(out, command=command_line(args, always=("--margins", "--out")),

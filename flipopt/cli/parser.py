@@ -1,13 +1,14 @@
 """The ``flipopt`` command's argument tree: one parser per command, the argument groups several share
 (the box's pose, the object, the cell's errors, the executor, the output), the argument types, and the
-one place a command line is written back from its parsed options (:func:`command_line`)."""
+the parsed options carry their command's parser (``command_parser``) for
+:func:`flipopt.cli.common.command_line`."""
 
 from __future__ import annotations
 
 import argparse
 import math
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 from flipopt.cli import bench, demo, feasibility, flip, perceive, play, report, robot
@@ -230,9 +231,10 @@ def add_bench(sub: Commands) -> None:
 
 
 def add_report(sub: Commands) -> None:
-    rep = sub.add_parser("report", help="write docs/results.md from the standard runs (with --run: make them first)")
+    rep = sub.add_parser("report", help="write the results page from the standard runs (with --run: make them first)")
     rep.add_argument("--results", default="docs/results", help="where the runs are (default: docs/results)")
-    rep.add_argument("--page", default="docs/results.md", help="the page to write (default: docs/results.md)")
+    rep.add_argument("--page", default="docs/results/README.md",
+                     help="the page to write (default: docs/results/README.md)")
     rep.add_argument("--run", action="store_true", dest="make_runs",
                      help="make every run of the suite first (long: see docs/benchmark.md)")
     rep.add_argument("--workers", type=int, default=None, help="with --run: worker processes (default 2)")
@@ -267,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (add_demo, add_flip, add_play_and_perceive, add_bench, add_report, add_feasibility_and_robot):
         add(sub)
+    for command in sub.choices.values():  # what common.command_line writes a run's command back from
+        command.set_defaults(command_parser=command)
     return parser
 
 
@@ -304,25 +308,3 @@ def refuse_empty_values(parser: argparse.ArgumentParser, args: argparse.Namespac
     for action in command._actions:
         if action.nargs is None and action.option_strings and getattr(args, action.dest, None) == []:
             command.error(f"{action.option_strings[-1]} needs a value, got '--'")
-
-
-def command_line(args: argparse.Namespace, always: Iterable[str] = ()) -> str:
-    """The command that parses to ``args`` (a run's record): ``flipopt COMMAND`` and each option that is
-    required, in ``always``, or not at its default, in the parser's order (``--flag value``, or
-    ``--flag=-value`` for a value that starts with a minus; lengths joined by commas; the values of an
-    ``nargs`` option space-separated)."""
-    words = ["flipopt", args.command]
-    for action in subcommand(build_parser(), args.command)._actions:
-        if not action.option_strings or isinstance(action, argparse._HelpAction):
-            continue
-        value, flag = getattr(args, action.dest), action.option_strings[-1]
-        if value == action.default and not action.required and flag not in always:
-            continue
-        if action.nargs == 0:
-            words += [flag] if value else []
-        elif action.nargs is not None:
-            words += [flag, *map(str, value)]
-        else:
-            text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
-            words += [f"{flag}={text}"] if text.startswith("-") else [flag, text]
-    return " ".join(words)

@@ -1,4 +1,4 @@
-"""``flipopt report``: write docs/results.md from the standard runs (with ``--run``: make them first)."""
+"""``flipopt report``: write docs/results/README.md from the standard runs (with ``--run``: make them first)."""
 
 from __future__ import annotations
 
@@ -18,11 +18,11 @@ def run(args: argparse.Namespace) -> int:
         refuse_unused(args, "--run", {"workers": "--workers", "only": "--only", "drake": "--drake"})
     workers = 2 if args.workers is None else args.workers
     if page.is_dir():
-        raise InvalidValueError(f"--page {args.page}: is a directory; give the page's file name, e.g. docs/results.md")
+        raise InvalidValueError(f"--page {args.page}: is a directory; give the page's file name, "
+                                "e.g. docs/results/README.md")
     check_out_dir(str(page.parent), "--page")
     if args.make_runs:
-        from flipopt.cli import main
-
+        main = args.run_command  # the CLI's entry point (flipopt.cli.main): each run is a flipopt command
         check_out_dir(args.results, "--results")
         drake = args.drake == "yes" or (args.drake in (None, "auto") and has_drake())
         only = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else ()

@@ -151,7 +151,9 @@ def test_a_problem_of_another_robot_is_refused(robot, releases):
 def test_the_cell_flies_a_moved_robot(robot):
     from flipopt.run import run_flip
 
-    moved = robot.at_base(moved_base())
+    # the base of the orders test (at dx = +0.1 the flip's landing fails in the cell for the default robot
+    # too, seen from its base: 0.169 m off the target either way)
+    moved = robot.at_base(moved_base(dx=-0.1))
     run = run_flip(REQUEST.box_pose, planner=get_planner("ik")(moved), perceive=True, land_at=REQUEST.land_at)
     assert run.success, run.verdict
     assert run.landing_error_m < 0.01

@@ -147,8 +147,8 @@ def test_a_new_process_plans_from_the_store_without_building_the_programme(robot
     assert int(done.stdout.split()[-1]) > 0
 
 
-def _store_key(robot, dwell=0.3, land_at=False, **change) -> str:
-    problem = FlipProblem(RobotIdentity.of(robot), Box(), FlipSpec("quarter"), tuple(np.eye(4).ravel()), 1)
+def _store_key(model, dwell=0.3, land_at=False, **change) -> str:
+    problem = FlipProblem(RobotIdentity.of(model), Box(), FlipSpec("quarter"), tuple(np.eye(4).ravel()), 1)
     return store_key(replace(problem, **change), dwell, land_at)
 
 
