@@ -11,12 +11,20 @@ import pytest
 from flipopt.robot.model import RobotModel
 
 
-# Release targets are stored on disk between processes (flipopt.release.store): the tests start with an
-# empty store of their own (never the user's), shared by the CLI subprocesses and benchmark workers they
-# start.
-_STORE = tempfile.mkdtemp(prefix="flipopt-test-store-")
+# Release targets and opt's programmes are stored on disk between processes (flipopt.disk_cache): the tests
+# start with an empty store of their own (never the user's), shared by the CLI subprocesses and benchmark
+# workers they start. Each pytest-xdist worker (-n) has its own, as a process of its own would: a target
+# that another worker solved and stored in the meantime can differ from this process's own solve in the last
+# bit, and tests read back what they solved bit for bit. The main pytest process makes the folder the
+# workers' stores live in (they inherit _TEST_STORES) and removes it when they are done.
+_TEST_STORES = "FLIPOPT_TEST_STORES"
+if os.environ.get("PYTEST_XDIST_WORKER") and os.path.isdir(os.environ.get(_TEST_STORES, "")):
+    _STORE = tempfile.mkdtemp(prefix=f"{os.environ['PYTEST_XDIST_WORKER']}-", dir=os.environ[_TEST_STORES])
+else:
+    _STORE = tempfile.mkdtemp(prefix="flipopt-test-store-")
+    os.environ[_TEST_STORES] = _STORE
+    atexit.register(shutil.rmtree, _STORE, ignore_errors=True)
 os.environ["FLIPOPT_CACHE_DIR"] = _STORE
-atexit.register(shutil.rmtree, _STORE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

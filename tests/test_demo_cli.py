@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from flipopt.cli import main
 from flipopt.demo import run_demo
@@ -83,6 +84,7 @@ def test_console_script_runs():
     assert "iiwa_joint_7" in out.stdout and "175.0" in out.stdout and "135.0" in out.stdout
 
 
+@pytest.mark.slow
 def test_feasibility_json_reports_the_envelope_and_the_named_flips(tmp_path, capsys):
     assert main(["feasibility", "--json", "--margins", "1.0", "0.9", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)

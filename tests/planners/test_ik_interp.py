@@ -161,6 +161,7 @@ def test_unreachable_pose_raises(planner):
         planner.plan(PlanRequest(Box(), BoxPose(1.2, 0.0, 0.0), FlipSpec("quarter")))
 
 
+@pytest.mark.slow
 def test_three_quarter_flip_is_infeasible(planner):
     with pytest.raises(InfeasibleFlipError):
         planner.plan(PlanRequest(Box(), BoxPose(0.6, 0.0, 0.0), FlipSpec("three-quarter")))

@@ -145,6 +145,7 @@ def test_unreachable_pose_raises(planner):
         planner.plan(request)
 
 
+@pytest.mark.slow
 def test_three_quarter_flip_is_infeasible(planner):
     request = PlanRequest(box=Box(), box_pose=BoxPose(0.6, 0.1, 0.3), flip=FlipSpec("three-quarter"))
     with pytest.raises(InfeasibleFlipError):

@@ -158,6 +158,7 @@ def test_the_programme_agrees_with_the_closed_form_release_solver(robot, grasp):
         assert closed.flight_time == pytest.approx(target.flight_time, rel=5e-3), turn
 
 
+@pytest.mark.slow
 def test_the_envelope_reaches_the_measured_rotation_and_continuation_helps(robot, grasp):
     full, planning = envelope(robot, BOX, grasp.T_link7_box, grasp.grip_axis, margins=(1.0, 0.9))
     assert full.rotation >= 3.77
@@ -172,6 +173,7 @@ def test_the_envelope_reaches_the_measured_rotation_and_continuation_helps(robot
         assert limit.target.rotation == pytest.approx(limit.rotation)
 
 
+@pytest.mark.slow
 def test_the_envelope_boundary_against_fixed_rotation_solves(robot, grasp):
     """Just inside the largest turn the flip's own programme lands it; just outside it refuses with the figures."""
     limit = largest_rotation(robot, BOX, grasp.T_link7_box, grasp.grip_axis, velocity_margin=0.9)

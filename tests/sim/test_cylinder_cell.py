@@ -54,6 +54,7 @@ def test_the_can_dropped_upright_stands_in_both_engines(can_scene):
     assert final.position[2] == pytest.approx(0.0505, abs=3e-4) and tilt_deg(CAN, final.R_world_box) < 0.1
 
 
+@pytest.mark.slow
 def test_a_held_can_keeps_no_stale_pad_contacts_and_leaves_the_fingers_on_its_spin(robot, monkeypatch):
     """random100_tomato_soup_can o003, planned for the pose turned by 180.1 deg (the same can; perception
     reports a lying can's yaw modulo a half turn). With Bullet's 2 cm breaking threshold kept in the hand,

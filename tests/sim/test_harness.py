@@ -182,6 +182,7 @@ def test_a_box_gripped_slightly_askew_leaves_the_soft_pads_cleanly(robot, truth,
     assert np.linalg.norm(ex.release_state.omega_world) == pytest.approx(plan.spin, rel=0.02)
 
 
+@pytest.mark.slow
 def test_a_slow_grip_relaxation_lets_a_light_box_go_without_a_twist(robot):
     """The pads hold the 97 g gelatin box twisted about its own height (opposite shear at the two
     pads). Relaxed in the last 5 ms, the grip let that twist go as 0.3-0.45 rad/s about the box's
