@@ -26,6 +26,26 @@ else:
     atexit.register(shutil.rmtree, _STORE, ignore_errors=True)
 os.environ["FLIPOPT_CACHE_DIR"] = _STORE
 
+# Files whose tests ask the same costly question, run on one xdist worker so that it is answered once (the
+# answer is kept in the process, not in the store): the three-quarter flip's envelope at (0.55, 0, 0), which
+# the contract's refusal and the flip command's refusal both search (about 30 s).
+_ONE_WORKER = {"tests/planners/test_contract.py": "envelope", "tests/test_demo_cli.py": "envelope"}
+
+
+@pytest.hookimpl(optionalhook=True, tryfirst=True)
+def pytest_xdist_make_scheduler(config, log):
+    """--dist loadfile (pyproject's addopts), a file to a worker, with the files of _ONE_WORKER together."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    class Scheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            file = super()._split_scope(nodeid)
+            return _ONE_WORKER.get(file, file)
+
+    return Scheduling(config, log)
+
 
 @pytest.fixture(scope="session")
 def robot() -> RobotModel:
