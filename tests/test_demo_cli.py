@@ -153,6 +153,7 @@ def test_console_script_runs():
     assert "iiwa_joint_7" in out.stdout and "175.0" in out.stdout and "135.0" in out.stdout
 
 
+@pytest.mark.slow
 def test_feasibility_json_reports_the_envelope_and_the_named_flips(tmp_path, capsys):
     assert main(["feasibility", "--json", "--margins", "1.0", "0.9", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
