@@ -79,10 +79,10 @@ def test_a_catalogue_box_flips_within_the_contract():
     assert plan.landing.inside and plan.diagnostics.residuals["max_velocity_ratio"] <= 0.9 * 1.002
 
 
-AT_TARGET = {"default-box", "ycb-sugar-box"}
-"""The boxes that stand at least 90 % of random100 in the cell (docs/objects.md): the others fall short
-(the gelatin box stands 50 %), so for them the test asks for the landing the plan promised, not the
-outcome."""
+AT_TARGET = {"default-box": "random200", "ycb-sugar-box": "random100_sugar_box"}
+"""The boxes that stand at least 90 % of their own problem set in the cell (docs/objects.md; the default
+box 194/200, the sugar box 100/100), by that set: the others fall short, so for them the test asks for the
+landing the plan promised, not the outcome."""
 
 
 @pytest.mark.slow
@@ -93,8 +93,21 @@ def test_every_catalogue_box_lands_as_planned_in_the_cell(name):
     run = run_flip(POSE, box=catalogue_box(name), noise_sigma=0.001)
     assert run.verdict.first_contact_tilt_deg == pytest.approx(run.plan.predicted_landing.tilt_deg, abs=1.0)
     assert not run.verdict.bounced
-    if name in AT_TARGET:
-        assert run.success, run.summary()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(AT_TARGET))
+def test_the_boxes_that_stand_most_often_stand_on_most_of_their_first_ten_poses(name):
+    """A rate, not one pose: a landing at the edge of the standing band goes either way (the default box
+    at POSE lands as planned, first contact 19.7 deg against 19.6, and tips, as 6 of random200's 200 do), so
+    one pose cannot tell a regression from a marginal landing. At least 8 of the first 10 poses of the box's
+    own set stand (a box that stands 90 % of the time does so with probability 0.93)."""
+    from flipopt.run import run_flip
+    from flipopt.scenario import load_problem_set
+
+    poses = [pose for _, pose in load_problem_set(AT_TARGET[name]).poses[:10]]
+    stood = [run_flip(pose, box=catalogue_box(name), noise_sigma=0.001).success for pose in poses]
+    assert sum(stood) >= 8, stood
 
 
 def test_the_flip_command_takes_an_object_by_name(tmp_path, capsys):

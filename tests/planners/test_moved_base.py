@@ -43,6 +43,7 @@ def assert_lands_at_the_target(plans: dict, request=REQUEST) -> None:
         assert np.hypot(*(rest - request.land_at)) <= 3e-3, name  # the contract's bound, in the world
 
 
+@pytest.mark.slow  # six plans from an empty store, twice (opt's programme built for each base)
 @pytest.mark.parametrize("first", ["moved", "default"])
 def test_a_moved_base_plans_in_either_order_from_an_empty_store(robot, first, tmp_path, monkeypatch):
     """The base 0.1 m behind the origin and turned 30 deg: seen from the base 0.1 m in front, the pose is
@@ -72,7 +73,7 @@ def seen_from_the_base(T_world_base: np.ndarray, request: PlanRequest = REQUEST)
 
 
 @pytest.mark.parametrize("dx", [0.1, -0.1])
-@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("name", ["ik", "ruckig", pytest.param("opt", marks=pytest.mark.slow)])
 def test_a_moved_robot_plans_what_the_default_robot_plans_seen_from_its_base(robot, releases, name, dx):
     """Planning is invariant under moving the base over the floor and turning it about z: the same joint
     motion (opt's to its solver's tolerance), or the same refusal (ruckig's run-up at dx = 0.1)."""
@@ -148,6 +149,7 @@ def test_a_problem_of_another_robot_is_refused(robot, releases):
         releases.best(problem)
 
 
+@pytest.mark.slow
 def test_the_cell_flies_a_moved_robot(robot):
     from flipopt.run import run_flip
 

@@ -169,10 +169,11 @@ def test_a_level_edge_lands_on_both_corners_at_once_at_every_phase_of_the_step()
 
 
 @pytest.mark.slow
-def test_pybullets_plane_takes_one_corner_of_a_level_edge_first_and_the_phase_decides():
-    """Why the engines disagree on half flips (docs/simulation.md): the cell's table plane reports one
-    contact point at first contact, which throws the box into an off-axis spin, and whether the box
-    stands then depends on the phase of the step at which it arrives."""
+def test_the_box_table_takes_a_level_edge_along_its_length_whatever_the_phase():
+    """Why the cell's table is a box, not PyBullet's plane (docs/simulation.md): the plane reported one
+    contact point at a level edge's first contact, which threw the box into an off-axis spin, and whether a
+    half flip stood then depended on the phase of the step at which it arrived. The box table takes the edge
+    at two points at every phase, and the half flip stands at every phase."""
     from flipopt.sim.scene import PERCEPTION_Q, Scene
 
     first_points, stood = [], []
@@ -187,8 +188,8 @@ def test_pybullets_plane_takes_one_corner_of_a_level_edge_first_and_the_phase_de
                                                                 physicsClientId=scene.client)))
             scene.step(3500)
             stood.append(tilt_deg(BOX, scene.box_state().R_world_box) < 10.0)
-    assert set(first_points) == {1}
-    assert 0 < sum(stood) < len(stood)
+    assert set(first_points) == {2}
+    assert all(stood), stood
 
 
 @pytest.mark.slow
