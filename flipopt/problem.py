@@ -111,6 +111,12 @@ class PlanRequest:
             raise InvalidValueError(f"PlanRequest.grasp_dwell_s must be positive [s], got {self.grasp_dwell_s}")
 
 
+def _signless(values: tuple[float, ...]) -> list[float]:
+    """``values`` with -0.0 written as 0.0: equal transforms name the same entry (a rotation's zeros come
+    out of a product as either sign, and JSON keeps the sign)."""
+    return [v + 0.0 for v in values]
+
+
 @dataclass(frozen=True)
 class RobotIdentity:
     """What a result computed for a robot depends on, and nothing else.
@@ -247,11 +253,11 @@ class FlipProblem:
         turn = self.flip.turn
         return {
             "robot": {"name": self.robot.name, "files": self.robot.files_sha256,
-                      "limits": [list(row) for row in self.robot.limits], "base": list(self.robot.T_world_base)},
+                      "limits": [list(row) for row in self.robot.limits], "base": _signless(self.robot.T_world_base)},
             "box": box_inputs(self.box),
             "turn": turn if isinstance(turn, str) else float(turn),
             "aim": None if self.flip.aim is None else float(self.flip.aim),
-            "T_link7_box": list(self.T_link7_box),
+            "T_link7_box": _signless(self.T_link7_box),
             "spin_axis": int(self.spin_axis),
             "table_height": float(self.table_height),
             "margins": [float(self.velocity_margin), float(self.acceleration_margin)],

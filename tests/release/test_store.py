@@ -75,6 +75,17 @@ def test_every_input_of_the_solve_is_in_the_key(robot, grasp):
     assert base not in keys and len(keys) == len(changes)
 
 
+def test_a_zero_of_either_sign_is_the_same_key(robot, grasp):
+    """A rotation's zeros come out of a product as 0.0 or -0.0 from pose to pose (the same grasp frame):
+    both name one entry, so the release is solved once for every pose."""
+    frame = list(matrix_key(grasp.T_link7_box))
+    zero = next(i for i, v in enumerate(frame) if v == 0.0)
+    flipped = frame.copy()
+    flipped[zero] = -frame[zero]
+    assert str(flipped[zero]) != str(frame[zero])  # the two zeros print apart
+    assert _key(robot, grasp, T_link7_box=tuple(flipped)) == _key(robot, grasp, T_link7_box=tuple(frame))
+
+
 def test_a_change_to_the_source_is_a_new_key(robot, grasp, monkeypatch):
     base = _key(robot, grasp)
     monkeypatch.setattr(store, "_code_fingerprint", lambda: "edited")
