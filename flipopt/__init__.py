@@ -16,8 +16,10 @@ _PUBLIC = {
     "plan_flip": "flipopt.planning",
     "available_planners": "flipopt.planners.registry",
     "get_planner": "flipopt.planners.registry",
-    "PlanRequest": "flipopt.planners.base",
+    "PlanRequest": "flipopt.problem",
+    "FlipProblem": "flipopt.problem",
     "FlipPlan": "flipopt.planners.base",
+    "ReleaseTargets": "flipopt.release.targets",
     # values
     "Box": "flipopt.box",
     "BoxPose": "flipopt.box",
