@@ -111,9 +111,11 @@ def bench_cell(args: argparse.Namespace) -> tuple[Perturbation, dict[str, Any]]:
     if not 0.0 <= jitter < 0.05:
         raise InvalidValueError(f"--release-jitter {jitter:g}: the half-width of the random release delay must lie in "
                                 "[0, 0.05) s, e.g. --release-jitter 0.005")
-    if abs(delay) + jitter >= 0.1:
+    from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
+
+    if abs(delay) + jitter >= RELEASE_DELAY_RANGE_S[1]:
         raise InvalidValueError(f"--release-delay {delay:g} with --release-jitter {jitter:g}: together they must stay "
-                                "under 0.1 s")
+                                f"under {RELEASE_DELAY_RANGE_S[1]:g} s")
     if (args.engine or "pybullet") not in ENGINES:
         raise InvalidValueError(f"--engine {args.engine}: not an engine; give one of {', '.join(ENGINES)}")
     com = None if args.cell_com_offset is None else tuple(args.cell_com_offset)

@@ -59,11 +59,14 @@ def refuse_unused(args: argparse.Namespace, needs: str, options: dict[str, str])
 def cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
     """(release delay [s], grasp offset [m], tracking model) from ``--release-delay``, ``--grasp-offset``
     and ``--tracking`` (their defaults when not given), refused if out of range."""
+    from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
+
     delay = 0.0 if args.release_delay is None else args.release_delay
     offset = 0.0 if args.grasp_offset is None else args.grasp_offset
-    if not -0.1 < delay < 0.1:
+    lo, hi = RELEASE_DELAY_RANGE_S
+    if not lo < delay < hi:
         raise InvalidValueError(f"--release-delay {delay:g}: the fingers' delay after the planned release must lie "
-                                "in (-0.1, 0.1) s (negative: early), e.g. --release-delay -0.005")
+                                f"in ({lo:g}, {hi:g}) s (negative: early), e.g. --release-delay -0.005")
     if not abs(offset) < 0.1:
         raise InvalidValueError(f"--grasp-offset {offset:g}: the grip's offset along the box's long edge must be "
                                 "under 0.1 m either way (the default box is 0.2 m long), e.g. --grasp-offset 0.005")

@@ -37,6 +37,11 @@ VELOCITY_TOLERANCE = 1e-3
 """A joint faster than (1 + this) times its published velocity limit fails the run."""
 
 
+RELEASE_DELAY_RANGE_S = (-0.1, 0.1)
+"""The fingers' delay after the planned release the cell can play [s], open at both ends (negative: early):
+beyond 0.1 s either way the release is no longer an error of the planned one."""
+
+
 @dataclass(frozen=True)
 class ExecutionConfig:
     """How a trajectory is played.
@@ -79,9 +84,10 @@ class ExecutionConfig:
     tracking: TrackingModel = IDEAL
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.release_delay_s) and -0.1 < self.release_delay_s < 1.0):
-            raise InvalidValueError(f"ExecutionConfig.release_delay_s must lie in (-0.1, 1) s (negative: an early "
-                                    f"release), got {self.release_delay_s}")
+        lo, hi = RELEASE_DELAY_RANGE_S
+        if not (math.isfinite(self.release_delay_s) and lo < self.release_delay_s < hi):
+            raise InvalidValueError(f"ExecutionConfig.release_delay_s must lie in ({lo:g}, {hi:g}) s (negative: an "
+                                    f"early release), got {self.release_delay_s}")
         if not (math.isfinite(self.release_ramp_s) and 0 < self.release_ramp_s < 0.5):
             raise InvalidValueError(f"ExecutionConfig.release_ramp_s must lie in (0, 0.5) s, got {self.release_ramp_s}")
         if not (math.isfinite(self.release_grip_force_n) and self.release_grip_force_n > 0):
