@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -117,6 +116,11 @@ class ReleaseTargets:
             return target
         return target.in_world(self.robot.T_world_base)
 
+    def _limit_in_world(self, limit: RotationLimit) -> RotationLimit:
+        from dataclasses import replace
+
+        return replace(limit, target=self._to_world(limit.target))
+
     def _base_problem(self, problem: FlipProblem) -> FlipProblem:
         if problem.robot != self.identity:
             from flipopt.errors import InvalidValueError
@@ -205,12 +209,12 @@ class ReleaseTargets:
         (:func:`flipopt.release.envelope.largest_rotation`; its release in the world frame)."""
         limit = largest_rotation(self.base_robot, self._base_problem(problem), continue_from=continue_from,
                                  memo=self._largest)
-        return _limit_to_world(limit, self._to_world)
+        return self._limit_in_world(limit)
 
     def envelope(self, problem: FlipProblem, margins: tuple[float, ...] = (1.0, 0.9)) -> list[RotationLimit]:
         """The largest rotation at each velocity margin (:func:`flipopt.release.envelope.envelope`)."""
         limits = envelope(self.base_robot, self._base_problem(problem), margins, memo=self._largest)
-        return [_limit_to_world(limit, self._to_world) for limit in limits]
+        return [self._limit_in_world(limit) for limit in limits]
 
     # --- a flip to a place ---------------------------------------------------------------------------------
     def rest_radius_band(self, problem: FlipProblem) -> tuple[float, float]:
@@ -370,12 +374,6 @@ class ReleaseTargets:
                 reachable_azimuth_rad=(reach[0] + yaw, reach[1] + yaw))
         delta = min(allowed, key=lambda d: abs(target.q[0] + d - q_pick[0]))
         return target.turned(delta)
-
-
-def _limit_to_world(limit: RotationLimit, to_world: Callable[[ReleaseTarget], ReleaseTarget]) -> RotationLimit:
-    from dataclasses import replace
-
-    return replace(limit, target=to_world(limit.target))
 
 
 def _joint1_range(robot: RobotModel, target: ReleaseTarget) -> tuple[float, float]:
