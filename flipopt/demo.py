@@ -14,7 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from flipopt.physics import paper_required_omega, sensitivity
+from flipopt.run import run_flip
 from flipopt.scenario import Scenario
+from flipopt.sim.media import FrameRecorder, plot_joint_velocities, write_gif
 
 if TYPE_CHECKING:
     from flipopt.physics import TiltSensitivity
@@ -48,15 +51,10 @@ class DemoReport:
 
 def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pictures: bool = True) -> DemoReport:
     """Flip ``scenario``'s box in the simulated cell and write the files into ``out_dir``."""
-    from flipopt.physics import paper_required_omega, sensitivity
-    from flipopt.run import run_flip
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     recorder = None
     if pictures:
-        from flipopt.sim.media import FrameRecorder
-
         recorder = FrameRecorder(fps=20.0)
     run = run_flip(scenario.box_pose, box=scenario.box, planner=planner, flip=scenario.flip_spec(),
                    table_height=scenario.table_height, out_dir=out, recorder=recorder)
@@ -68,7 +66,6 @@ def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pic
     paper = paper_required_omega(bottom, land.width, land.height, delta_theta=rotation)
     files = list(run.files)
     if recorder is not None:  # with pictures
-        from flipopt.sim.media import plot_joint_velocities, write_gif
 
         files.append(write_gif(recorder.frames, out / "flip.gif", fps=20.0))
         files.append(plot_joint_velocities(plan.trajectory, out / "joint_velocities.png"))

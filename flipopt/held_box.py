@@ -7,9 +7,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flipopt.physics import BoxState
+
 if TYPE_CHECKING:
     from flipopt.grasp import Grasp
-    from flipopt.physics import BoxState
     from flipopt.robot.model import RobotModel
     from flipopt.trajectory import Trajectory
 
@@ -23,8 +24,6 @@ def release_box_state(robot: RobotModel, trajectory: Trajectory, grasp: Grasp) -
 def box_state_at(robot: RobotModel, trajectory: Trajectory, T_link7_box: np.ndarray, t: float) -> BoxState:
     """The state of a box held at ``T_link7_box`` (4x4, link-7 frame) at time ``t`` [s] of the
     trajectory: its pose and the hand's twist carried to its centre (world frame)."""
-    from flipopt.physics import BoxState
-
     sample = trajectory.at_time(t)
     link7 = robot.description.link7_frame
     T_world_link7 = robot.frame_pose(sample.q, link7)

@@ -1,4 +1,9 @@
-"""``plan_flip``: the one call that plans a flip of a box lying on the table."""
+"""``plan_flip``: the one call that plans a flip of a box lying on the table.
+
+This module imports no solver: the planners (CasADi, placo, Ruckig, TOPP-RA) and the tolerances (SciPy)
+are imported on the first plan, so that a fresh process can start reading what the planner will read
+(:func:`read_ahead`) while it imports them. These are flipopt's only function-level imports of its own
+modules, with the CLI's commands (:func:`flipopt.cli.parser.command`)."""
 
 from __future__ import annotations
 
@@ -9,20 +14,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+from flipopt.objects import catalogue_box
+from flipopt.physics import FlipSpec
+from flipopt.planners.opt_key import read_ahead as read_programme_ahead
+from flipopt.problem import PlanRequest
+from flipopt.robot.model import HOME_Q
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from flipopt.physics.landing import FlipSpec
     from flipopt.planners.base import FlipPlan, FlipPlanner
-    from flipopt.problem import PlanRequest
 
 
 @functools.lru_cache(maxsize=8)
 def shared_planner(name: str) -> FlipPlanner:
     """This process's planner called ``name`` for flipopt's iiwa 14 at the origin (built once: a planner
     keeps its releases and programmes)."""
-    from flipopt.planners.registry import get_planner
+    from flipopt.planners.registry import get_planner  # lazy: see read_ahead
 
     return get_planner(name)()
 
@@ -36,15 +45,9 @@ def flip_request(box_pose: BoxPose | tuple[float, float, float], *, box: Box | s
                  flip: FlipSpec | str | float | None = None, start: ArrayLike | None = None,
                  table_height: float = 0.0, land_at: tuple[float, float] | None = None) -> PlanRequest:
     """The :class:`flipopt.planners.base.PlanRequest` :func:`plan_flip` plans (its arguments, as there)."""
-    from flipopt.physics import FlipSpec
-    from flipopt.problem import PlanRequest
-    from flipopt.robot.model import HOME_Q
-
     if not isinstance(box_pose, BoxPose):
         box_pose = BoxPose(*box_pose)
     if isinstance(box, str):
-        from flipopt.objects import catalogue_box
-
         box = catalogue_box(box)
     spec = FlipSpec() if flip is None else flip if isinstance(flip, FlipSpec) else FlipSpec(flip)
     return PlanRequest(box=box or Box(), box_pose=box_pose, flip=spec,
@@ -59,8 +62,6 @@ def read_ahead(planner: str, request: PlanRequest) -> None:
     asking the planner: importing the planner's module is the work the read is to overlap, so once it is
     imported (a later plan in the process) there is nothing to read ahead of."""
     if planner == "opt" and "flipopt.planners.optimization" not in sys.modules:
-        from flipopt.planners.opt_key import read_ahead as read_programme_ahead
-
         read_programme_ahead(request)
 
 
@@ -103,7 +104,7 @@ def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str 
     chosen = planner_of(planner)
     plan = chosen.plan(request)
     if tolerance:
-        from flipopt.tolerance import with_tolerance
+        from flipopt.tolerance import with_tolerance  # lazy: see read_ahead (it imports SciPy)
 
         plan = with_tolerance(chosen.robot, plan)
     return plan

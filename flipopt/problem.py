@@ -27,7 +27,10 @@ import numpy as np
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
+from flipopt.physics import FlipSpec
+from flipopt.placement import as_target
 from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
+from flipopt.runtime.disk_cache import box_inputs, files_fingerprint
 
 if TYPE_CHECKING:
     from flipopt.grasp import Grasp
@@ -57,8 +60,6 @@ def matrix_key(T: np.ndarray) -> tuple[float, ...]:
 
 
 def _quarter_flip() -> FlipSpec:
-    from flipopt.physics import FlipSpec  # late: flipopt.physics imports SciPy
-
     return FlipSpec("quarter")
 
 
@@ -89,9 +90,6 @@ class PlanRequest:
     land_at: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        from flipopt.physics import FlipSpec
-        from flipopt.placement import as_target
-
         object.__setattr__(self, "land_at", as_target(self.land_at))
 
         flip = FlipSpec() if self.flip is None else self.flip
@@ -137,8 +135,6 @@ class RobotIdentity:
     @classmethod
     def of(cls, robot: RobotModel) -> RobotIdentity:
         """The identity of ``robot`` as it stands (its base pose included)."""
-        from flipopt.runtime.disk_cache import files_fingerprint
-
         description, lim = robot.description, robot.limits
         return cls(
             name=description.name,
@@ -248,8 +244,6 @@ class FlipProblem:
 
     def key_inputs(self) -> dict[str, object]:
         """What :meth:`key` hashes, as JSON-ready values (a store adds its own inputs beside them)."""
-        from flipopt.runtime.disk_cache import box_inputs
-
         turn = self.flip.turn
         return {
             "robot": {"name": self.robot.name, "files": self.robot.files_sha256,

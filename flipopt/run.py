@@ -17,15 +17,26 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError
+from flipopt.grasp import plan_grasp
+from flipopt.io.flipfile import write_flip
+from flipopt.perception.pipeline import perceive_box
+from flipopt.perception.segmentation import SegmentationConfig
+from flipopt.placement import as_target, check_target
+from flipopt.planning import plan_flip, planner_of
+from flipopt.sim.executor import ExecutionConfig, execute
+from flipopt.sim.judge import judge
+from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.tolerance import with_tolerance
+from flipopt.validation import random_seed
 
 if TYPE_CHECKING:
     from flipopt.perception import BoxEstimate
     from flipopt.physics import FlipSpec
     from flipopt.planners.base import FlipPlan, FlipPlanner
-    from flipopt.sim.executor import Execution, ExecutionConfig
+    from flipopt.sim.executor import Execution
     from flipopt.sim.judge import Verdict
     from flipopt.sim.media import FrameRecorder
-    from flipopt.sim.scene import Scene
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,16 +137,6 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
             e.g. an early or late release, the ``lag`` tracking model); None: the defaults. flip.json's
             ``sim.cell`` records the release delay, the grasp offset and the tracking model.
     """
-    from flipopt.grasp import plan_grasp
-    from flipopt.perception.segmentation import SegmentationConfig
-    from flipopt.placement import as_target, check_target
-    from flipopt.planning import plan_flip, planner_of
-    from flipopt.sim.executor import ExecutionConfig, execute
-    from flipopt.sim.judge import judge
-    from flipopt.sim.scene import PERCEPTION_Q, Scene
-    from flipopt.tolerance import with_tolerance
-    from flipopt.validation import random_seed
-
     box = box or Box()
     truth = box_pose if isinstance(box_pose, BoxPose) else BoxPose(*box_pose)
     # what can be refused is refused before the cell is built: the noise, its seed, the reach and the grasp
@@ -143,8 +144,6 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         SegmentationConfig.for_noise(noise_sigma, "noise_sigma")
         random_seed(seed)
     if not (math.isfinite(grasp_offset_m) and abs(grasp_offset_m) < 0.1):
-        from flipopt.errors import InvalidValueError
-
         raise InvalidValueError(f"grasp_offset_m must be under 0.1 m either way, got {grasp_offset_m}")
     chosen = planner_of(planner)
     robot = chosen.robot
@@ -160,8 +159,6 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         estimate = None
         pose = truth
         if perceive:
-            from flipopt.perception.pipeline import perceive_box
-
             scene.reset_arm(PERCEPTION_Q)
             scene.place_box(truth)
             estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
@@ -185,8 +182,6 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
                "simulation_s": t_done - t_planned, "total_s": t_done - started}
     run = FlipRun(truth, estimate, plan, execution, verdict, timings)
     if out_dir is not None:
-        from flipopt.io.flipfile import write_flip
-
         config = execution_config or ExecutionConfig()
         sim = {**run.sim_record(), "cell": {"release_delay_s": config.release_delay_s, "grasp_offset_m": grasp_offset_m,
                                             "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s,

@@ -17,14 +17,15 @@ import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any, TypeVar
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, ScenarioFileError, UnknownNameError
+from flipopt.objects import catalogue_box
+from flipopt.physics import FlipSpec
+from flipopt.placement import as_target
 from flipopt.resources import data_dir
 
-if TYPE_CHECKING:
-    from flipopt.physics import FlipSpec
 
 _Built = TypeVar("_Built")
 """What :meth:`_Reader._build` builds."""
@@ -51,8 +52,6 @@ class Scenario:
 
     def flip_spec(self) -> FlipSpec:
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
-        from flipopt.physics import FlipSpec
-
         return FlipSpec(turn=self.turn, aim=self.aim)
 
 
@@ -275,7 +274,6 @@ class _Reader:
                 raise self._error(self._line("object", None, extra[0]),
                                   f"[object]: a catalogue object (name = {values['name']!r}) has its own figures; drop "
                                   f"{', '.join(extra)}, or drop name and give shape, its size and mass")
-            from flipopt.objects import catalogue_box
 
             try:
                 named = catalogue_box(values["name"])
@@ -426,14 +424,10 @@ class _Reader:
 
 
 def _target(land_at: list[float]) -> tuple[float, float]:
-    from flipopt.placement import as_target
-
     target = as_target(land_at)
     assert target is not None  # a list was given
     return target
 
 
 def _flip_spec(turn: str | float, aim: float | None) -> FlipSpec:
-    from flipopt.physics import FlipSpec
-
     return FlipSpec(turn=turn, aim=aim)

@@ -3,7 +3,6 @@ traceback, and is refused before any long work (planning, building the simulated
 
 from __future__ import annotations
 
-import importlib
 import os
 import signal
 import subprocess
@@ -15,6 +14,8 @@ import numpy as np
 import pytest
 
 import flipopt.cli as cli
+from flipopt.cli.parser import join_negative_numbers
+from stubs import replace
 from flipopt.box import Box, BoxPose
 from flipopt.errors import (
     InvalidValueError,
@@ -36,21 +37,12 @@ class ReachedWork(Exception):
 
 
 def stub_work(monkeypatch, *targets: str) -> None:
-    """Replace each dotted ``module.attribute`` with a function raising ReachedWork."""
+    """Replace each dotted ``module.attribute`` with a function raising ReachedWork, wherever it is bound."""
     def refuse(*args, **kwargs):
         raise ReachedWork
 
     for target in targets:
-        parts = target.split(".")
-        for split in range(len(parts) - 1, 0, -1):  # the longest importable module, then attributes
-            try:
-                owner = importlib.import_module(".".join(parts[:split]))
-            except ImportError:
-                continue
-            break
-        for part in parts[split:-1]:
-            owner = getattr(owner, part)
-        monkeypatch.setattr(owner, parts[-1], refuse)
+        replace(monkeypatch, target, refuse)
 
 
 def run(argv: list[str], capsys) -> tuple[int, str]:
@@ -129,7 +121,8 @@ def test_a_problem_set_with_a_far_pose_reports_that_pose_as_failed(tmp_path):
 @pytest.mark.parametrize("below", [False, True])
 def test_an_unusable_out_is_refused_before_planning(command, below, capsys, monkeypatch, tmp_path):
     stub_work(monkeypatch, "flipopt.planning.plan_flip", "flipopt.run.run_flip", "flipopt.demo.run_demo",
-              "flipopt.bench.run_benchmark", "flipopt.bench.robustness.run_study", "flipopt.release.envelope")
+              "flipopt.bench.run_benchmark", "flipopt.bench.robustness.run_study",
+              "flipopt.release.targets.ReleaseTargets.envelope")
     file = tmp_path / "a_file"
     file.write_text("")
     out = file / "sub" if below else file
@@ -151,7 +144,7 @@ def test_an_unusable_out_is_refused_before_planning(command, below, capsys, monk
     (["feasibility", "--margins", "0"], "--margins"),
 ])
 def test_bad_noise_seed_and_margins_are_named(command, named, capsys, monkeypatch, tmp_path):
-    stub_work(monkeypatch, "flipopt.sim.scene.Scene", "flipopt.release.envelope")
+    stub_work(monkeypatch, "flipopt.sim.scene.Scene", "flipopt.release.targets.ReleaseTargets.envelope")
     status, err = run([*command, *(["--out", str(tmp_path)] if command[0] == "flip" else [])], capsys)
     assert_one_line_error(status, err, named)
 
@@ -317,7 +310,7 @@ def test_ctrl_c_is_one_line_and_status_130(capsys, monkeypatch, tmp_path):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("flipopt.planning.plan_flip", interrupted)
+    replace(monkeypatch, "flipopt.planning.plan_flip", interrupted)
     status, err = run(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path)], capsys)
     assert status == cli.INTERRUPTED_STATUS == 130
     assert err.strip() == "flipopt flip: interrupted"
@@ -332,14 +325,14 @@ def test_an_interrupt_a_library_turned_into_another_error_is_still_an_interrupt(
         except KeyboardInterrupt as exc:
             raise SystemError("<built-in function OptiSol_value> returned a result with an exception set") from exc
 
-    monkeypatch.setattr("flipopt.planning.plan_flip", interrupted_in_a_callback)
+    replace(monkeypatch, "flipopt.planning.plan_flip", interrupted_in_a_callback)
     status, err = run(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path)], capsys)
     assert status == cli.INTERRUPTED_STATUS and err.strip() == "flipopt flip: interrupted"
 
     def failed(*args, **kwargs):
         raise SystemError("a real bug")
 
-    monkeypatch.setattr("flipopt.planning.plan_flip", failed)
+    replace(monkeypatch, "flipopt.planning.plan_flip", failed)
     with pytest.raises(SystemError, match="a real bug"):  # not an interrupt: it stays a traceback
         cli.main(["flip", "--x", "0.55", "--y", "0", "--out", str(tmp_path)])
 
@@ -434,7 +427,7 @@ def test_help_opens_for_users_and_shows_every_default():
 
 @pytest.mark.parametrize("value", ["-1.5", "-1e-1", "-.5", "-2"])
 def test_a_negative_number_may_follow_its_option(value):
-    args = cli.build_parser().parse_args(cli._join_negative_numbers(["flip", "--x", "0.5", "--y", value, "--yaw",
+    args = cli.build_parser().parse_args(join_negative_numbers(["flip", "--x", "0.5", "--y", value, "--yaw",
                                                                      value]))
     assert args.y == args.yaw == float(value)
 

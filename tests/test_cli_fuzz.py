@@ -21,6 +21,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flipopt.cli as cli
+from flipopt.cli.parser import join_negative_numbers
+from stubs import replace
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError, ScenarioFileError, TrajectoryFormatError
 from flipopt.io import read_flip, read_trajectory_csv, write_flip
@@ -29,10 +31,11 @@ from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
 from flipopt.trajectory import Trajectory
 
 LONG_WORK = ("flipopt.planning.plan_flip", "flipopt.run.run_flip", "flipopt.demo.run_demo",
-             "flipopt.bench.run_benchmark", "flipopt.bench.robustness.run_study", "flipopt.release.envelope",
-             "flipopt.perception.pipeline.perceive", "flipopt.sim.scene.Scene", "flipopt.bench.report.write_page",
-             "flipopt.bench.report.suite_commands")
-"""What a command does once its arguments passed every check (each stubbed to raise ReachedWork)."""
+             "flipopt.bench.run_benchmark", "flipopt.bench.robustness.run_study",
+             "flipopt.release.targets.ReleaseTargets.envelope", "flipopt.perception.pipeline.perceive",
+             "flipopt.sim.scene.Scene", "flipopt.bench.report.write_page", "flipopt.bench.report.suite_commands")
+"""What a command does once its arguments passed every check (each stubbed to raise ReachedWork), stubbed
+wherever it is bound (tests/stubs.py)."""
 
 FUZZ = settings(max_examples=300, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                           HealthCheck.too_slow])
@@ -45,14 +48,11 @@ class ReachedWork(Exception):
 @pytest.fixture
 def no_long_work(monkeypatch, tmp_path):
     """Long work stubbed; the working directory a fresh temporary one (report writes relative paths)."""
-    import importlib
-
     def refuse(*args, **kwargs):
         raise ReachedWork
 
     for target in LONG_WORK:
-        module, _, name = target.rpartition(".")
-        monkeypatch.setattr(importlib.import_module(module), name, refuse)
+        replace(monkeypatch, target, refuse)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "a_file").write_text("not a directory\n")
     (tmp_path / "a_dir").mkdir()
@@ -124,7 +124,7 @@ def test_no_argument_list_gives_a_traceback(argv, no_long_work, capsys):
     kind, status, err = outcome(argv, capsys)
     assert "Traceback" not in err
     if kind == "work":  # what reached the work passed the checks that can be made before it
-        args = cli.build_parser().parse_args(cli._join_negative_numbers(argv))
+        args = cli.build_parser().parse_args(join_negative_numbers(argv))
         for name in ("out", "results"):
             value = getattr(args, name, None)
             if value is not None:
@@ -149,7 +149,7 @@ def test_an_accepted_flip_reaches_planning_with_a_finite_pose(x, y, yaw, sim, no
         asked["pose"] = box_pose
         raise ReachedWork
 
-    monkeypatch.setattr("flipopt.planning.plan_flip", plan)
+    replace(monkeypatch, "flipopt.planning.plan_flip", plan)
     argv = ["flip", f"--x={x}", f"--y={y}", f"--yaw={yaw}", "--planner", "ik", "--out", "out"]
     argv += ["--sim"] * sim + [f"--noise={noise}"] * (noise is not None) + [f"--seed={seed}"] * (seed is not None)
     kind, status, err = outcome(argv, capsys)

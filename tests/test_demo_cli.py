@@ -14,6 +14,7 @@ import pytest
 from flipopt.cli import main
 from flipopt.cli.output import MAX_LINE
 from flipopt.io.flipfile import read_flip
+from stubs import replace
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ def demo(tmp_path_factory):
 
     stdout = io.StringIO()
     with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(stdout):
-        patch.setattr(flipopt.demo, "run_demo", recorded)
+        replace(patch, "flipopt.demo.run_demo", recorded)
         assert main(["demo", "--out", str(out)]) == 0
     return seen["report"], stdout.getvalue(), out
 
@@ -96,7 +97,7 @@ def test_demo_prints_short_label_value_lines(demo):
 def test_demo_json_holds_the_facts_the_text_shows(demo, monkeypatch, tmp_path, capsys):
     """The same run (run_demo's report handed back) printed with --json: one document, the same facts."""
     report, text, _ = demo
-    monkeypatch.setattr("flipopt.demo.run_demo", lambda *args, **kwargs: report)
+    replace(monkeypatch, "flipopt.demo.run_demo", lambda *args, **kwargs: report)
     assert main(["demo", "--json", "--out", str(tmp_path)]) == 0
     doc = json.loads(capsys.readouterr().out)
     plan, verdict = doc["plan"], doc["verdict"]

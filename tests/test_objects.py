@@ -120,7 +120,8 @@ def test_the_flip_command_takes_an_object_by_name(tmp_path, capsys):
 
 
 def test_the_flip_command_moves_the_centre_of_mass_of_any_object(tmp_path, capsys):
-    from flipopt.cli import _object_of, build_parser
+    from flipopt.cli.common import object_of as _object_of
+    from flipopt.cli.parser import build_parser
 
     def parsed(*extra):
         return _object_of(build_parser().parse_args(["flip", "--x", "0.6", "--y", "0.05", *extra]))

@@ -16,6 +16,8 @@ from __future__ import annotations
 from flipopt.bench.executors import Executor, Progress, make_executor
 from flipopt.bench.summary import RESULT_COLUMNS, read_results, summarise, wilson_interval, write_results
 from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
+from flipopt.errors import InvalidValueError
+from flipopt.planners.registry import get_planner
 from flipopt.scenario import ProblemSet
 
 __all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "check_planners", "first_poses",
@@ -45,7 +47,6 @@ def first_poses(problems: ProblemSet, n: int | None) -> ProblemSet:
     """
     from dataclasses import replace
 
-    from flipopt.errors import InvalidValueError
 
     if n is None:
         return problems
@@ -60,9 +61,6 @@ def first_poses(problems: ProblemSet, n: int | None) -> ProblemSet:
 def check_planners(planner_names: list[str]) -> None:
     """Fail before any work if a planner does not exist (the error lists those that do) or needs an
     extra that is not installed (the error says how to install it)."""
-    from flipopt.errors import InvalidValueError
-    from flipopt.planners.registry import get_planner
-
     if not planner_names:
         raise InvalidValueError("no planner named: give one or more, e.g. --planners opt,ik,ruckig")
     for name in planner_names:

@@ -20,11 +20,20 @@ from pathlib import Path
 
 import numpy as np
 
+from flipopt.bench import bench_tasks, check_planners, first_poses
 from flipopt.bench.executors import Executor, Progress, make_executor
-from flipopt.bench.summary import (RESULT_COLUMNS, check_header, format_cell, machine_summary, row_from_record,
-                                   wilson_interval)
+from flipopt.bench.plots import _pyplot
+from flipopt.bench.summary import (
+    RESULT_COLUMNS,
+    check_header,
+    format_cell,
+    machine_summary,
+    row_from_record,
+    wilson_interval,
+)
 from flipopt.bench.tasks import BenchRow, Perturbation
 from flipopt.box import Box
+from flipopt.errors import ResultsFileError
 from flipopt.scenario import ProblemSet
 
 
@@ -99,8 +108,6 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     """Every factor and level of :data:`FACTORS` over the first ``n_poses`` poses with every planner,
     perception in the loop. A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
     friction 0.8) is flown once and reported under every factor it belongs to."""
-    from flipopt.bench import bench_tasks, check_planners, first_poses
-
     check_planners(planner_names)
     base = problems.base
     subset = first_poses(problems, n_poses)
@@ -138,8 +145,6 @@ def write_study(rows: list[StudyRow], path: Path) -> Path:
 
 def read_study(path: Path) -> list[StudyRow]:
     """The rows of a ``robustness.csv`` written by :func:`write_study`."""
-    from flipopt.errors import ResultsFileError
-
     with Path(path).open(newline="") as f:
         reader = csv.DictReader(f)
         check_header(reader.fieldnames, path, ("factor", "level"))
@@ -190,8 +195,6 @@ def summarise_study(rows: list[StudyRow], problems: ProblemSet, n_poses: int, ru
 def plot_sensitivity(rows: list[StudyRow], path: Path) -> Path:
     """Success rate against each factor's level, one panel per factor, a line per planner with its
     Wilson 95 % interval."""
-    from flipopt.bench.plots import _pyplot
-
     plt = _pyplot()
     table = success_table(rows)
     planners = list(dict.fromkeys(r.row.planner for r in rows))

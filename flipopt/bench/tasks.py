@@ -19,10 +19,19 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import FlipoptError, InvalidValueError
+from flipopt.errors import FlipoptError, InvalidValueError, UnknownNameError
+from flipopt.physics import FlipSpec
+from flipopt.planning import shared_planner
+from flipopt.problem import PlanRequest
+from flipopt.run import run_flip
+from flipopt.sim.executor import ExecutionConfig
+from flipopt.sim.mujoco_landing import judge_landing
+from flipopt.sim.scene import SimConfig
+from flipopt.sim.tracking import TRACKING_NAMES, TrackingModel
+from flipopt.tolerance import with_tolerance
 
 if TYPE_CHECKING:
-    from flipopt.physics import BoxState, FlipSpec
+    from flipopt.physics import BoxState
     from flipopt.planners.base import FlipPlan
     from flipopt.run import FlipRun
 
@@ -65,9 +74,6 @@ class Perturbation:
     com_offset_m: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        from flipopt.errors import UnknownNameError
-        from flipopt.sim.tracking import TRACKING_NAMES
-
         if not 0 <= self.noise_sigma_m < 0.05:
             raise InvalidValueError(f"Perturbation.noise_sigma_m must lie in [0, 0.05) m, got {self.noise_sigma_m}")
         if not abs(self.grasp_offset_m) < 0.1:
@@ -125,8 +131,6 @@ class BenchTask:
 
     def flip_spec(self) -> FlipSpec:
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
-        from flipopt.physics import FlipSpec
-
         return FlipSpec(self.turn, self.aim)
 
     @property
@@ -195,9 +199,6 @@ _warmed: set[str] = set()
 def run_task(task: BenchTask) -> BenchRow:
     """Plan ``task`` (and with ``task.simulate``, perceive, execute and judge it); a FlipoptError
     becomes an unsolved row carrying the error's type and message."""
-    from flipopt.problem import PlanRequest
-    from flipopt.planning import shared_planner
-
     planner = shared_planner(task.planner)
     request = PlanRequest(box=task.box, box_pose=task.pose, flip=task.flip_spec(),
                           table_height=task.table_height, land_at=task.land_at)
@@ -225,9 +226,6 @@ def _failed_row(task: BenchTask, exc: FlipoptError, plan_time_s: float) -> Bench
 
 def _row(task: BenchTask, plan: FlipPlan, plan_time_s: float, landing_error_m: float = math.nan, **sim: str
          ) -> BenchRow:
-    from flipopt.planning import shared_planner
-    from flipopt.tolerance import with_tolerance
-
     res = plan.diagnostics.residuals
     tx, ty = task.land_at or (math.nan, math.nan)
     tolerance = with_tolerance(shared_planner(task.planner).robot, plan).predicted_landing.tolerance
@@ -240,10 +238,6 @@ def _row(task: BenchTask, plan: FlipPlan, plan_time_s: float, landing_error_m: f
 
 
 def _simulated_row(task: BenchTask) -> BenchRow:
-    from flipopt.run import run_flip
-    from flipopt.sim.executor import ExecutionConfig
-    from flipopt.sim.tracking import TrackingModel
-
     p = task.perturbation
     sim_box = p.sim_box(task.box)
     started = time.perf_counter()
@@ -268,9 +262,6 @@ def _simulated_row(task: BenchTask) -> BenchRow:
 def _mujoco_cells(task: BenchTask, run: FlipRun, sim_box: Box) -> dict[str, str]:
     """MuJoCo's verdicts on the landing from PyBullet's measured release and from the plan's ideal one,
     judged when PyBullet's cell judges (``settle_s`` after the planned release)."""
-    from flipopt.sim.mujoco_landing import judge_landing
-    from flipopt.sim.scene import SimConfig
-
     plan, ex = run.plan, run.execution
     def upright(state: BoxState, start_time_s: float) -> bool:
         return judge_landing(sim_box, state, window_top_deg=math.degrees(plan.landing.window_top),

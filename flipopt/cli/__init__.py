@@ -15,11 +15,10 @@ from __future__ import annotations
 
 import sys
 
-from flipopt.cli.common import object_of as _object_of
-from flipopt.cli.parser import build_parser
-from flipopt.cli.parser import join_negative_numbers as _join_negative_numbers
+from flipopt.cli.parser import build_parser, join_negative_numbers
 from flipopt.cli.parser import refuse_empty_values as _refuse_empty_values
-from flipopt.errors import FlipoptError
+from flipopt.errors import FlipoptError, InfeasibleFlipError
+from flipopt.runtime.interrupts import caused_by_interrupt, interrupts_noted
 
 __all__ = ["INTERRUPTED_STATUS", "build_parser", "console", "main"]
 
@@ -32,13 +31,11 @@ ERROR_STATUS = 2
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``flipopt`` console script; returns the exit status."""
-    from flipopt.runtime.interrupts import caused_by_interrupt, interrupts_noted
-
     command = "flipopt"
     try:
         with interrupts_noted():
             parser = build_parser()
-            args = parser.parse_args(_join_negative_numbers(sys.argv[1:] if argv is None else list(argv)))
+            args = parser.parse_args(join_negative_numbers(sys.argv[1:] if argv is None else list(argv)))
             _refuse_empty_values(parser, args)
             command = f"flipopt {args.command}"
             args.run_command = main  # for the commands that run others (report --run)
@@ -61,7 +58,6 @@ def _flag_hint(error: FlipoptError) -> str:
     """The option that would change what a library error refused, in the CLI's terms ("" where none)."""
     import math
 
-    from flipopt.errors import InfeasibleFlipError
 
     turn = getattr(error, "largest_turn_rad", None) if isinstance(error, InfeasibleFlipError) else None
     if turn is None:
@@ -73,5 +69,3 @@ def console() -> None:
     """The console script: exits with :func:`main`'s status."""
     sys.exit(main())
 
-
-__all__ += ["_join_negative_numbers", "_object_of"]  # used by the tests, as before the package

@@ -12,21 +12,39 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flipopt.bench import (
+    Perturbation,
+    bench_tasks,
+    first_poses,
+    make_executor,
+    run_benchmark,
+    summarise,
+    write_results,
+)
+from flipopt.bench.first_plan import first_plans
+from flipopt.bench.plots import write_plots
+from flipopt.bench.report import write_run_info
+from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
+from flipopt.bench.summary import comparator_ratios, machine_summary
+from flipopt.bench.tasks import ENGINES
 from flipopt.cli.common import (
     CELL_ERROR_OPTIONS,
     cell_errors,
     cell_errors_text,
     check_out_dir,
+    command_line,
     object_of,
     planner_names,
     refuse_unused,
     turn_of,
 )
-from flipopt.cli.output import progress_printer
+from flipopt.cli.output import Report, add_files, progress_printer
 from flipopt.errors import InvalidValueError
+from flipopt.scenario import load_problem_set
+from flipopt.sim.executor import RELEASE_DELAY_RANGE_S, ExecutionConfig
 
 if TYPE_CHECKING:
-    from flipopt.bench import BenchRow, Executor, Perturbation
+    from flipopt.bench import BenchRow, Executor
     from flipopt.scenario import ProblemSet
 
 SIM_ONLY = {"no_perception": "--no-perception", "engine": "--engine", "release_jitter": "--release-jitter",
@@ -51,10 +69,6 @@ class Study:
 
 def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
     """The shared part of ``bench`` and ``robustness``, after each command's own checks."""
-    from flipopt.bench import first_poses, make_executor
-    from flipopt.cli.common import command_line
-    from flipopt.scenario import load_problem_set
-
     check_out_dir(args.out)
     problems = load_problem_set(args.problems)
     if args.flip is not None:
@@ -72,8 +86,6 @@ def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
 def run_info(study: Study, workers: int, **info: Any) -> tuple[str, dict[str, Any]]:
     """The run's one-line description (for its summary) and what run.json records of it; call it when
     the flips are done (its wall time ends there)."""
-    from flipopt.bench.summary import machine_summary
-
     wall = time.perf_counter() - study.started
     text = f"Run: `{study.command}` ({study.executor.name} executor): {wall:.0f} s wall time."
     return text, {"command": study.command, "problems": study.problems_name, "planners": study.names, **info,
@@ -82,8 +94,6 @@ def run_info(study: Study, workers: int, **info: Any) -> tuple[str, dict[str, An
 
 def run_bench(args: argparse.Namespace) -> int:
     """``flipopt bench``."""
-    from flipopt.bench import run_benchmark, write_results
-
     perturbation, cell = bench_cell(args)
     if args.limit is not None and args.limit < 1:
         raise InvalidValueError(f"--limit {args.limit}: plan at least 1 pose, e.g. --limit 5")
@@ -101,9 +111,6 @@ def run_bench(args: argparse.Namespace) -> int:
 def bench_cell(args: argparse.Namespace) -> tuple[Perturbation, dict[str, Any]]:
     """The cell's errors of ``bench --sim`` (refused without --sim or out of range), and what run.json
     records of them (nothing without --sim)."""
-    from flipopt.bench import Perturbation
-    from flipopt.bench.tasks import ENGINES
-
     if not args.sim:
         refuse_unused(args, "--sim", SIM_ONLY)
     delay, offset, tracking = cell_errors(args)
@@ -111,7 +118,6 @@ def bench_cell(args: argparse.Namespace) -> tuple[Perturbation, dict[str, Any]]:
     if not 0.0 <= jitter < 0.05:
         raise InvalidValueError(f"--release-jitter {jitter:g}: the half-width of the random release delay must lie in "
                                 "[0, 0.05) s, e.g. --release-jitter 0.005")
-    from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
 
     if abs(delay) + jitter >= RELEASE_DELAY_RANGE_S[1]:
         raise InvalidValueError(f"--release-delay {delay:g} with --release-jitter {jitter:g}: together they must stay "
@@ -123,7 +129,6 @@ def bench_cell(args: argparse.Namespace) -> tuple[Perturbation, dict[str, Any]]:
                                 release_jitter_s=jitter, com_offset_m=com)
     if not args.sim:
         return perturbation, {}
-    from flipopt.sim.executor import ExecutionConfig
 
     return perturbation, {"release_delay_s": delay, "grasp_offset_m": offset, "tracking": tracking,
                           "release_jitter_s": jitter, "release_ramp_s": ExecutionConfig().release_ramp_s,
@@ -134,12 +139,6 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[Bench
                         text: str, info: dict[str, Any]) -> None:
     """summary.md (with the cell's errors when they are not nominal), run.json with the first plans and
     the comparator ratios, the plots; prints what it found (:func:`printed_results`)."""
-    from flipopt.bench import bench_tasks, summarise
-    from flipopt.bench.first_plan import first_plans
-    from flipopt.bench.plots import write_plots
-    from flipopt.bench.report import write_run_info
-    from flipopt.bench.summary import comparator_ratios
-
     p = perturbation
     cell = (p.release_delay_s, p.grasp_offset_m, p.tracking, p.release_jitter_s, p.com_offset_m)
     if args.sim:
@@ -166,10 +165,6 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[Bench
 
 def run_robustness(args: argparse.Namespace) -> int:
     """``flipopt robustness``."""
-    from flipopt.bench.report import write_run_info
-    from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
-    from flipopt.sim.executor import ExecutionConfig
-
     if args.poses < 1:
         raise InvalidValueError(f"--poses must be at least 1, got {args.poses}")
     study = prepare(args)
@@ -191,7 +186,6 @@ def printed_results(rows: list[BenchRow], files: list[Path], page: str, verbose:
     over what) and its median plan time; then the files written; with ``verbose``, the page first."""
     import statistics
 
-    from flipopt.cli.output import Report, add_files
 
     if verbose:
         print(page)

@@ -11,10 +11,15 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from flipopt.box import Box, offset_mm
 from flipopt.errors import InvalidValueError
+from flipopt.objects import catalogue_box
+from flipopt.perception.segmentation import SegmentationConfig
+from flipopt.planning import read_ahead, shared_planner
+from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
+from flipopt.validation import random_seed
 
 if TYPE_CHECKING:
-    from flipopt.box import Box
     from flipopt.problem import PlanRequest
 
 CELL_ERROR_OPTIONS = {"release_delay": "--release-delay", "grasp_offset": "--grasp-offset", "tracking": "--tracking"}
@@ -41,9 +46,6 @@ def check_out_dir(out: str, option: str = "--out", flip_file: bool = False) -> N
 
 def check_noise_and_seed(noise: float, seed: int) -> None:
     """Refuse an unusable ``--noise`` or ``--seed`` before building the simulated cell."""
-    from flipopt.perception.segmentation import SegmentationConfig
-    from flipopt.validation import random_seed
-
     SegmentationConfig.for_noise(noise, "--noise")
     random_seed(seed, "--seed")
 
@@ -59,8 +61,6 @@ def refuse_unused(args: argparse.Namespace, needs: str, options: dict[str, str])
 def cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
     """(release delay [s], grasp offset [m], tracking model) from ``--release-delay``, ``--grasp-offset``
     and ``--tracking`` (their defaults when not given), refused if out of range."""
-    from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
-
     delay = 0.0 if args.release_delay is None else args.release_delay
     offset = 0.0 if args.grasp_offset is None else args.grasp_offset
     lo, hi = RELEASE_DELAY_RANGE_S
@@ -76,8 +76,6 @@ def cell_errors(args: argparse.Namespace) -> tuple[float, float, str]:
 def cell_errors_text(delay: float, offset: float, tracking: str, jitter: float = 0.0,
                      com_offset: tuple[float, ...] | None = None) -> str:
     """The cell's errors in words, for the benchmark's summaries (a paragraph of summary.md)."""
-    from flipopt.box import offset_mm
-
     when = ("on time" if delay == 0 else f"{abs(delay) * 1e3:g} ms {'late' if delay > 0 else 'early'}")
     if jitter:
         when += f" +- up to {jitter * 1e3:g} ms (uniform per pose)"
@@ -103,9 +101,6 @@ def planner_names(text: str) -> list[str]:
 def object_of(args: argparse.Namespace, base: Box | None = None) -> Box | None:
     """The object the object options (:func:`flipopt.cli.parser.add_object_arguments`) name (None: none
     named, no default); ``base``: the object --com-offset alone moves (a problem set's)."""
-    from flipopt.box import Box
-    from flipopt.objects import catalogue_box
-
     custom = args.box is not None or args.cylinder is not None
     if not custom:
         if args.mass is not None or args.friction is not None:
@@ -141,7 +136,6 @@ def load_planner(name: str, request: PlanRequest | None = None) -> float:
     import time
 
     started = time.perf_counter()
-    from flipopt.planning import read_ahead, shared_planner
 
     if request is not None:
         read_ahead(name, request)

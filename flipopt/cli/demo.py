@@ -9,6 +9,9 @@ from typing import TYPE_CHECKING
 
 from flipopt.cli.common import check_out_dir, load_planner
 from flipopt.cli.output import Report, add_files, add_plan, add_verdict
+from flipopt.demo import run_demo
+from flipopt.planning import flip_request
+from flipopt.scenario import load_scenario
 
 if TYPE_CHECKING:
     from flipopt.demo import DemoReport
@@ -16,10 +19,6 @@ if TYPE_CHECKING:
 
 
 def run(args: argparse.Namespace) -> int:
-    from flipopt.demo import run_demo
-    from flipopt.planning import flip_request
-    from flipopt.scenario import load_scenario
-
     check_out_dir(args.out)
     scenario = load_scenario(args.scenario, args.pose)
     load_s = load_planner(args.planner, flip_request(scenario.box_pose, box=scenario.box, flip=scenario.flip_spec(),

@@ -9,13 +9,20 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from flipopt.cli.common import check_out_dir, object_of
+from flipopt.bench.report import ENVELOPE_FILE, write_run_info
+from flipopt.bench.summary import machine_summary
+from flipopt.box import BoxPose
+from flipopt.cli.common import check_out_dir, command_line, object_of
 from flipopt.cli.output import Report
 from flipopt.errors import InvalidValueError
+from flipopt.grasp import plan_grasp
+from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
+from flipopt.problem import VELOCITY_MARGIN
+from flipopt.release.targets import ReleaseTargets
+from flipopt.robot.model import RobotModel
 
 if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
-    from flipopt.release.targets import ReleaseTargets
 
 
 def run(args: argparse.Namespace) -> int:
@@ -30,10 +37,6 @@ def run(args: argparse.Namespace) -> int:
         check_out_dir(args.out)
     data, grip_width_m = envelope_data(args)
     if args.out is not None:
-        from flipopt.bench.report import ENVELOPE_FILE, write_run_info
-        from flipopt.bench.summary import machine_summary
-        from flipopt.cli.common import command_line
-
         out = Path(args.out)
         write_run_info(out, command=command_line(args, always=("--margins", "--out")),
                        wall_s=time.perf_counter() - started, executor="serial", machine=machine_summary())
@@ -48,13 +51,6 @@ def run(args: argparse.Namespace) -> int:
 def envelope_data(args: argparse.Namespace) -> tuple[dict[str, Any], float]:
     """envelope.json (the object, the envelope at each margin, the named flips' verdicts, the reach) and
     the width the gripper holds the object across [m]."""
-    from flipopt.box import BoxPose
-    from flipopt.grasp import plan_grasp
-    from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
-    from flipopt.problem import VELOCITY_MARGIN
-    from flipopt.release.targets import ReleaseTargets
-    from flipopt.robot.model import RobotModel
-
     robot, box = RobotModel(), object_of(args)
     assert box is not None  # feasibility has a default object
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
@@ -102,7 +98,6 @@ def throw_reach(releases: ReleaseTargets, problem: FlipProblem) -> dict[str, Any
     (the quarter flip)."""
     import numpy as np
 
-    from flipopt.physics import FlipSpec
 
     problem = problem.with_flip(FlipSpec("quarter"))
     lo, hi = releases.rest_radius_band(problem)

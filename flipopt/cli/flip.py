@@ -17,6 +17,10 @@ from flipopt.cli.common import (
     turn_of,
 )
 from flipopt.cli.output import Report, add_files, add_plan, add_verdict
+from flipopt.planning import flip_request, plan_flip
+from flipopt.run import run_flip
+from flipopt.sim.executor import ExecutionConfig
+from flipopt.sim.tracking import TrackingModel
 
 if TYPE_CHECKING:
     from flipopt.box import Box
@@ -30,7 +34,6 @@ def run(args: argparse.Namespace) -> int:
     check_out_dir(args.out, flip_file=True)
     if args.sim:
         return simulated(args, box, turn)
-    from flipopt.planning import plan_flip
 
     refuse_unused(args, "--sim", {"noise": "--noise", "seed": "--seed", **CELL_ERROR_OPTIONS})
     load_s = load_planner(args.planner, request_of(args, box, turn))
@@ -46,10 +49,6 @@ def run(args: argparse.Namespace) -> int:
 
 def simulated(args: argparse.Namespace, box: Box, turn: str | float) -> int:
     """``flip --sim``: the flip flown and judged in the cell, with the cell's errors if given."""
-    from flipopt.run import run_flip
-    from flipopt.sim.executor import ExecutionConfig
-    from flipopt.sim.tracking import TrackingModel
-
     noise, seed = args.noise or 0.0, args.seed or 0
     check_noise_and_seed(noise, seed)
     delay, offset, tracking = cell_errors(args)
@@ -73,6 +72,4 @@ def simulated(args: argparse.Namespace, box: Box, turn: str | float) -> int:
 
 def request_of(args: argparse.Namespace, box: Box, turn: str | float) -> PlanRequest:
     """What ``flipopt flip`` plans (the box where ``--x --y --yaw`` put it), for the planner's read-ahead."""
-    from flipopt.planning import flip_request
-
     return flip_request((args.x, args.y, args.yaw), box=box, flip=turn, land_at=args.land_at)

@@ -15,6 +15,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flipopt.runtime.disk_cache import CACHE_ENV, cache_root
+from flipopt.tolerance import SEARCH_LIMITS
+
 if TYPE_CHECKING:
     from flipopt.io.flipfile import LandingTolerance
     from flipopt.planners.base import FlipPlan
@@ -95,8 +98,6 @@ def add_plan(report: Report, plan: FlipPlan, load_s: float) -> None:
 def add_one_off(report: Report, plan: FlipPlan) -> None:
     """When the plan solved its one-off work (the release target, and opt's programme) rather than read
     it from the store: what, how long, and where it is kept (:func:`flipopt.runtime.disk_cache.cache_root`)."""
-    from flipopt.runtime.disk_cache import CACHE_ENV, cache_root
-
     setup_s = plan.diagnostics.setup_s
     if setup_s <= SOLVED_S:
         return
@@ -128,7 +129,6 @@ def add_tolerance(report: Report, tolerance: LandingTolerance | None) -> None:
     figure at the search's limit (:data:`flipopt.tolerance.SEARCH_LIMITS`) is shown as ``>=``."""
     if tolerance is None:
         return
-    from flipopt.tolerance import SEARCH_LIMITS
 
     spin, time_ms = 100 * SEARCH_LIMITS["spin"], 1e3 * SEARCH_LIMITS["time_s"]
     offset_mm, speed = 1e3 * SEARCH_LIMITS["offset_m"], SEARCH_LIMITS["velocity_m_s"]

@@ -1,23 +1,41 @@
 """The ``flipopt`` command's argument tree: one parser per command, the argument groups several share
-(the box's pose, the object, the cell's errors, the executor, the output), the argument types, and the
-the parsed options carry their command's parser (``command_parser``) for
+(the box's pose, the object, the cell's errors, the executor, the output) and the argument types; the
+parsed options carry their command's parser (``command_parser``) for
 :func:`flipopt.cli.common.command_line`."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import re
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
-
-from flipopt.cli import bench, demo, feasibility, flip, perceive, play, report, robot
 
 DESCRIPTION = "Plan, check and simulate box flips with a KUKA iiwa 14 and a WSG-50 gripper."
 
 PLANNER_HELP = "auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)"
 FLIP_HELP = ("the flip for every pose instead of the set's own: quarter, half, three-quarter or a rotation to "
              "upright [rad]")
+
+
+# ----- the commands ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class command:  # lower case: it reads as a function (``set_defaults(run=command("flip", "run"))``)
+    """The command ``flipopt.cli.<module>.<function>``, imported when it runs.
+
+    The CLI's one lazy import: parsing (``--help``, and every refusal of a bad flag) loads no command
+    module, so none of the solvers, the cell or the plotting they import."""
+
+    module: str
+    function: str
+
+    def __call__(self, args: argparse.Namespace) -> int:
+        status: int = getattr(importlib.import_module(f"flipopt.cli.{self.module}"), self.function)(args)
+        return status
 
 
 # ----- argument types ---------------------------------------------------------------------------------
@@ -137,7 +155,7 @@ def add_demo(sub: Commands) -> None:
     demo_.add_argument("--planner", default="auto", help=PLANNER_HELP)
     demo_.add_argument("--no-pictures", action="store_true", help="skip flip.gif and joint_velocities.png")
     add_output_arguments(demo_)
-    demo_.set_defaults(run=demo.run)
+    demo_.set_defaults(run=command("demo", "run"))
 
 
 def add_flip(sub: Commands) -> None:
@@ -157,13 +175,13 @@ def add_flip(sub: Commands) -> None:
     flip_.add_argument("--seed", type=int, default=None, help="with --sim: seed of the depth noise (default 0)")
     add_cell_error_arguments(flip_)
     add_output_arguments(flip_)
-    flip_.set_defaults(run=flip.run)
+    flip_.set_defaults(run=command("flip", "run"))
 
 
 def add_play_and_perceive(sub: Commands) -> None:
     play_ = sub.add_parser("play", help="play a flip.csv (+ flip.json beside it) in the simulated cell and judge it")
     play_.add_argument("flip", help="flip.csv, flip.json or the directory holding both")
-    play_.set_defaults(run=play.run)
+    play_.set_defaults(run=command("play", "run"))
 
     per = sub.add_parser("perceive", help="place an object (the default box), render the overhead camera, estimate "
                          "its pose")
@@ -175,7 +193,7 @@ def add_play_and_perceive(sub: Commands) -> None:
                      "its side (--yaw then turns it about its axis)")
     per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m] (default 0)")
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
-    per.set_defaults(run=perceive.run)
+    per.set_defaults(run=command("perceive", "run"))
 
 
 def add_problem_set_arguments(parser: argparse.ArgumentParser, problems: str | None, planners: str) -> None:
@@ -217,7 +235,7 @@ def add_bench(sub: Commands) -> None:
     bench_.add_argument("--no-plots", action="store_true",
                         help="skip outcomes_xy.png, outcomes_yaw.png, plan_times.png")
     add_output_arguments(bench_, json=False)
-    bench_.set_defaults(run=bench.run_bench)
+    bench_.set_defaults(run=command("bench", "run_bench"))
 
     rob = sub.add_parser("robustness", help="Monte Carlo over what goes wrong on a real cell: success against "
                                             "perception noise, grasp offset, friction, late or early release, "
@@ -227,7 +245,7 @@ def add_bench(sub: Commands) -> None:
     add_executor_arguments(rob)
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
     add_output_arguments(rob, json=False)
-    rob.set_defaults(run=bench.run_robustness)
+    rob.set_defaults(run=command("bench", "run_robustness"))
 
 
 def add_report(sub: Commands) -> None:
@@ -244,7 +262,7 @@ def add_report(sub: Commands) -> None:
     rep.add_argument("--drake", choices=("auto", "yes", "no"), default=None,
                      help="with --run: also run the Drake comparator (auto: if the drake extra is installed; "
                      "default auto)")
-    rep.set_defaults(run=report.run)
+    rep.set_defaults(run=command("report", "run"))
 
 
 def add_feasibility_and_robot(sub: Commands) -> None:
@@ -256,11 +274,11 @@ def add_feasibility_and_robot(sub: Commands) -> None:
     add_object_arguments(feas, "default-box")
     feas.add_argument("--out", default=None, help="also write envelope.json and run.json into this directory")
     add_output_arguments(feas)
-    feas.set_defaults(run=feasibility.run)
+    feas.set_defaults(run=command("feasibility", "run"))
 
     robot_ = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
     robot_.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/ (default: iiwa14_wsg50)")
-    robot_.set_defaults(run=robot.run)
+    robot_.set_defaults(run=command("robot", "run"))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -6,14 +6,13 @@ import argparse
 import json
 import math
 
+from flipopt.box import BoxPose
 from flipopt.cli.common import check_noise_and_seed, object_of
 from flipopt.errors import InvalidValueError
+from flipopt.perception.pipeline import perceive
 
 
 def run(args: argparse.Namespace) -> int:
-    from flipopt.box import BoxPose
-    from flipopt.perception.pipeline import perceive
-
     check_noise_and_seed(args.noise, args.seed)
     box = object_of(args)
     assert box is not None  # perceive has a default object

@@ -6,16 +6,15 @@ import argparse
 import math
 
 from flipopt.cli.output import Report
+from flipopt.io.flipfile import flip_paths, read_flip
+from flipopt.robot.model import RobotModel
+from flipopt.sim.executor import execute
+from flipopt.sim.judge import judge
+from flipopt.sim.scene import Scene
+from flipopt.trajectory import check_within_limits
 
 
 def run(args: argparse.Namespace) -> int:
-    from flipopt.io.flipfile import flip_paths, read_flip
-    from flipopt.robot.model import RobotModel
-    from flipopt.sim.executor import execute
-    from flipopt.sim.judge import judge
-    from flipopt.sim.scene import Scene
-    from flipopt.trajectory import check_within_limits
-
     trajectory, record = read_flip(args.flip)
     robot = RobotModel()
     check_within_limits(trajectory, robot.limits, robot.finger_stroke, source=str(flip_paths(args.flip)[0]))

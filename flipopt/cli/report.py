@@ -6,13 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from flipopt.bench.report import suite_commands, write_page
 from flipopt.cli.common import check_out_dir, refuse_unused
 from flipopt.errors import InvalidValueError
 
 
 def run(args: argparse.Namespace) -> int:
-    from flipopt.bench.report import suite_commands, write_page
-
     results, page = Path(args.results), Path(args.page)
     if not args.make_runs:
         refuse_unused(args, "--run", {"workers": "--workers", "only": "--only", "drake": "--drake"})

@@ -6,11 +6,10 @@ import argparse
 import math
 
 from flipopt.cli.output import Report
+from flipopt.robot.model import RobotDescription, RobotModel
 
 
 def run(args: argparse.Namespace) -> int:
-    from flipopt.robot.model import RobotDescription, RobotModel
-
     robot = RobotModel(RobotDescription.load(args.robot))
     lim = robot.limits
     print(f"robot: {robot.name}, {robot.dof} arm joints")

@@ -14,15 +14,17 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import PerceptionError
+from flipopt.errors import InvalidValueError, PerceptionError
+from flipopt.grasp import GripperGeometry
 from flipopt.perception.camera import pixel_pitch_at, unproject
 from flipopt.perception.estimators import DEFAULT_ESTIMATORS, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
+from flipopt.robot.model import RobotModel
+from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 from flipopt.validation import random_seed
 
 if TYPE_CHECKING:
-    from flipopt.robot.model import RobotModel
-    from flipopt.sim.scene import CameraImage, SimConfig
+    from flipopt.sim.scene import CameraImage
 
 GRIP_CLEARANCE_M = 0.02
 """What a box's narrower side must leave of the gripper's stroke to be taken [m] (a clearance of
@@ -32,9 +34,6 @@ GRIP_CLEARANCE_M = 0.02
 def grip_width_limit(robot: RobotModel | None = None) -> float:
     """The widest box side the gripper can take [m]: its stroke less :data:`GRIP_CLEARANCE_M`
     (``robot``: a :class:`~flipopt.robot.model.RobotModel`; the default iiwa + WSG-50 if None)."""
-    from flipopt.grasp import GripperGeometry
-    from flipopt.robot.model import RobotModel
-
     return GripperGeometry.of(robot or RobotModel()).stroke - GRIP_CLEARANCE_M
 
 
@@ -99,8 +98,6 @@ def perceive_box(image: CameraImage, *, estimator: str | None = None, noise_sigm
         UnknownNameError: no estimator of that name.
     """
     if shape not in DEFAULT_ESTIMATORS:
-        from flipopt.errors import InvalidValueError
-
         raise InvalidValueError(f"shape must be one of {', '.join(DEFAULT_ESTIMATORS)}, got {shape!r}")
     function = get_estimator(DEFAULT_ESTIMATORS[shape] if estimator is None else estimator)
     segment = segment_image(image, noise_sigma=noise_sigma, seed=seed, table_height=table_height,
@@ -145,8 +142,6 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: fl
         table_height: the table plane's z [m].
         sim_config: a :class:`~flipopt.sim.scene.SimConfig` (its ``overhead`` camera is used); None: the default.
     """
-    from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
-
     SegmentationConfig.for_noise(noise, "noise")  # refuse unusable noise before building the scene
     random_seed(seed)
     with Scene(box, config=sim_config or SimConfig(), table_height=table_height) as scene:

@@ -34,10 +34,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics.flight import GRAVITY, BoxState
-from flipopt.physics.landing import resolve_spin_axis, resolve_upright_axis
+from flipopt.physics.landing import evaluate_landing, resolve_spin_axis, resolve_upright_axis
 from flipopt.physics.standing import StandingBand
 
 MEASURED_LEAN_SPEEDS_M_S = (-0.3, 0.3)
@@ -158,8 +159,6 @@ def edge_contact(box: Box, state: BoxState, upright_axis: int | None = None) -> 
     The tipping axis and tilt are :func:`flipopt.physics.evaluate_landing`'s; the lean direction is
     ``l = k x z``, the horizontal direction the upright axis leans to.
     """
-    from flipopt.physics.landing import evaluate_landing
-
     landing = evaluate_landing(box, state, upright_axis)
     k = landing.tipping_axis_world
     lean = _lean_direction(k)
@@ -177,8 +176,6 @@ def rest_point(box: Box, state: BoxState, spin_axis: int | None = None, upright_
     """Where the box's centre comes to rest standing, world x, y [m] (2,), from ``state``, its state at first
     contact: the contact centre moved by :func:`rest_offset` along the lean direction (the edge does not
     slip; speed along the edge, which this leaves out, rolls the box up to 12 mm at 0.5 m/s)."""
-    from flipopt.physics.landing import evaluate_landing
-
     landing = evaluate_landing(box, state, upright_axis)
     body = TippingBody.from_box(box, spin_axis, upright_axis)
     lean = _lean_direction(landing.tipping_axis_world)

@@ -25,11 +25,13 @@ from flipopt.errors import (
     UnknownNameError,
     UnreachableError,
 )
+
 # the planners an order may name, each registered by its import (auto lies below flipopt.planners.registry)
 from flipopt.planners import drake_kto, ik_interp, optimization, ruckig_planner  # noqa: F401
 from flipopt.planners.base import FlipPlan, FlipPlanner, register_planner, registered_planners
 from flipopt.problem import PlanRequest
 from flipopt.robot.model import RobotModel
+from flipopt.tolerance import predict_tolerance, survives, tolerance_ratio
 
 if TYPE_CHECKING:
     from flipopt.release.targets import ReleaseTargets
@@ -74,8 +76,6 @@ class FallbackPlanner(FlipPlanner):
         return self._planners[name]
 
     def plan(self, request: PlanRequest) -> FlipPlan:
-        from flipopt.tolerance import predict_tolerance, survives, tolerance_ratio
-
         failures: list[tuple[str, PlanningError]] = []
         fragile: list[tuple[str, FlipPlan]] = []  # passed the contract, not the cell's errors
         for name in self.order:

@@ -29,16 +29,23 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
-from flipopt.grasp import Grasp
-from flipopt.problem import PlanRequest
+from flipopt.grasp import Grasp, plan_grasp
 from flipopt.held_box import release_box_state
+from flipopt.io.flipfile import write_flip
+from flipopt.physics import evaluate_landing, import_scipy, simulate_flight
+from flipopt.physics.edge_impact import rest_point
+from flipopt.placement import check_target
+from flipopt.planners.clearance import lowest_box_height
+from flipopt.problem import PlanRequest
+from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
+from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
+from flipopt.release.targets import ReleaseTargets
+from flipopt.robot.ik import pose_error
+from flipopt.robot.model import RobotModel
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from flipopt.physics import BoxState, Flight, Landing
-    from flipopt.release.targets import ReleaseTargets
-    from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
-    from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -164,8 +171,6 @@ class FlipPlan:
     def release(self) -> ReleaseState:
         """The box at release as flip.json records it (:class:`flipopt.records.ReleaseState`: centre
         position [m], velocity [m/s], angular velocity [rad/s], world frame), from :attr:`box_state`."""
-        from flipopt.records import ReleaseState
-
         s = self.box_state
         return ReleaseState(position=s.position, velocity=s.velocity, angular_velocity=s.omega_world)
 
@@ -186,8 +191,6 @@ class FlipPlan:
 
     def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None) -> FlipRecord:
         """The :class:`flipopt.records.FlipRecord` of this plan (``flip.json``'s contents)."""
-        from flipopt.records import FlipRecord
-
         return FlipRecord(
             planner=self.diagnostics.planner, robot_name=robot_name,
             T_world_base=np.eye(4) if T_world_base is None else T_world_base,
@@ -203,8 +206,6 @@ class FlipPlan:
     def write(self, path: str | Path) -> tuple[Path, Path]:
         """Write ``flip.csv`` (the trajectory) and ``flip.json`` (the record) (``path``: a directory, or the
         csv's path); returns both paths."""
-        from flipopt.io.flipfile import write_flip
-
         return write_flip(path, self.trajectory, self.record())
 
     def summary(self) -> str:
@@ -233,10 +234,6 @@ class FlipPlanner(ABC):
     name: ClassVar[str] = ""
 
     def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
-        from flipopt.physics import import_scipy
-        from flipopt.release.targets import ReleaseTargets
-        from flipopt.robot.model import RobotModel
-
         import_scipy()  # what plans fly and solve with: imported with the planner, not in its first plan
         if releases is not None and robot is not None and releases.robot is not robot:
             raise InvalidValueError("a planner's releases must be those of its own robot model: pass the "
@@ -277,12 +274,8 @@ class Planner(FlipPlanner):
 
     def plan(self, request: PlanRequest) -> FlipPlan:
         """Plan, then check the result against the planner contract (:func:`verify_plan`)."""
-        from flipopt.grasp import plan_grasp
-
         started = time.perf_counter()
         if request.land_at is not None:
-            from flipopt.placement import check_target
-
             base = self.robot.T_world_base[:2, 3]
             check_target(request.land_at, request.box, request.box_pose, (float(base[0]), float(base[1])))
         grasp = plan_grasp(request.box, request.box_pose, self.robot, table_height=request.table_height)
@@ -387,9 +380,6 @@ def check_contract(robot: RobotModel, request: PlanRequest, grasp: Grasp, trajec
     horizontal speed cancelled, and the full flight simulation's first contact inside the window,
     turning towards upright, at the flip's aimed tilt; for a flip to a place, the point at rest from that
     contact (:func:`flipopt.physics.edge_impact.rest_point`) at the target."""
-    from flipopt.physics import evaluate_landing, simulate_flight
-    from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
-
     tol, traj = tolerances, trajectory
     checks: list[ContractCheck] = []
     has_release = traj.release_time is not None and traj.release_index >= 1
@@ -451,8 +441,6 @@ def check_contract(robot: RobotModel, request: PlanRequest, grasp: Grasp, trajec
     if request.land_at is None:
         checks.append(ContractCheck("landing point", True, detail="no target asked for (land_at)"))
     else:
-        from flipopt.physics.edge_impact import rest_point
-
         rest = rest_point(request.box, flight.contact_state, grasp.grip_axis)
         miss = float(np.hypot(*(rest - np.asarray(request.land_at))))
         checks.append(_within("landing point", miss, tol.land_at_m, "m",
@@ -470,9 +458,6 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         PlanningError: kind ``CONTRACT_VIOLATION``, for the first clause the trajectory breaks (``quantity``:
             the clause's name; ``joint``, ``value`` and ``limit`` where it has them).
     """
-    from flipopt.physics.edge_impact import rest_point
-    from flipopt.records import PredictedLanding
-
     traj = result.trajectory
     contract = check_contract(robot, request, grasp, traj)
     if not contract.passed:
@@ -510,8 +495,6 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
 def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj: Trajectory,
                      tol: ContractTolerances) -> ContractCheck:
     """The held box's lowest point over the ``throw`` phase, which must not go into the table."""
-    from flipopt.planners.clearance import lowest_box_height
-
     lowest, at = math.inf, 0.0
     for i in (i for i, p in enumerate(traj.phase) if p == "throw"):
         height = lowest_box_height(robot, traj.q[i], grasp.T_link7_box, request.box, request.table_height)
@@ -524,8 +507,6 @@ def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj
 
 def _pick_error(robot: RobotModel, traj: Trajectory, grasp: Grasp, indices: list[int]) -> tuple[float, float]:
     """Largest tcp pose error [m, rad] to the pick pose over the ``grasp`` phase's samples ``indices``."""
-    from flipopt.robot.ik import pose_error
-
     errors = [pose_error(robot.frame_pose(traj.q[i], robot.description.tcp_frame), grasp.T_world_tcp_pick)
               for i in indices]
     return max(e[0] for e in errors), max(e[1] for e in errors)

@@ -54,17 +54,18 @@ from flipopt.errors import FailureKind, MissingExtraError, PlanningError, RobotD
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, hold
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
-from flipopt.problem import PlanRequest
 from flipopt.planners.keyposes import key_configurations
+from flipopt.problem import PlanRequest
+from flipopt.robot.ik import PoseIK
 from flipopt.segment import Segment
 
 if TYPE_CHECKING:
-    from flipopt.release.targets import ReleaseTargets
     from pydrake.multibody.tree import Frame
     from pydrake.planning import KinematicTrajectoryOptimization
     from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
     from pydrake.trajectories import BsplineTrajectory
 
+    from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.limits import JointLimits
     from flipopt.robot.model import RobotDescription, RobotModel
 
@@ -286,7 +287,6 @@ class DrakeKTOPlanner(Planner):
         _require_pydrake()
         from pydrake.solvers import SnoptSolver
 
-        from flipopt.robot.ik import PoseIK
 
         self.solver = SnoptSolver()
         if not self.solver.available():

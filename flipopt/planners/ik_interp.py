@@ -58,17 +58,19 @@ from flipopt.errors import FailureKind, InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, brake_segment, hold
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
-from flipopt.problem import PlanRequest
 from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
+from flipopt.problem import PlanRequest
+from flipopt.robot.ik import PoseIK
 from flipopt.robot.limits import JointLimits
+from flipopt.runtime.deferred import defer_import
 from flipopt.segment import Segment
 
 if TYPE_CHECKING:
-    from flipopt.release.targets import ReleaseTargets
     from toppra import SplineInterpolator
     from toppra.interpolator import AbstractGeometricPath
 
+    from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
 
 logger = logging.getLogger(__name__)
@@ -78,8 +80,6 @@ def import_toppra() -> ModuleType:
     """TOPP-RA, with the ``matplotlib.pyplot`` it imports for its plots (never made here) deferred to first
     use (:mod:`flipopt.runtime.deferred`)."""
     if "toppra" not in sys.modules:
-        from flipopt.runtime.deferred import defer_import
-
         defer_import("matplotlib.pyplot")
     import toppra
 
@@ -201,7 +201,6 @@ class IKInterpolationPlanner(Planner):
         super().__init__(robot, releases)
         import_toppra()  # with the planner, not in its first plan: see docs/planners.md
 
-        from flipopt.robot.ik import PoseIK
 
         self.ik = PoseIK(self.robot)
         self.last_timings: tuple[SegmentTiming, ...] = ()

@@ -20,14 +20,15 @@ import hashlib
 import json
 from typing import TYPE_CHECKING
 
-from flipopt.runtime.disk_cache import source_fingerprint
 from flipopt.errors import FlipoptError
+from flipopt.grasp import plan_grasp
 from flipopt.planners import nlp_functions
+from flipopt.problem import FlipProblem
+from flipopt.robot.model import RobotModel
+from flipopt.runtime.disk_cache import source_fingerprint
 
 if TYPE_CHECKING:
     from flipopt.problem import PlanRequest
-    from flipopt.problem import FlipProblem
-    from flipopt.robot.model import RobotModel
 
 EXACT_HESSIAN = False
 """Whether IPOPT's Hessian of the Lagrangian includes the curvature of the :data:`FLAT_CLEARANCES`. Their
@@ -81,10 +82,6 @@ def read_ahead(request: PlanRequest, robot: RobotModel | None = None) -> bool:
     making its own (:func:`flipopt.planners.nlp_functions.read_ahead`). Returns whether a read started:
     not when the programme is not stored (the planner builds it), the store is off, it was read in this
     process already, or the box cannot be grasped there (the plan says why)."""
-    from flipopt.grasp import plan_grasp
-    from flipopt.problem import FlipProblem
-    from flipopt.robot.model import RobotModel
-
     robot = RobotModel() if robot is None else robot
     try:
         grasp = plan_grasp(request.box, request.box_pose, robot, table_height=request.table_height)

@@ -41,18 +41,12 @@ import numpy as np
 
 from flipopt.errors import InvalidValueError, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.planners import nlp_functions, opt_key
 from flipopt.planners.assembly import assemble, brake_segment, hold
-from flipopt.segment import Segment
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
-from flipopt.problem import PlanRequest
+from flipopt.planners.ik_interp import IKInterpolationPlanner
 from flipopt.planners.nlp_functions import NlpFunctions
-from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
-from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
-from flipopt.release.programme import VELOCITY_ROUND_OFF
-from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
-from flipopt.runtime.solver_threads import limit_solver_threads
+from flipopt.problem import PlanRequest
 from flipopt.release.brake import (
     BRAKE_TIME_S,
     COAST_S,
@@ -63,6 +57,14 @@ from flipopt.release.brake import (
     add_brake,
     add_table_clearance,
 )
+from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
+from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
+from flipopt.release.programme import VELOCITY_ROUND_OFF
+from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
+from flipopt.robot.symbolic import SymbolicKinematics
+from flipopt.runtime.interrupts import raise_if_interrupted
+from flipopt.runtime.solver_threads import limit_solver_threads
+from flipopt.segment import Segment
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -70,7 +72,6 @@ if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
     from flipopt.release.targets import ReleaseTargets
     from flipopt.robot.model import RobotModel
-    from flipopt.robot.symbolic import SymbolicKinematics
     from flipopt.trajectory import Trajectory
 
 SOLVERS_KEPT = 8
@@ -376,7 +377,6 @@ class FlipProgramme:
                  land_at: bool = False):
         import casadi as ca
 
-        from flipopt.robot.symbolic import SymbolicKinematics
 
         self.robot, self.box, self.spec, self.problem = robot, problem.box, problem.flip, problem
         self.grasp_dwell_s = grasp_dwell_s
@@ -641,7 +641,6 @@ class OptimizationPlanner(Planner):
 
     def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
         super().__init__(robot, releases)
-        from flipopt.planners.ik_interp import IKInterpolationPlanner
 
         # built here, with its models: not in the first plan's time; it shares this planner's releases
         self._warm: Planner = IKInterpolationPlanner(self.robot, self.releases)

@@ -49,10 +49,11 @@ import ruckig
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
 from flipopt.planners.assembly import assemble, brake_segment, hold
-from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
-from flipopt.problem import PlanRequest
+from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table_clearance
 from flipopt.planners.keyposes import key_configurations
+from flipopt.problem import PlanRequest
+from flipopt.robot.ik import PoseIK
 from flipopt.segment import Segment
 
 if TYPE_CHECKING:
@@ -129,8 +130,6 @@ class RuckigPlanner(Planner):
     name = "ruckig"
 
     def __init__(self, robot: RobotModel | None = None, releases: ReleaseTargets | None = None):
-        from flipopt.robot.ik import PoseIK
-
         super().__init__(robot, releases)
         self.ik = PoseIK(self.robot)
         self._otg = ruckig.Ruckig(self.robot.dof)

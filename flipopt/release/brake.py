@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy as np
 
 from flipopt.errors import InvalidValueError
+from flipopt.grasp import SQUEEZE_M, GripperGeometry
+from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -148,8 +150,6 @@ class Brake:
     def mirrored(self, q_start: np.ndarray, q_rest: np.ndarray) -> Brake:
         """The same brake in the other shoulder posture, turned half a turn about the base: ``q_start``
         and ``q_rest`` mirrored with one shift of joint 3 (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`)."""
-        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
-
         return replace(self, q_start=np.asarray(q_start, dtype=float), qd_start=self.qd_start * SHOULDER_MIRROR_SIGNS,
                        q_rest=np.asarray(q_rest, dtype=float))
 
@@ -347,7 +347,6 @@ def _palm_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake
     PALM_CHECK_S after the release, the arm on its brake."""
     import casadi as ca
 
-    from flipopt.grasp import GripperGeometry
 
     robot = kin.robot
     palm_behind = GripperGeometry.of(robot).palm_behind_tcp
@@ -372,7 +371,6 @@ def _finger_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBra
     FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
     import casadi as ca
 
-    from flipopt.grasp import SQUEEZE_M, GripperGeometry
 
     robot = kin.robot
     gripper = GripperGeometry.of(robot)
@@ -399,8 +397,6 @@ def _finger_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBra
 
 def hand_points(kin: SymbolicKinematics, qk: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     """Symbolic world points of the hand at ``qk``: link-7 origin, flange, palm, tcp, fingertips."""
-    from flipopt.grasp import GripperGeometry
-
     robot = kin.robot
     gripper = GripperGeometry.of(robot)
     p_tcp, R_tcp = kin.frame_pose(qk, robot.description.tcp_frame)

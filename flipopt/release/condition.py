@@ -41,6 +41,7 @@ import numpy as np
 from flipopt.box import Box
 from flipopt.errors import InvalidValueError
 from flipopt.physics import GRAVITY, window_top_for_spin
+from flipopt.physics.edge_impact import TippingBody, rest_offset
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -165,7 +166,6 @@ class LaunchGeometry:
         H, W = box.size[u], box.size[third]
         turn = spec.upright_turn
         k = max(1, math.ceil(turn / math.pi - 1e-12))
-        from flipopt.physics.edge_impact import TippingBody, rest_offset
 
         end_values = None
         if box.has_com_offset:
@@ -192,8 +192,6 @@ def _offset_end(box: Box, spec: FlipSpec, s: int, u: int, t: int, up: int) -> tu
     handedness`` times box axis ``t`` (``handedness`` +1 when (s, u, t) is a cyclic order of the axes).
     At the aimed tilt the centre of mass lies ``c_a sin(theta) + c_p cos(theta)`` against the lean from
     the centre (``c_a = up c_u`` along the up axis, ``c_p = -up handedness c_t`` towards the edge)."""
-    from flipopt.physics.edge_impact import TippingBody, rest_offset
-
     handedness = 1 if (s, u, t) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1
     c = box.com
     c_a, c_p = up * c[u], -up * handedness * c[t]

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
+from flipopt.physics import DEFAULT_AIM, FlipSpec, window_top_for_spin
 from flipopt.release import store
 from flipopt.release.condition import RELEASE_ANGLE_BAND_RAD
 from flipopt.release.programme import ReleaseObjective, ReleaseProgramme, ReleaseTarget
@@ -88,8 +89,6 @@ def _binding(robot: RobotModel, target: ReleaseTarget, velocity_margin: float) -
 def _max_problem(problem: FlipProblem) -> FlipProblem:
     """The problem whose programme finds the largest rotation: the flip's own is free, so every flip of the
     problem shares it (it lands at the quarter flip's aim, 0.9 of the window top)."""
-    from flipopt.physics import DEFAULT_AIM, FlipSpec
-
     return problem.with_flip(FlipSpec("half", DEFAULT_AIM))
 
 
@@ -205,8 +204,6 @@ def envelope(robot: RobotModel, problem: FlipProblem, margins: tuple[float, ...]
 def flip_rotation(box: Box, spec: FlipSpec, spin_axis: int) -> tuple[float, float]:
     """(nominal, least) in-air rotation of ``spec`` [rad]: ``turn - aim * atan(W/H)``, and that less the
     release-angle band."""
-    from flipopt.physics import window_top_for_spin
-
     nominal = spec.aimed_rotation(window_top_for_spin(box, spin_axis, box.longest_axis))
     return nominal, max(0.0, nominal - RELEASE_ANGLE_BAND_RAD)
 

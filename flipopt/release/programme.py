@@ -34,16 +34,17 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
-from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
+from flipopt.robot.model import HOME_Q, SHOULDER_MIRROR_SIGNS
+from flipopt.robot.symbolic import SymbolicKinematics
+from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.runtime.solver_threads import limit_solver_threads
 
 if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
     from flipopt.robot.model import RobotModel
-    from flipopt.robot.symbolic import SymbolicKinematics
 
 
 class ReleaseConstraint(Protocol):
@@ -171,8 +172,6 @@ class ReleaseTarget:
         None where joint 3 would leave its limits (less :data:`POSITION_MARGIN_RAD`) along the run-up, the
         window or the brake. The programme's constraints hold for it as for this one: nothing in them
         but the posture term depends on the azimuth or on the shoulder's posture."""
-        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
-
         rows = [self.q]
         if self.window is not None:
             q_in, qd_in = self.window.start
@@ -200,7 +199,6 @@ def posture_cost(q: Any) -> Any:
     home [-]; ``q`` (7,) numeric or symbolic (CasADi)."""
     import casadi as ca
 
-    from flipopt.robot.model import HOME_Q
 
     if isinstance(q, (ca.MX, ca.SX)):
         return POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:]))
@@ -413,7 +411,6 @@ class ReleaseProgramme:
                  rest_radius: bool = False, options: ReleaseSolverOptions = ReleaseSolverOptions()):
         import casadi as ca
 
-        from flipopt.robot.symbolic import SymbolicKinematics
 
         self.problem, self.objective, self.options = problem, objective, options
         self.in_flight_clearance = in_flight_clearance

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flipopt.errors import InfeasibleFlipError, TargetOutOfReachError
-from flipopt.problem import ACCELERATION_MARGIN, VELOCITY_MARGIN
+from flipopt.errors import InfeasibleFlipError, InvalidValueError, TargetOutOfReachError
+from flipopt.problem import ACCELERATION_MARGIN, VELOCITY_MARGIN, FlipProblem, RobotIdentity
 from flipopt.release import store
 from flipopt.release.envelope import (
     LargestRotations,
@@ -39,7 +39,6 @@ if TYPE_CHECKING:
     from flipopt.grasp import Grasp
     from flipopt.physics.landing import FlipSpec
     from flipopt.problem import PlanRequest
-    from flipopt.problem import FlipProblem, RobotIdentity
     from flipopt.robot.model import RobotModel
 
 REST_RADIUS_STEP_M = 1e-3
@@ -84,22 +83,16 @@ class ReleaseTargets:
     def identity(self) -> RobotIdentity:
         """The robot's identity (:class:`flipopt.problem.RobotIdentity`), read once."""
         if self._identity is None:
-            from flipopt.problem import RobotIdentity
-
             self._identity = RobotIdentity.of(self.robot)
         return self._identity
 
     def problem(self, request: PlanRequest, grasp: Grasp) -> FlipProblem:
         """The flip problem of ``request`` with ``grasp`` for this robot."""
-        from flipopt.problem import FlipProblem
-
         return FlipProblem.of(self.robot, request, grasp, identity=self.identity)
 
     def problem_for(self, grasp: Grasp, flip: FlipSpec, *, velocity_margin: float = VELOCITY_MARGIN,
                     acceleration_margin: float = ACCELERATION_MARGIN) -> FlipProblem:
         """The flip problem of ``grasp``'s box flipped by ``flip`` for this robot, at these margins [-]."""
-        from flipopt.problem import FlipProblem
-
         return FlipProblem.of_grasp(self.identity, grasp, flip, velocity_margin=velocity_margin,
                                     acceleration_margin=acceleration_margin)
 
@@ -123,8 +116,6 @@ class ReleaseTargets:
 
     def _base_problem(self, problem: FlipProblem) -> FlipProblem:
         if problem.robot != self.identity:
-            from flipopt.errors import InvalidValueError
-
             raise InvalidValueError(
                 f"this problem is posed for robot {problem.robot.name!r} at another base or with other limits "
                 f"than the ReleaseTargets' robot {self.robot.name!r}: make the problem with "

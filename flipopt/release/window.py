@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flipopt.release.brake import GRAVITY
+from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
 from flipopt.segment import Segment
 
 if TYPE_CHECKING:
@@ -128,8 +129,6 @@ class ReleaseWindow:
     def mirrored(self, q: np.ndarray) -> ReleaseWindow:
         """The same window in the other shoulder posture, turned half a turn about the base: ``q`` the
         release configuration mirrored (:meth:`flipopt.robot.model.RobotModel.shoulder_mirror`)."""
-        from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
-
         half_turn = np.array([-1.0, -1.0, 1.0, -1.0, -1.0, 1.0])
         mismatch = None if self.mismatch is None else self.mismatch * half_turn
         return replace(self, q=np.asarray(q, dtype=float), qd=self.qd * SHOULDER_MIRROR_SIGNS,

@@ -8,8 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flipopt.robot.model import RobotModel
+
 if TYPE_CHECKING:
-    from flipopt.robot.model import RobotModel
     from flipopt.sim.scene import Scene
     from flipopt.trajectory import Trajectory
 
@@ -57,7 +58,6 @@ def plot_joint_velocities(trajectory: Trajectory, path: str | Path, robot: Robot
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from flipopt.robot.model import RobotModel
 
     robot = robot or RobotModel()
     t, qd = trajectory.t, trajectory.qd

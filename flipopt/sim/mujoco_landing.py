@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from flipopt.box import Box
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, MissingExtraError
 from flipopt.physics.flight import GRAVITY, BoxState, matrix_from_quaternion, quaternion_from_matrix
 from flipopt.sim.judge import Verdict, judge_track
 from flipopt.sim.track import REST_SPEED_M_S, REST_SPIN_RAD_S, BoxTrack
@@ -160,8 +160,6 @@ def import_mujoco() -> Any:
     try:
         import mujoco
     except ImportError as exc:
-        from flipopt.errors import MissingExtraError
-
         raise MissingExtraError(f"the MuJoCo landing needs the mujoco package ({exc}); reinstall flipopt: "
                                 "pip install -e .") from exc
     return mujoco

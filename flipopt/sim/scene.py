@@ -23,18 +23,16 @@ import sys
 import tomllib
 from dataclasses import dataclass
 from types import ModuleType
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
+from flipopt.physics import BoxState
 from flipopt.placement import TABLE_HALF_SIZE_M
+from flipopt.robot.model import RobotModel
 
-if TYPE_CHECKING:
-    from flipopt.physics import BoxState
-    from flipopt.robot.model import RobotModel
 
 
 @dataclass(frozen=True)
@@ -161,8 +159,6 @@ class Scene:
 
     def __init__(self, box: Box, robot: RobotModel | None = None, config: SimConfig = SimConfig(),
                  table_height: float = 0.0):
-        from flipopt.robot.model import RobotModel
-
         self.pb = pb = import_pybullet()
         self.box, self.config, self.table_height = box, config, table_height
         self.robot = robot or RobotModel()
@@ -274,8 +270,6 @@ class Scene:
     def place_box(self, pose: BoxPose, *, standing: bool = False) -> None:
         """The box at rest on the table at ``pose``; ``standing``: on its end face instead (box x up,
         its y axis at ``pose.yaw`` from world x; e.g. a can standing upright)."""
-        from flipopt.physics import BoxState
-
         self.hold_contacts(False)  # a box just placed is not in the hand
         T = pose.transform(self.box, self.table_height)
         if standing:
@@ -298,8 +292,6 @@ class Scene:
 
     def box_state(self) -> BoxState:
         """The box's :class:`flipopt.physics.BoxState` now (world frame)."""
-        from flipopt.physics import BoxState
-
         pb, c = self.pb, self.client
         pos, quat = pb.getBasePositionAndOrientation(self.box_id, physicsClientId=c)
         v, w = pb.getBaseVelocity(self.box_id, physicsClientId=c)

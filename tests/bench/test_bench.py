@@ -8,6 +8,7 @@ from flipopt.bench import RESULT_COLUMNS, run_benchmark, summarise, write_result
 from flipopt.cli import main
 from flipopt.errors import ScenarioFileError
 from flipopt.scenario import load_problem_set
+from stubs import replace
 
 SET = """
 name = "tiny"
@@ -123,7 +124,6 @@ def test_a_planner_without_its_extra_fails_before_any_work(problems, monkeypatch
 def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path, monkeypatch, capsys):
     import json
 
-    import flipopt.bench
     from flipopt.bench import BenchRow, Perturbation
 
     seen = {}
@@ -133,7 +133,7 @@ def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path
         return [BenchRow(pid, names[0], True, "", 0.01, sim_success="true", final_tilt_deg="0.50")
                 for pid, _ in problems.poses]
 
-    monkeypatch.setattr(flipopt.bench, "run_benchmark", fake_benchmark)
+    replace(monkeypatch, "flipopt.bench.run_benchmark", fake_benchmark)
     out = tmp_path / "b"
     assert main(["bench", "--problems", "paper_table1", "--planners", "ik", "--sim", "--release-delay=-0.005",
                  "--grasp-offset", "0.005", "--tracking", "lag", "--no-plots", "--out", str(out)]) == 0

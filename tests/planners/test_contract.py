@@ -120,9 +120,10 @@ def test_auto_records_which_planner_produced_the_plan(plans):
 def test_auto_takes_the_widest_tolerances_when_no_plan_survives_the_cell_errors(robot, monkeypatch):
     """With a cell whose errors no plan survives, auto plans with every planner and keeps the plan whose
     worst tolerance, as a multiple of the errors, is largest."""
+    import flipopt.planners.auto as auto
     import flipopt.tolerance as tolerance
 
-    monkeypatch.setattr(tolerance, "survives", lambda robot, plan, errors=None: False)
+    monkeypatch.setattr(auto, "survives", lambda robot, plan, errors=None: False)
     request = PlanRequest(Box(), BoxPose(0.6, 0.1, 0.3))
     plan = get_planner("auto")(robot).plan(request)
     plans = {name: get_planner(name)(robot).plan(request) for name in FALLBACK_ORDER}
