@@ -119,7 +119,7 @@ def test_with_tolerance_fills_the_predicted_landing_once(robot, plan, tolerance)
 
 
 def test_the_band_in_the_code_is_the_measured_one():
-    """``flipopt/physics/standing.py`` holds what ``python -m flipopt.sim.standing`` wrote."""
+    """``flipopt/physics/standing.py`` holds what ``python tools/standing_band.py`` wrote."""
     import csv
     from pathlib import Path
 

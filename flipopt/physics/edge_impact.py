@@ -41,7 +41,7 @@ from flipopt.physics.landing import resolve_spin_axis, resolve_upright_axis
 from flipopt.physics.standing import StandingBand
 
 MEASURED_LEAN_SPEEDS_M_S = (-0.3, 0.3)
-"""The lean speeds over which the model was checked in the cell [m/s] (``python -m flipopt.sim.standing
+"""The lean speeds over which the model was checked in the cell [m/s] (``python tools/standing_band.py
 --horizontal``: spins 3-4.5 rad/s at 1.8 m/s; docs/physics.md, section 9): beyond them a band is flagged
 ``extrapolated``."""
 

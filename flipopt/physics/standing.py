@@ -3,7 +3,7 @@
 The paper's window (0 <= theta0 <= atan(W/H)) says where the centre lies over the support corner; the
 cell shows a narrower band that rises with impact speed (a fast box hitting low in the window
 over-rotates) and, past the window's top, a little room before it tips back. Measured in the cell for
-the default box by :mod:`flipopt.sim.standing` (``docs/results/standing/band.csv``; the measured
+the default box by ``tools/standing_band.py`` (``docs/results/standing/band.csv``; the measured
 values are below and a test checks them against that file), and scaled by the window's top for other
 boxes (an approximation: the band was measured for one box).
 """
@@ -49,7 +49,7 @@ _BAND_DEG: dict[tuple[float, float], tuple[float, float]] = {
     (6.0, 3.5): (19.99, 23.99),
 }
 """(spin [rad/s], impact [m/s]) -> (lowest, highest) first-contact tilt that stood [deg], measured by
-``python -m flipopt.sim.standing`` (``docs/results/standing/band.csv``, 0.5 deg steps of tilt, the
+``python tools/standing_band.py`` (``docs/results/standing/band.csv``, 0.5 deg steps of tilt, the
 table a box; a test checks these against that file)."""
 
 

@@ -3,7 +3,7 @@ pose, both estimators on the same segment). Prints the table of docs/perception.
 
 import numpy as np
 
-from flipopt.perception.measure import markdown_table, measure, random_poses, summarise
+from tools.perception_errors import markdown_table, measure, random_poses, summarise
 
 
 def test_random_poses_cover_the_workspace():

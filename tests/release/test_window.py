@@ -97,7 +97,7 @@ def test_in_the_cell_an_early_or_late_opening_lands_within_a_degree_of_the_on_ti
     """PyBullet, true pose: the fingers opened 5 ms early, on time and 5 ms late (with the joint-velocity
     hold the early one landed 1.9 deg steeper, docs/simulation.md). Whether each then stands is the
     benchmark's to count: a landing well inside the band still tips now and then in the cell."""
-    from flipopt.sim.measure import timing_sweep
+    from tools.release_errors import timing_sweep
 
     early, on_time, late = timing_sweep("ik", POSE, (-0.005, 0.0, 0.005))
     assert abs(early.cell_contact_deg - on_time.cell_contact_deg) < 1.0, (early, on_time)

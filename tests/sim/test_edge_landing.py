@@ -1,5 +1,5 @@
 """Landings on the end face's edge with horizontal speed in the cell against the rigid model
-(flipopt.physics.edge_impact; the full grid: ``python -m flipopt.sim.standing --horizontal``)."""
+(flipopt.physics.edge_impact; the full grid: ``python tools/standing_band.py --horizontal``)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from flipopt.physics import simulate_flight
 from flipopt.physics.edge_impact import DEFAULT_BODY, edge_contact, rest_offset, rigid_standing_band
 from flipopt.sim.judge import tilt_deg
 from flipopt.sim.scene import PERCEPTION_Q, Scene
-from flipopt.sim.standing import (
+from tools.standing_band import (
     SETTLE_S,
     UPRIGHT_DEG,
     Landing,
@@ -62,7 +62,7 @@ def _stands(scene, tilt_deg_: float, spin: float, impact: float, horizontal: tup
 def test_the_cell_stands_inside_the_rigid_band_and_not_a_degree_beyond_it(scene, lean):
     """At the quarter flip's landing (3.7 rad/s, 1.8 m/s), with the centre moving towards the lean or away
     from it: a degree inside each edge of the rigid model's band stands, a degree beyond it falls (the
-    grid, ``python -m flipopt.sim.standing --horizontal``: 74 of 78 edges within the 0.5 deg step)."""
+    grid, ``python tools/standing_band.py --horizontal``: 74 of 78 edges within the 0.5 deg step)."""
     band = rigid_standing_band(DEFAULT_BODY, 3.7, 1.8, lean)
     lowest, highest = math.degrees(band.lowest), math.degrees(band.highest)
     assert _stands(scene, lowest + 1.0, 3.7, 1.8, (lean, 0.0))

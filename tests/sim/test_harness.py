@@ -12,7 +12,7 @@ from flipopt.errors import TrackingError
 from flipopt.sim.executor import ExecutionConfig, execute
 from flipopt.sim.judge import judge, tilt_deg
 from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
-from flipopt.sim.standing import edge_landing_state
+from tools.standing_band import edge_landing_state
 from flipopt.trajectory import Trajectory
 
 BOX = Box()

@@ -6,11 +6,11 @@ about the other axes; by default no horizontal speed), and left to settle; it st
 (the judge's 5 deg). The band at (spin, impact) is the lowest and highest tilt that stood
 (:class:`flipopt.physics.standing.StandingBand` holds the result for the default box).
 
-    python -m flipopt.sim.standing --out docs/results/standing      # about 15 min on 2 idle cores
+    python tools/standing_band.py --out docs/results/standing      # about 15 min on 2 idle cores
 
 writes ``standing.csv`` (every landing) and ``band.csv`` (the band per spin and impact speed).
 
-    python -m flipopt.sim.standing --horizontal --out DIR           # about 11 min on one busy core
+    python tools/standing_band.py --horizontal --out DIR           # about 11 min on one busy core
 
 measures the landing with horizontal speed instead (``HORIZONTAL_*`` below: speeds towards the lean
 and along the edge) and writes ``horizontal.csv`` (every landing) and ``horizontal_band.csv`` (the band
@@ -30,6 +30,7 @@ import numpy as np
 
 from flipopt.box import Box
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
+from flipopt.physics.edge_impact import moving_standing_band
 from flipopt.physics.flight import GRAVITY, rotation_about_axis
 from flipopt.physics.standing import BAND_IMPACTS_M_S, BAND_SPINS_RAD_S
 from flipopt.sim.judge import tilt_deg
@@ -223,8 +224,6 @@ def write_horizontal(landings: list[Landing], out: Path, tilts_deg: tuple[float,
     the measured band, the runs of standing tilts beyond the widest, the model's band,
     :func:`flipopt.physics.edge_impact.moving_standing_band`, and whether each edge agrees, :func:`edge_agrees`)
     in ``out``."""
-    from flipopt.physics.edge_impact import moving_standing_band
-
     with open(out / "horizontal.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["spin_rad_s", "impact_m_s", "lean_speed_m_s", "lateral_speed_m_s", "tilt_deg", "stood",
@@ -257,7 +256,7 @@ def read_horizontal(path: Path) -> list[Landing]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m flipopt.sim.standing", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python tools/standing_band.py", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/results/standing", help="output directory "
                         "(default: docs/results/standing)")
     parser.add_argument("--horizontal", action="store_true", help="measure the landing with horizontal speed "

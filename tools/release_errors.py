@@ -4,7 +4,7 @@ Each plan is flown in the cell as planned (the ``ideal`` tracking model, the rel
 each error (the ``lag`` tracking model, an early or a late release); the table compares the arm's lag
 behind the plan at the planned release and the box's state when it leaves the fingers with the
 planned release and with the ideal run's. Regenerate the table of ``docs/simulation.md`` with
-``python -m flipopt.sim.measure``; ``--sweep`` gives the release-timing sweep of one plan instead (the
+``python tools/release_errors.py``; ``--sweep`` gives the release-timing sweep of one plan instead (the
 first contact's tilt in the cell and in the flight model when the fingers open early or late).
 """
 
@@ -13,14 +13,18 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
-
-if TYPE_CHECKING:
-    from flipopt.sim.executor import ExecutionConfig
+from flipopt.held_box import box_state_at
+from flipopt.physics import evaluate_landing, simulate_flight
+from flipopt.planning import plan_flip
+from flipopt.robot.model import RobotModel
+from flipopt.sim.executor import ExecutionConfig, execute
+from flipopt.sim.judge import judge
+from flipopt.sim.scene import Scene
+from flipopt.sim.tracking import TrackingModel
 
 POSES = (BoxPose(0.55, 0.1, 0.3), BoxPose(0.6, -0.15, -0.5), BoxPose(0.5, 0.2, 1.0))
 """Three poses of the default box (world x, y [m], yaw [rad])."""
@@ -60,9 +64,6 @@ class ReleaseError:
 
 
 def _config(condition: str) -> ExecutionConfig:
-    from flipopt.sim.executor import ExecutionConfig
-    from flipopt.sim.tracking import TrackingModel
-
     return {"ideal": ExecutionConfig(), "lag": ExecutionConfig(tracking=TrackingModel.named("lag")),
             "early 5 ms": ExecutionConfig(release_delay_s=-0.005),
             "late 5 ms": ExecutionConfig(release_delay_s=0.005)}[condition]
@@ -72,11 +73,6 @@ def measure(planners: tuple[str, ...] = ("ik", "ruckig", "opt"),
             poses: tuple[BoxPose, ...] = POSES) -> list[ReleaseError]:
     """Every plan of ``planners`` for ``poses`` (planned for the true pose) under every condition of
     :data:`ERRORS`, in one cell."""
-    from flipopt.planning import plan_flip
-    from flipopt.sim.executor import execute
-    from flipopt.sim.judge import judge
-    from flipopt.sim.scene import Scene
-
     out = []
     with Scene(Box()) as scene:
         for planner in planners:
@@ -144,14 +140,6 @@ def timing_sweep(planner: str = "ik", pose: BoxPose = POSES[0],
                  delays: tuple[float, ...] = SWEEP_DELAYS_S) -> list[TimingPoint]:
     """``planner``'s plan for ``pose`` (planned for the true pose) flown in the cell with the fingers
     opening each of ``delays`` [s] after the planned release."""
-    from flipopt.physics import evaluate_landing, simulate_flight
-    from flipopt.held_box import box_state_at
-    from flipopt.planning import plan_flip
-    from flipopt.robot.model import RobotModel
-    from flipopt.sim.executor import ExecutionConfig, execute
-    from flipopt.sim.judge import judge
-    from flipopt.sim.scene import Scene
-
     robot, box = RobotModel(), Box()
     plan = plan_flip(pose, planner=planner)
     out = []

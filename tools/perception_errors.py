@@ -1,7 +1,7 @@
 """The perception's error over seeded random poses: every estimator of the object's shape on the same images.
 
-Regenerate the tables of ``docs/perception.md`` with ``python -m flipopt.perception.measure`` (the default
-box), ``python -m flipopt.perception.measure --object ycb-tomato-soup-can`` (a lying can) and the same with
+Regenerate the tables of ``docs/perception.md`` with ``python tools/perception_errors.py`` (the default
+box), ``python tools/perception_errors.py --object ycb-tomato-soup-can`` (a lying can) and the same with
 ``--standing`` (the can standing on an end: position only, it has no yaw).
 """
 
@@ -10,16 +10,14 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+from flipopt.objects import catalogue_box
 from flipopt.perception.estimators import estimators_for, get_estimator
 from flipopt.perception.pipeline import estimate_error, segment_image
-
-if TYPE_CHECKING:
-    from flipopt.sim.scene import SimConfig
+from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
 
 AXIS_ALIGNED_YAWS = (0.0, 0.5 * math.pi, -0.5 * math.pi, math.pi)
 """The yaws along the world axes [rad], where the paper's method fails (Sec. VI.A)."""
@@ -62,8 +60,6 @@ def measure(n: int = 100, *, seed: int = 0, noise_sigma: float = 0.001, box: Box
     """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator (default:
     every one of the box's shape; standing: the standing cylinder's) on the same segment, with depth noise
     ``noise_sigma`` [m] seeded per pose; ``standing``: the object on its end face (its yaw error is NaN)."""
-    from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
-
     names = tuple(estimators or (("standing-cylinder",) if standing else
                                  tuple(n for n in estimators_for(box.shape) if n != "standing-cylinder")))
     trials = []
@@ -125,8 +121,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--object", default="default-box", help="a catalogue object (docs/objects.md)")
     parser.add_argument("--standing", action="store_true", help="the object stands on an end (a cylinder)")
     args = parser.parse_args(argv)
-    from flipopt.objects import catalogue_box
-
     box = catalogue_box(args.object)
     if args.standing and not box.is_cylinder:
         parser.error(f"--standing is for cylinders; {args.object} is a box")
