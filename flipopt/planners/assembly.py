@@ -13,28 +13,27 @@ import numpy as np
 
 from flipopt.errors import FailureKind, PlanningError
 from flipopt.grasp import Grasp
-from flipopt.segment import Segment
+from flipopt.segment import SAMPLE_STEP_S, Segment, sample_times
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from flipopt.release.brake import Brake
 
 
-def hold(phase: str, q: np.ndarray, duration: float, dt: float = 0.01) -> Segment:
+def hold(phase: str, q: np.ndarray, duration: float, dt: float = SAMPLE_STEP_S) -> Segment:
     """The arm at rest at ``q`` for ``duration`` [s], sampled every ``dt`` [s] or finer."""
-    n = max(2, int(np.ceil(duration / dt)) + 1)
-    t = np.linspace(0.0, duration, n)
+    t = sample_times(0.0, duration, dt)
+    n = len(t)
     zeros = np.zeros((n, q.shape[0]))
     return Segment(phase, t, np.tile(q, (n, 1)), zeros, zeros.copy())
 
 
-def brake_segment(brake: Brake, dt: float = 0.01) -> Segment:
+def brake_segment(brake: Brake, dt: float = SAMPLE_STEP_S) -> Segment:
     """The release programme's brake (:class:`flipopt.release.brake.Brake`: a coast at the release
     velocity, a straight-line deceleration, then a cubic Hermite to rest) sampled exactly, every ``dt`` [s] or
     finer and at the end of the coast and of the line brake (where the acceleration steps), as the ``brake``
     phase (its first sample is the release)."""
-    n = max(2, int(np.ceil(brake.total_s / dt)) + 1)
-    t = np.unique(np.concatenate([np.linspace(0.0, brake.total_s, n), [brake.coast_s, brake.coast_s + brake.line_s]]))
+    t = np.unique(np.concatenate([sample_times(0.0, brake.total_s, dt), [brake.coast_s, brake.coast_s + brake.line_s]]))
     q, qd, qdd = brake.state(t)
     return Segment("brake", t, q, qd, qdd)
 

@@ -31,6 +31,7 @@ import numpy as np
 from flipopt.errors import FailureKind, InvalidValueError, PlanningError, UnknownNameError
 from flipopt.grasp import Grasp
 from flipopt.problem import PlanRequest
+from flipopt.segment import SAMPLE_STEP_S
 from flipopt.held_box import release_box_state
 from flipopt.trajectory import Trajectory
 
@@ -73,7 +74,7 @@ class ContractTolerances:
 
     limit_round_off: float = 1e-9
     velocity_margin_slack: float = 2e-3
-    max_sample_dt_s: float = 0.01 + 1e-7
+    max_sample_dt_s: float = SAMPLE_STEP_S + 1e-7
     velocity_consistency_rad_s: float = 1e-3
     start_rad: float = 1e-8
     rest_rad_s: float = 1e-6

@@ -56,7 +56,7 @@ from flipopt.planners.assembly import assemble, hold
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
 from flipopt.problem import PlanRequest
 from flipopt.planners.keyposes import key_configurations
-from flipopt.segment import Segment
+from flipopt.segment import Segment, sample_times
 
 if TYPE_CHECKING:
     from flipopt.release.targets import ReleaseTargets
@@ -69,9 +69,6 @@ if TYPE_CHECKING:
     from flipopt.robot.model import RobotDescription, RobotModel
 
 logger = logging.getLogger(__name__)
-
-SAMPLE_DT_S = 0.01
-"""Largest time between two samples of a segment [s] (knot times are sampled too)."""
 
 END_OFFSET_S = 1e-4
 """Extra samples this far inside both ends of each programme [s]: where two programmes (or a programme
@@ -330,7 +327,7 @@ class DrakeKTOPlanner(Planner):
                             duration=target.run_up_time, q_start=q_rel, qd_start=qd_rel, qd_end=zero)
 
         segments = _sample(pick, [("approach", 0.0, s_above_pick), ("descend", s_above_pick, 1.0)], rest_end=True)
-        segments.append(hold("grasp", q_pick, request.grasp_dwell_s, dt=SAMPLE_DT_S))
+        segments.append(hold("grasp", q_pick, request.grasp_dwell_s))
         segments += _sample(throw, [("lift", 0.0, s_above_throw), ("throw", s_above_throw, 1.0)], start=(q_pick, zero))
         segments += _sample(brake, [("brake", 0.0, 1.0)], rest_end=True, start=(q_rel, qd_rel))
         trajectory = assemble(segments, grasp)
@@ -509,7 +506,7 @@ def _end_state(solved: Solved, *, rest: bool) -> tuple[np.ndarray, np.ndarray]:
 
 def _sample(solved: Solved, phases: Sequence[tuple[str, float, float]], *, rest_end: bool = False,
             start: tuple[np.ndarray, np.ndarray] | None = None) -> list[Segment]:
-    """Segments of a solved programme, one per (phase, s_from, s_to): samples at most SAMPLE_DT_S
+    """Segments of a solved programme, one per (phase, s_from, s_to): samples at most SAMPLE_STEP_S
     apart, at every B-spline knot (the cubic's jerk steps there) and END_OFFSET_S inside the
     programme's ends, each segment ending where the next starts. ``rest_end`` sets the
     last velocity to zero (checked within JOIN_TOL by :func:`_end_state`);
@@ -520,7 +517,7 @@ def _sample(solved: Solved, phases: Sequence[tuple[str, float, float]], *, rest_
     segments = []
     for phase, s0, s1 in phases:
         t0, t1 = s0 * T, s1 * T
-        uniform = np.linspace(t0, t1, max(2, math.ceil((t1 - t0) / SAMPLE_DT_S) + 1))
+        uniform = sample_times(t0, t1)
         t = np.unique(np.concatenate([uniform, extra[(extra > t0) & (extra < t1)]]))
         t = t[np.concatenate([[True], np.diff(t) > 1e-7])]
         t[-1] = t1

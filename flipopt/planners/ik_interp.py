@@ -36,7 +36,7 @@ velocities are exactly ``p(s(t))`` and ``p'(s) sd(t)``, and its samples stay wit
 to TOPP-RA (its default spline output, a cubic spline through a profile whose acceleration jumps,
 overshoots the limits near the switches: docs/notebook/experiments.md). The price is that
 accelerations step at the switches (TOPP-RA is not jerk limited): samples are taken every
-<= :data:`SAMPLE_DT_S`, at every TOPP-RA grid time, and :data:`KNOT_OFFSET_S` either side of it, so
+<= :data:`flipopt.segment.SAMPLE_STEP_S`, at every TOPP-RA grid time, and :data:`KNOT_OFFSET_S` either side of it, so
 that the velocity-consistency residual stays far below 1e-3 rad/s (at a grid time the acceleration is
 the mean of the two sides).
 """
@@ -62,7 +62,7 @@ from flipopt.problem import PlanRequest
 from flipopt.planners.clearance import clear_waypoints
 from flipopt.planners.keyposes import key_configurations
 from flipopt.robot.limits import JointLimits
-from flipopt.segment import Segment
+from flipopt.segment import Segment, sample_times
 
 if TYPE_CHECKING:
     from flipopt.release.targets import ReleaseTargets
@@ -84,9 +84,6 @@ def import_toppra() -> ModuleType:
     import toppra
 
     return toppra
-
-SAMPLE_DT_S = 0.01
-"""Largest time between two samples of a segment [s]."""
 
 KNOT_OFFSET_S = 1e-4
 """Extra samples this far either side of each TOPP-RA grid time [s], where the acceleration may step."""
@@ -249,7 +246,7 @@ class IKInterpolationPlanner(Planner):
         segments: list[Segment] = []
         segments += timed("approach", _line(request.start, keys.above))
         segments += timed("descend", descent)
-        segments.append(hold("grasp", keys.pick, request.grasp_dwell_s, dt=SAMPLE_DT_S))
+        segments.append(hold("grasp", keys.pick, request.grasp_dwell_s))
         segments += timed("lift", ascent)
         # above the box -> run-up start: straight lines through waypoints that keep the box off the table
         transfer = clear_waypoints(self.robot, keys.above, q_b, grasp.T_link7_box, request.box,
@@ -262,7 +259,7 @@ class IKInterpolationPlanner(Planner):
         # the release window (the release at its inner join), then the release programme's brake (along the
         # window's end velocity, then a cubic Hermite to rest clear of the box)
         segments += target.window.segments()
-        segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
+        segments.append(brake_segment(target.brake))
 
         trajectory = assemble(segments, grasp)
         self.last_timings = tuple(timings)
@@ -339,13 +336,13 @@ def time_path(path: _LinePath | SplineInterpolator, limits: JointLimits, phase: 
 
 
 def _sample(trajectory: AbstractGeometricPath, phase: str) -> Segment:
-    """Samples of a TOPP-RA ``ParametrizeConstAccel`` trajectory: every <= SAMPLE_DT_S, at its grid
+    """Samples of a TOPP-RA ``ParametrizeConstAccel`` trajectory: every <= SAMPLE_STEP_S, at its grid
     times and KNOT_OFFSET_S either side of them; at a grid time the acceleration is the mean of the
     constant path accelerations on either side."""
     duration = float(trajectory.duration)
     # the grid times of the parametrisation (toppra 0.6.10 keeps them in ``_ts``; pinned in pyproject)
     knots = np.asarray(trajectory._ts, dtype=float)
-    uniform = np.linspace(0.0, duration, max(2, math.ceil(duration / SAMPLE_DT_S) + 1))
+    uniform = sample_times(0.0, duration)
     near = np.concatenate([knots - KNOT_OFFSET_S, knots + KNOT_OFFSET_S])
     times = np.unique(np.concatenate([uniform, knots, near[(near > 0.0) & (near < duration)]]))
     times = times[(times >= 0.0) & (times <= duration)]

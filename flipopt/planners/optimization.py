@@ -44,7 +44,7 @@ from flipopt.grasp import Grasp
 from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.planners import nlp_functions, opt_key
 from flipopt.planners.assembly import assemble, brake_segment, hold
-from flipopt.segment import Segment
+from flipopt.segment import SAMPLE_STEP_S, Segment
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
 from flipopt.problem import PlanRequest
 from flipopt.planners.nlp_functions import NlpFunctions
@@ -102,7 +102,6 @@ POSITION_MARGIN_RAD = 0.005
 bounds the quadratic's extreme exactly (it lies at tau* = -V_k/A_k <= h with value q_k + V_k tau*/2)."""
 POSE_TOL_M = {"above": 2e-3, "line": 1e-3, "pick": 3e-4}
 ORIENTATION_TOL_RAD = {"above": math.radians(1.0), "line": math.radians(1.0), "pick": math.radians(0.3)}
-SAMPLE_DT_S = 0.01
 
 LAND_AT_TOL_M = 2.5e-4
 """A flip to a place: the point at rest stays this close to the target per world axis [m] (the contract
@@ -532,7 +531,7 @@ class FlipSolver:
         return FlipSolution(self.functions.read(x, self._p), stats, x)
 
     def segments(self, solution: FlipSolution, grasp: Grasp) -> list[Segment]:
-        """The solution as sampled segments (exact piecewise-quadratic evaluation, <= SAMPLE_DT_S apart)."""
+        """The solution as sampled segments (exact piecewise-quadratic evaluation, <= SAMPLE_STEP_S apart)."""
         v = solution.values
         q_pick = v["descend.Q"][:, -1]
         out = []
@@ -559,10 +558,10 @@ def _replace_last(seg: Segment, q: np.ndarray) -> Segment:
 
 
 def _sample_phase(name: str, T: float, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> Segment:
-    """Exact samples of one phase: every knot, and points between them <= SAMPLE_DT_S apart."""
+    """Exact samples of one phase: every knot, and points between them <= SAMPLE_STEP_S apart."""
     K = A.shape[0]
     h = T / K
-    per = max(1, math.ceil(h / SAMPLE_DT_S))
+    per = max(1, math.ceil(h / SAMPLE_STEP_S))
     ts, qs, vs, acc = [], [], [], []
     for k in range(K):
         for j in range(per):

@@ -30,7 +30,7 @@ Limits given to Ruckig: velocity ``request.velocity_margin`` x published [rad/s]
 :func:`ruckig_limits` for the one exception at the release speed). Ruckig's community edition does not
 enforce position limits: every motion's samples are checked against them here.
 
-Every motion is sampled every :data:`SAMPLE_DT_S` or finer, plus at every switching time of Ruckig's
+Every motion is sampled every :data:`flipopt.segment.SAMPLE_STEP_S` or finer, plus at every switching time of Ruckig's
 piecewise-constant-jerk profiles (so that the velocities are the exact derivative of the positions
 between samples, and the finite-difference jerk of the samples never exceeds the jerk limit); each
 motion's last sample is Ruckig's target state exactly (Ruckig reaches it within ~1e-8).
@@ -53,7 +53,7 @@ from flipopt.planners.clearance import clear_waypoints, lowest_box_height, table
 from flipopt.planners.base import Planner, TrajectoryResult, register_planner
 from flipopt.problem import PlanRequest
 from flipopt.planners.keyposes import key_configurations
-from flipopt.segment import Segment
+from flipopt.segment import Segment, sample_times
 
 if TYPE_CHECKING:
     from flipopt.release.targets import ReleaseTargets
@@ -61,9 +61,6 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
-
-SAMPLE_DT_S = 0.01
-"""Largest time between two samples of a motion [s]."""
 
 RELEASE_VELOCITY_HEADROOM = 1.001
 """Ruckig's velocity limit of a joint is at least this factor times its release speed |qd_r| [-].
@@ -148,7 +145,7 @@ class RuckigPlanner(Planner):
 
         segments = [self.motion("approach", limits, start, zero, keys.above, zero)]
         segments.append(self._chain("descend", limits, keys.descent))
-        segments.append(hold("grasp", keys.pick, request.grasp_dwell_s, dt=SAMPLE_DT_S))
+        segments.append(hold("grasp", keys.pick, request.grasp_dwell_s))
         segments.append(self._chain("lift", limits, keys.descent[::-1]))
         # above -> the release state, through the waypoints that keep the box off the table on the way to
         # the run-up start (rest to rest between them, phase-synchronised: straight lines)
@@ -183,7 +180,7 @@ class RuckigPlanner(Planner):
         # window's end velocity, then a cubic Hermite to rest clear of the box);
         # Ruckig's own per-joint brake let a finger strike the flying box (docs/planners.md)
         segments += window.segments()
-        segments.append(brake_segment(target.brake, dt=SAMPLE_DT_S))
+        segments.append(brake_segment(target.brake))
         trajectory = assemble(segments, grasp)
 
         durations = ", ".join(f"{s.phase} {s.duration:.3f} s" for s in segments)
@@ -225,7 +222,7 @@ class RuckigPlanner(Planner):
         [rad/s^2], default zero) within ``limits``, all joints finishing together (``synchronization``:
         Ruckig's Time, or Phase for a straight joint-space line between rest states). ``q1=None`` uses
         Ruckig's velocity control interface instead: reach qd1 wherever that happens, each joint as fast
-        as it can. Samples: at most :data:`SAMPLE_DT_S` apart plus every profile switching time; the
+        as it can. Samples: at most :data:`flipopt.segment.SAMPLE_STEP_S` apart plus every profile switching time; the
         first and last samples are the start and target states exactly (the last one's position, for the
         velocity interface, is Ruckig's).
 
@@ -296,11 +293,10 @@ class RuckigPlanner(Planner):
 
 
 def _sample_times(trajectory: ruckig.Trajectory) -> np.ndarray:
-    """Sample times [s] of a Ruckig trajectory: a uniform grid of at most SAMPLE_DT_S with both ends,
+    """Sample times [s] of a Ruckig trajectory: a uniform grid of at most SAMPLE_STEP_S with both ends,
     plus every joint's profile switching times (brake pre-phase, the seven jerk phases, accel post-phase)."""
     duration = float(trajectory.duration)
-    n = max(2, int(np.ceil(duration / SAMPLE_DT_S)) + 1)
-    times = [np.linspace(0.0, duration, n)]
+    times = [sample_times(0.0, duration)]
     for profile in trajectory.profiles[0]:
         offset = float(profile.brake.duration)
         times.append(np.cumsum(profile.brake.t))

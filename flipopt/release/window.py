@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flipopt.release.brake import GRAVITY
-from flipopt.segment import Segment
+from flipopt.segment import Segment, sample_times
 
 if TYPE_CHECKING:
     import casadi as ca
@@ -143,7 +143,7 @@ class ReleaseWindow:
         for phase, lo, hi in (("throw", -self.before_s, 0.0), ("brake", 0.0, self.after_s)):
             if hi - lo <= 0.0:
                 continue
-            tau = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / dt)) + 1))
+            tau = sample_times(lo, hi, dt)
             out.append(Segment(phase, tau - lo, *self.state(tau)))
         return out
 

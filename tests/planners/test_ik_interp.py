@@ -16,7 +16,8 @@ from flipopt.planners.base import PHASES, FlipPlan
 from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.release.targets import ReleaseTargets
-from flipopt.planners.ik_interp import SAMPLE_DT_S, _line, time_path
+from flipopt.segment import SAMPLE_STEP_S
+from flipopt.planners.ik_interp import _line, time_path
 N_POSES = 8
 REL_TOL = 1e-9  # round-off only
 
@@ -89,7 +90,7 @@ def test_every_sample_within_scaled_limits(robot, plans):
 def test_dense_sampling_and_rest_at_the_ends(plans):
     for request, plan in plans:
         traj = plan.trajectory
-        assert np.diff(traj.t).max() <= SAMPLE_DT_S + 1e-12
+        assert np.diff(traj.t).max() <= SAMPLE_STEP_S + 1e-12
         np.testing.assert_allclose(traj.q[0], request.start, rtol=0, atol=1e-12)
         assert np.abs(traj.qd[0]).max() == 0.0
         assert np.abs(traj.qd[-1]).max() < 1e-9  # the brake phase ends at rest

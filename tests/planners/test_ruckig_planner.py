@@ -19,8 +19,9 @@ from flipopt.planners.base import PHASES, FlipPlan
 from flipopt.problem import PlanRequest
 from flipopt.planners.registry import get_planner
 from flipopt.release.targets import ReleaseTargets
+from flipopt.segment import SAMPLE_STEP_S
 from flipopt.planners.ruckig_planner import (
-    RELEASE_VELOCITY_HEADROOM, SAMPLE_DT_S, RuckigPlanner, ruckig_limits,
+    RELEASE_VELOCITY_HEADROOM, RuckigPlanner, ruckig_limits,
 )
 
 N_POSES = 8
@@ -112,7 +113,7 @@ def test_jerk_and_position_limits_hold(robot, plans):
 
 def test_sampled_densely_and_consistently(plans):
     for plan in plans:
-        assert np.diff(plan.trajectory.t).max() <= SAMPLE_DT_S + 1e-12
+        assert np.diff(plan.trajectory.t).max() <= SAMPLE_STEP_S + 1e-12
         assert plan.trajectory.velocity_consistency().within(1e-5)
 
 
@@ -195,5 +196,5 @@ def test_motion_reaches_its_target_exactly(robot, planner):
     seg = planner.motion("throw", limits, q0, np.zeros(7), q1, qd1)
     np.testing.assert_array_equal(seg.q[-1], q1)
     np.testing.assert_array_equal(seg.qd[-1], qd1)
-    assert np.diff(seg.t).max() <= SAMPLE_DT_S + 1e-12
+    assert np.diff(seg.t).max() <= SAMPLE_STEP_S + 1e-12
     assert np.all(np.abs(seg.qd) <= limits.velocity * (1 + LIMIT_TOL))
