@@ -491,63 +491,6 @@ class Trajectory:
             phase=_phase_tuple(phase, len(arr)), release_time=release_time,
         )
 
-    @classmethod
-    def from_positions(
-        cls, t: ArrayLike, q: ArrayLike, *, gripper: ArrayLike, phase: str | Iterable[str], release_time: float | None,
-        bc_type: str | tuple = "clamped",
-    ) -> Trajectory:
-        """From positions only: qd and qdd are the first and second derivatives of the cubic spline
-        through (t, q) (``scipy.interpolate.CubicSpline``, ``bc_type`` as there; the default
-        ``"clamped"`` means zero velocity at both ends). The result is exactly velocity-consistent:
-        q is piecewise cubic with these derivatives.
-
-        Args:
-            t: (N,) [s]. q: (N, 7) [rad]. gripper: (N,) or one value [m]. phase: N labels or one str.
-        """
-        from scipy.interpolate import CubicSpline
-
-        t_arr = _as_float_array(t, "t", (len(np.atleast_1d(t)),), "s")
-        q_arr = _as_float_array(q, "q", (len(t_arr), DOF), "rad")
-        if len(t_arr) < 2:
-            raise InvalidValueError(f"Trajectory.from_positions needs at least N = 2 samples, got {len(t_arr)}")
-        _check_finite(np.column_stack([t_arr, q_arr]), NUMERIC_COLUMNS[:1 + DOF])
-        _check_increasing(t_arr)
-        spline = CubicSpline(t_arr, q_arr, axis=0, bc_type=bc_type)
-        return cls(
-            t=t_arr, q=q_arr, qd=spline(t_arr, 1), qdd=spline(t_arr, 2),
-            gripper=np.broadcast_to(np.asarray(gripper, dtype=float), t_arr.shape),
-            phase=_phase_tuple(phase, len(t_arr)), release_time=release_time,
-        )
-
-    @classmethod
-    def concatenate(
-        cls, segments: Sequence[Trajectory], *, release_time: float | None = None, atol: float = 1e-9
-    ) -> Trajectory:
-        """Join segments given in time order (absolute times).
-
-        Where a segment starts at the time the previous one ends, q and qd must agree there within
-        ``atol`` [rad, rad/s] (qdd may jump) and the later segment's sample is kept. Otherwise a segment
-        must start after the previous one ends. ``release_time`` defaults to the one segment that has
-        a release (an error if several do).
-        """
-        if len(segments) == 0:
-            raise InvalidValueError("Trajectory.concatenate needs at least one segment, got none")
-        parts = [segments[0].as_table()]
-        phases = list(segments[0].phase)
-        for i in range(1, len(segments)):
-            prev, seg = segments[i - 1], segments[i]
-            if seg.t[0] < prev.t[-1] or (seg.t[0] == prev.t[-1] and not _joins(prev, seg, atol)):
-                raise InvalidValueError(
-                    f"Trajectory.concatenate: segment {i} starts at {float(seg.t[0])!r} s, segment {i - 1} ends at "
-                    f"{float(prev.t[-1])!r} s; a segment must start after the previous one ends, or at its end with "
-                    f"q and qd equal within {atol} rad, rad/s"
-                )
-            if seg.t[0] == prev.t[-1]:
-                parts[-1], phases = parts[-1][:-1], phases[:-1]
-            parts.append(seg.as_table())
-            phases.extend(seg.phase)
-        return cls.from_table(np.vstack(parts), tuple(phases), _segments_release(segments, release_time))
-
     # ----- properties -------------------------------------------------------------------------------
 
     def __len__(self) -> int:
@@ -697,23 +640,6 @@ class Trajectory:
             f"Trajectory(N={len(self)}, t=[{self.t[0]:.6g}, {self.t[-1]:.6g}] s, "
             f"release_time={self.release_time!r}, phases={[s[0] for s in self.phase_spans()]!r})"
         )
-
-
-def _joins(prev: Trajectory, seg: Trajectory, atol: float) -> bool:
-    return bool(np.allclose(prev.q[-1], seg.q[0], rtol=0, atol=atol) and np.allclose(
-        prev.qd[-1], seg.qd[0], rtol=0, atol=atol
-    ))
-
-
-def _segments_release(segments: Iterable[Trajectory], release_time: float | None) -> float | None:
-    if release_time is not None:
-        return float(release_time)
-    releases = sorted({s.release_time for s in segments if s.release_time is not None})
-    if len(releases) > 1:
-        raise InvalidValueError(
-            f"Trajectory.concatenate: segments have several release times {releases} s; pass release_time"
-        )
-    return releases[0] if releases else None
 
 
 __all__ = [

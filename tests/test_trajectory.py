@@ -202,15 +202,6 @@ def test_release_index_and_sample():
 # ----- velocity consistency -------------------------------------------------------------------------
 
 
-def test_from_positions_is_velocity_consistent_and_keeps_positions():
-    t = np.linspace(0, 2, 41)
-    q = np.sin(np.outer(t, np.arange(1, 8)))
-    traj = Trajectory.from_positions(t, q, gripper=0.05, phase="toss", release_time=1.0)
-    assert np.array_equal(traj.q, q)
-    np.testing.assert_allclose(traj.qd[[0, -1]], 0.0, rtol=0, atol=1e-12)  # clamped ends: at rest
-    assert traj.velocity_consistency().max_error_rad_s < 1e-9
-
-
 def test_velocity_consistency_is_zero_for_a_quartic():
     t = np.linspace(0, 1, 11) ** 1.5  # uneven steps
     x = t[:, None] * np.linspace(0.5, 2, 7)
@@ -314,28 +305,3 @@ def test_limits_report_refuses_other_joint_counts_and_quantities():
         peaked_trajectory().limits_report(LIMITS).ratios("snap")
 
 
-# ----- concatenation --------------------------------------------------------------------------------
-
-
-def test_concatenate_joins_segments_at_a_shared_sample():
-    whole = random_trajectory(n=12, seed=6)
-    table = whole.as_table()
-    first = Trajectory.from_table(table[:6], whole.phase[:6], None)
-    second = Trajectory.from_table(table[5:], whole.phase[5:], whole.release_time)
-    joined = Trajectory.concatenate([first, second])
-    assert np.array_equal(joined.as_table(), table) and joined.phase == whole.phase
-    assert joined.release_time == whole.release_time
-
-
-def test_concatenate_refuses_overlap_and_jumps():
-    whole = random_trajectory(n=12, seed=7)
-    table = whole.as_table()
-    first = Trajectory.from_table(table[:6], "a", None)
-    with pytest.raises(InvalidValueError, match="segment 1 starts at"):
-        Trajectory.concatenate([first, Trajectory.from_table(table[4:], "b", None)])
-    jumped = table[5:].copy()
-    jumped[0, 1] += 0.1  # q1 jumps at the shared time
-    with pytest.raises(InvalidValueError, match="q and qd equal"):
-        Trajectory.concatenate([first, Trajectory.from_table(jumped, "b", None)])
-    gap = Trajectory.concatenate([first, Trajectory.from_table(table[6:], "b", None)], release_time=whole.t[8])
-    assert len(gap) == 12 and gap.release_time == whole.t[8]
