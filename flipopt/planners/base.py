@@ -42,6 +42,7 @@ from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
 from flipopt.release.targets import ReleaseTargets
 from flipopt.robot.ik import pose_error
 from flipopt.robot.model import RobotModel
+from flipopt.segment import SAMPLE_STEP_S
 from flipopt.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -80,7 +81,7 @@ class ContractTolerances:
 
     limit_round_off: float = 1e-9
     velocity_margin_slack: float = 2e-3
-    max_sample_dt_s: float = 0.01 + 1e-7
+    max_sample_dt_s: float = SAMPLE_STEP_S + 1e-7
     velocity_consistency_rad_s: float = 1e-3
     start_rad: float = 1e-8
     rest_rad_s: float = 1e-6
