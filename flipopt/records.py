@@ -18,6 +18,11 @@ from flipopt.errors import InvalidValueError
 ORTHONORMAL_TOL = 1e-6
 """Largest |R^T R - I| entry accepted in a rotation [-]."""
 
+TOLERANCE_SEARCH_LIMITS = {"spin": 0.5, "time_s": 0.05, "offset_m": 0.05, "velocity_m_s": 1.0}
+"""Largest error the tolerance search tries, per kind (spin as a fraction; :mod:`flipopt.tolerance`): a
+flip that survives it is reported at it, so a :class:`LandingTolerance` figure at its limit is a lower
+bound ("at least 50 ms"), not a measure."""
+
 
 def _vector(values: Any, field: str, n: int, unit: str) -> np.ndarray:
     try:
@@ -148,8 +153,18 @@ class LandingTolerance:
         """The spin error survived either way [%]."""
         return min(self.spin_low_pct, self.spin_high_pct)
 
+    def at_search_limit(self) -> tuple[str, ...]:
+        """The names of the figures at the search's limit (:data:`TOLERANCE_SEARCH_LIMITS`), in field
+        order: each is a lower bound (the flip survives at least that much), not a measure."""
+        limits = TOLERANCE_SEARCH_LIMITS
+        caps = {"spin_low_pct": 100 * limits["spin"], "spin_high_pct": 100 * limits["spin"],
+                "early_ms": 1e3 * limits["time_s"], "late_ms": 1e3 * limits["time_s"],
+                "offset_mm": 1e3 * limits["offset_m"], "velocity_m_s": limits["velocity_m_s"]}
+        return tuple(name for name, cap in caps.items() if getattr(self, name) >= cap * (1 - 1e-9))
+
     def to_dict(self) -> dict[str, Any]:
-        """``flip.json``'s ``predicted_landing.tolerance``."""
+        """The figures by field name (``flip.json``'s ``predicted_landing.tolerance`` adds
+        ``at_search_limit``)."""
         return {"spin_low_pct": self.spin_low_pct, "spin_high_pct": self.spin_high_pct,
                 "early_ms": self.early_ms, "late_ms": self.late_ms, "offset_mm": self.offset_mm,
                 "velocity_m_s": self.velocity_m_s, "band_deg": list(self.band_deg)}

@@ -28,15 +28,16 @@ from flipopt.errors import FlipoptError
 from flipopt.held_box import box_state_at
 from flipopt.physics import BoxState, evaluate_landing, simulate_flight
 from flipopt.physics.standing import StandingBand, standing_band
-from flipopt.records import LandingTolerance
+from flipopt.records import TOLERANCE_SEARCH_LIMITS, LandingTolerance
 
 if TYPE_CHECKING:
     from flipopt.physics import Landing
     from flipopt.planners.base import FlipPlan
     from flipopt.robot.model import RobotModel
 
-SEARCH_LIMITS = {"spin": 0.5, "time_s": 0.05, "offset_m": 0.05, "velocity_m_s": 1.0}
-"""Largest error searched per kind (spin as a fraction); a flip surviving it is reported at it."""
+SEARCH_LIMITS = TOLERANCE_SEARCH_LIMITS
+"""Largest error searched per kind (spin as a fraction); a flip surviving it is reported at it (defined
+beside :class:`~flipopt.records.LandingTolerance`, which says which figures are at it)."""
 
 RESOLUTION = {"spin": 1e-3, "time_s": 2e-4, "offset_m": 2e-4, "velocity_m_s": 2e-3}
 """How finely each tolerance is found (spin as a fraction, seconds, metres, m/s)."""

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 import math
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -77,6 +79,11 @@ def temp_files(directory: Path) -> list[str]:
     return [p.name for p in directory.iterdir() if p.name.endswith(".tmp")]
 
 
+def as_schema_5(doc: dict, schema: str = "flipopt.flip/5") -> dict:
+    """A written (schema 6) document with the key names of schema 1-5 and ``schema``."""
+    return {**flipfile._from_6(doc), "schema": schema}
+
+
 def assert_same_trajectory(a: Trajectory, b: Trajectory) -> None:
     assert np.array_equal(a.as_table(), b.as_table())
     assert a.phase == b.phase and a.release_time == b.release_time
@@ -105,15 +112,15 @@ def test_a_tolerance_round_trips(tmp_path):
     write_flip(tmp_path, make_trajectory(), make_record(predicted_landing=landing))
     doc = json.loads((tmp_path / "flip.json").read_text())
     assert set(doc["predicted_landing"]["tolerance"]) == {
-        "spin_low_pct", "spin_high_pct", "early_ms", "late_ms", "offset_mm", "velocity_m_s", "band_deg"}
+        "spin_low_pct", "spin_high_pct", "early_ms", "late_ms", "offset_mm", "velocity_m_s", "band_deg",
+        "at_search_limit"}
     _, record = read_flip(tmp_path)
     assert record.predicted_landing.tolerance == TOLERANCE and TOLERANCE.spin_pct == 3.25
 
 
 def test_a_version_1_file_without_a_tolerance_still_reads(tmp_path):
     write_flip(tmp_path, make_trajectory(), make_record())
-    doc = json.loads((tmp_path / "flip.json").read_text())
-    doc["schema"] = "flipopt.flip/1"
+    doc = as_schema_5(json.loads((tmp_path / "flip.json").read_text()), "flipopt.flip/1")
     del doc["predicted_landing"]["tolerance"]
     (tmp_path / "flip.json").write_text(json.dumps(doc))
     _, record = read_flip(tmp_path)
@@ -125,8 +132,7 @@ def test_a_version_2_file_without_a_target_or_a_rest_point_still_reads(tmp_path)
     write_flip(tmp_path, make_trajectory(), record)
     _, back = read_flip(tmp_path)
     assert back.land_at == (0.45, -0.2)
-    doc = json.loads((tmp_path / "flip.json").read_text())
-    doc["schema"] = "flipopt.flip/2"
+    doc = as_schema_5(json.loads((tmp_path / "flip.json").read_text()), "flipopt.flip/2")
     del doc["land_at"], doc["predicted_landing"]["rest_xy"]
     (tmp_path / "flip.json").write_text(json.dumps(doc))
     _, old = read_flip(tmp_path)
@@ -137,10 +143,10 @@ def test_a_centre_of_mass_offset_round_trips_and_a_version_4_file_reads_as_unifo
     heavy = Box((0.2, 0.05, 0.08), 0.2, com_offset=(0.02, 0.0, -0.01))
     write_flip(tmp_path, make_trajectory(), replace(make_record(), box=heavy))
     doc = json.loads((tmp_path / "flip.json").read_text())
-    assert doc["box"]["com_offset"] == [0.02, 0.0, -0.01]
+    assert doc["box"]["com_offset_m"] == [0.02, 0.0, -0.01]
     _, back = read_flip(tmp_path)
     assert back.box == heavy
-    doc["schema"] = "flipopt.flip/4"
+    doc = as_schema_5(doc, "flipopt.flip/4")
     del doc["box"]["com_offset"]
     (tmp_path / "flip.json").write_text(json.dumps(doc))
     _, old = read_flip(tmp_path)
@@ -156,10 +162,10 @@ def test_a_cylinder_round_trips_and_a_version_3_file_reads_as_a_box(tmp_path):
     can = Box.cylinder(0.066, 0.101, 0.349)
     write_flip(tmp_path, make_trajectory(), replace(make_record(), box=can))
     doc = json.loads((tmp_path / "flip.json").read_text())
-    assert doc["schema"] == "flipopt.flip/5" and doc["box"]["shape"] == "cylinder"
+    assert doc["schema"] == "flipopt.flip/6" and doc["box"]["shape"] == "cylinder"
     _, back = read_flip(tmp_path)
     assert back.box == can
-    doc["schema"] = "flipopt.flip/3"
+    doc = as_schema_5(doc, "flipopt.flip/3")
     del doc["box"]["shape"]
     doc["box"]["size"] = [0.2, 0.05, 0.08]
     (tmp_path / "flip.json").write_text(json.dumps(doc))
@@ -194,16 +200,17 @@ def test_json_has_the_documented_keys(tmp_path):
     _, json_path = write_flip(tmp_path, make_trajectory(), make_record(timings=None))
     doc = json.loads(json_path.read_text())
     assert set(doc) == {
-        "schema", "planner", "robot", "table_height", "box", "box_pose", "release_time", "box_in_link7",
-        "release", "predicted_landing", "sim", "timings", "land_at",
+        "schema", "planner", "robot", "table_height_m", "box", "box_pose", "release_time_s", "T_link7_box",
+        "release", "predicted_landing", "sim", "timings", "land_at_m",
     }
-    assert doc["schema"] == SCHEMA and doc["land_at"] is None and doc["timings"] is None
-    assert set(doc["robot"]) == {"name", "base"} and np.array(doc["robot"]["base"]).shape == (4, 4)
-    assert set(doc["release"]) == {"position", "velocity", "angular_velocity"}
-    assert set(doc["predicted_landing"]) == {"time", "tilt_deg", "window_deg", "xy", "rest_xy", "tolerance"}
+    assert doc["schema"] == SCHEMA == "flipopt.flip/6" and doc["land_at_m"] is None and doc["timings"] is None
+    assert set(doc["robot"]) == {"name", "T_world_base"} and np.array(doc["robot"]["T_world_base"]).shape == (4, 4)
+    assert set(doc["box"]) == {"shape", "size_m", "mass_kg", "friction", "restitution", "com_offset_m"}
+    assert set(doc["release"]) == {"position_m", "velocity_m_s", "angular_velocity_rad_s"}
+    assert set(doc["predicted_landing"]) == {"time_s", "tilt_deg", "window_deg", "xy_m", "rest_xy_m", "tolerance"}
     assert doc["predicted_landing"]["tolerance"] is None
-    assert doc["release_time"] == make_trajectory().release_time
-    assert doc["box_pose"] == {"x": 0.6, "y": -0.1, "yaw": 0.3}
+    assert doc["release_time_s"] == make_trajectory().release_time
+    assert doc["box_pose"] == {"x_m": 0.6, "y_m": -0.1, "yaw_rad": 0.3}
 
 
 @pytest.mark.parametrize("given_as", ["dir", "csv", "json"])
@@ -255,6 +262,162 @@ def test_round_trip_of_random_trajectories_is_exact(traj):
     signs = np.signbit(traj.as_table())  # -0.0 stays -0.0
     assert np.array_equal(np.signbit(back.as_table()), signs)
     assert back.phase == traj.phase and back.release_time == traj.release_time and record == make_record()
+
+
+# ----- schema 6: every key says its unit; schema 5 still reads -------------------------------------
+
+DATA = Path(__file__).resolve().parent / "data"
+FLIP5 = DATA / "flip5"  # written by flipopt's writer of schema 5 (tests/data/flip5/README.md)
+
+UNIT_SUFFIXES = ("_m", "_s", "_kg", "_rad", "_m_s", "_rad_s", "_deg", "_ms", "_mm", "_pct", "_fraction", "_ratio")
+"""The units a flip.json key may end with (docs/exchange-format.md, "Frames and units")."""
+
+UNITLESS = {
+    # sections (objects; their keys are checked)
+    "robot", "box", "box_pose", "release", "predicted_landing", "tolerance", "sim", "release_measured",
+    "perception", "truth", "cell", "timings", "diagnostics", "residuals", "flip",
+    # names, texts, flags, counts and coefficients
+    "schema", "planner", "name", "shape", "friction", "restitution", "at_search_limit", "upright", "at_rest",
+    "bounced", "tipped", "reason", "tracking", "status", "iterations", "notes", "turn",
+}
+"""The flip.json keys that are unitless by nature; a new key needs a unit suffix or a place here (and a
+row in docs/exchange-format.md)."""
+
+TRANSFORM = re.compile(r"T_[a-z0-9]+_[a-z0-9]+")
+"""A 4x4 homogeneous transform ``T_a_b`` (frame b in frame a): translation in m, rotation unitless."""
+
+
+def keys_without_a_unit(doc: Any, path: str = "") -> list[str]:
+    """The dotted paths of the keys in ``doc`` that neither end with a unit nor are unitless by nature."""
+    bad: list[str] = []
+    if isinstance(doc, dict):
+        for key, value in doc.items():
+            where = f"{path}.{key}" if path else key
+            if TRANSFORM.fullmatch(key):
+                ok = np.array(value).shape == (4, 4)
+            else:
+                ok = key in UNITLESS or key.endswith(UNIT_SUFFIXES)
+            bad += ([] if ok else [where]) + keys_without_a_unit(value, where)
+    return bad
+
+
+def key_paths(doc: Any, path: str = "") -> list[str]:
+    """Every key's dotted path in ``doc``; a section of free names (``diagnostics.residuals``) as itself."""
+    if not isinstance(doc, dict) or path == "diagnostics.residuals":
+        return []
+    paths = []
+    for key, value in doc.items():
+        where = f"{path}.{key}" if path else key
+        paths += [where, *key_paths(value, where)]
+    return paths
+
+
+@pytest.fixture(scope="module")
+def simulated_flip_json(tmp_path_factory) -> dict:
+    """The flip.json of a simulated flip to a place, perceived, with its tolerance: every section present."""
+    from flipopt.run import run_flip
+
+    out = tmp_path_factory.mktemp("simulated")
+    run = run_flip((0.6, 0.1, 0.3), planner="ik", land_at=(0.45, 0.3), noise_sigma=0.001, seed=3,
+                   out_dir=out)
+    assert run.success, run.verdict.reason
+    return json.loads((out / "flip.json").read_text())
+
+
+def test_every_key_of_a_written_flip_json_has_a_unit_in_its_name_or_none_by_nature(simulated_flip_json):
+    doc = simulated_flip_json
+    assert doc["schema"] == SCHEMA and {"sim", "timings", "diagnostics"} <= set(doc)
+    assert doc["predicted_landing"]["tolerance"] is not None and doc["sim"]["perception"]["truth"]
+    assert keys_without_a_unit(doc) == []
+    record = make_record(sim=None, diagnostics={"flip": {"turn": 4.36, "aim": 0.95}, "residuals": {"x_m": 0.0}})
+    assert keys_without_a_unit(flipfile.record_to_json(record, 0.8)) == []
+    assert keys_without_a_unit({"box": {"mass": 1.0}, "T_world_base": [1.0]}) == ["box.mass", "T_world_base"]
+
+
+def test_every_key_of_a_written_flip_json_is_documented(simulated_flip_json):
+    page = (Path(__file__).resolve().parents[1] / "docs" / "exchange-format.md").read_text(encoding="utf-8")
+    missing = [path for path in key_paths(simulated_flip_json) if f"`{path}`" not in page]
+    assert missing == [], f"docs/exchange-format.md has no row for: {', '.join(missing)}"
+
+
+def test_a_capped_tolerance_says_it_is_a_cap(tmp_path):
+    capped = replace(TOLERANCE, late_ms=50.0, offset_mm=50.0)
+    assert capped.at_search_limit() == ("late_ms", "offset_mm") and TOLERANCE.at_search_limit() == ()
+    landing = PredictedLanding(time=0.9, tilt_deg=4.5, window_deg=(-12.0, 15.0), xy=[0.72, 0.1], tolerance=capped)
+    write_flip(tmp_path, make_trajectory(), make_record(predicted_landing=landing))
+    doc = json.loads((tmp_path / "flip.json").read_text())
+    assert doc["predicted_landing"]["tolerance"]["at_search_limit"] == ["late_ms", "offset_mm"]
+    assert read_flip(tmp_path)[1].predicted_landing.tolerance == capped
+    doc["predicted_landing"]["tolerance"]["at_search_limit"] = ["soon"]
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=r"key 'predicted_landing\.tolerance\.at_search_limit' must be"):
+        read_flip(tmp_path)
+
+
+def test_a_schema_6_file_round_trips_every_section(tmp_path):
+    landing = PredictedLanding(time=0.9, tilt_deg=4.5, window_deg=(-12.0, 15.0), xy=[0.72, 0.1], tolerance=TOLERANCE,
+                               rest_xy=[0.7, 0.1])
+    sim = {"upright": True, "landing_xy": [0.7, 0.1], "final_xy": [None, None], "land_at": [0.7, 0.1],
+           "spin_error": -0.01, "release_measured": {"position": [0.5, 0.1, 1.1], "velocity": [0.3, 0.0, 1.7],
+                                                   "angular_velocity": [0.0, -9.5, 0.0]},
+           "perception": {"x": 0.6, "y": -0.1, "yaw": None, "truth": {"x": 0.6, "y": -0.1, "yaw": 0.3}},
+           "cell": {"tracking": "lag", "com_offset_m": [0.0, 0.0, 0.0]}, "engine": "pybullet"}
+    for turn in ("half", 4.36):
+        diagnostics = {"status": "ok", "flip": {"turn": turn, "aim": 0.9}, "residuals": {"a_m": 1.0}}
+        record = make_record(predicted_landing=landing, land_at=(0.7, 0.1), sim=sim, diagnostics=diagnostics)
+        traj = make_trajectory()
+        write_flip(tmp_path, traj, record)
+        doc = json.loads((tmp_path / "flip.json").read_text())
+        assert doc["sim"]["perception"]["truth"] == {"x_m": 0.6, "y_m": -0.1, "yaw_rad": 0.3}
+        assert doc["sim"]["spin_error_fraction"] == -0.01 and doc["sim"]["engine"] == "pybullet"
+        assert doc["diagnostics"]["flip"] == ({"turn": "half"} if turn == "half" else {"turn_rad": 4.36}) | {
+            "aim_fraction": 0.9}
+        back_traj, back = read_flip(tmp_path)
+        assert_same_trajectory(back_traj, traj)
+        assert back == record and back.sim == sim and back.diagnostics == record.diagnostics
+
+
+def test_a_schema_5_name_in_a_schema_6_file_is_not_read(tmp_path):
+    doc = written_json(tmp_path)
+    doc["box"]["mass"] = doc["box"].pop("mass_kg")
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=r"key 'box\.mass_kg' is missing"):
+        read_flip(tmp_path)
+
+
+def test_the_renaming_table_is_one_to_one():
+    new_paths = [flipfile.path_in_6(old) for old in flipfile.RENAMED_IN_6]
+    assert len(set(new_paths)) == len(new_paths)
+    kept = {path for path, name in flipfile.RENAMED_IN_6.items() if isinstance(name, tuple)}  # a name stays a name
+    assert set(new_paths) & set(flipfile.RENAMED_IN_6) == kept == {"diagnostics.flip.turn"}
+    assert flipfile.path_in_6("sim.perception.truth.yaw") == "sim.perception.truth.yaw_rad"
+    old = json.loads((FLIP5 / "flip.json").read_text())
+    assert flipfile._from_6(flipfile._to_6(old)) == old
+
+
+def test_a_stored_schema_5_file_reads_into_the_records_it_writes_as_schema_6(tmp_path):
+    old = json.loads((FLIP5 / "flip.json").read_text())
+    assert old["schema"] == "flipopt.flip/5" and old["box"]["shape"] == "cylinder" and old["land_at"] == [0.45, 0.3]
+    traj, record = read_flip(FLIP5)
+    assert record.box.mass == 0.349 and record.land_at == (0.45, 0.3) and record.sim["upright"] is True
+    assert record.sim["spin_error"] == old["sim"]["spin_error"] and record.diagnostics["flip"]["turn"] == "quarter"
+    assert traj.release_time == old["release_time"] and len(traj) == 92
+    write_flip(tmp_path, traj, record)
+    new = json.loads((tmp_path / "flip.json").read_text())
+    new_tolerance = new["predicted_landing"]["tolerance"]
+    assert new_tolerance.pop("at_search_limit") == ["late_ms", "offset_mm"]  # 50.0 ms and 50.0 mm: the search's caps
+    assert new == {**flipfile._to_6(old), "schema": "flipopt.flip/6"}  # the same values, renamed by the one table
+    assert (tmp_path / "flip.csv").read_bytes() == (FLIP5 / "flip.csv").read_bytes()
+    traj_6, record_6 = read_flip(tmp_path)
+    assert_same_trajectory(traj_6, traj)
+    assert record_6 == record and record_6.sim == record.sim and record_6.diagnostics == record.diagnostics
+
+
+def test_a_stored_schema_5_file_plays(capsys):
+    from flipopt.cli import main
+
+    assert main(["play", str(FLIP5)]) == 0
+    assert capsys.readouterr().out.startswith("UPRIGHT")
 
 
 # ----- refusing NaN and inf -------------------------------------------------------------------------
@@ -435,11 +598,11 @@ def rewrite(tmp_path, doc) -> None:
 
 
 REQUIRED = [
-    ("schema",), ("planner",), ("robot",), ("robot", "name"), ("robot", "base"), ("table_height",), ("box",),
-    ("box", "size"), ("box", "mass"), ("box", "friction"), ("box_pose",), ("box_pose", "yaw"), ("release_time",),
-    ("box_in_link7",), ("release",), ("release", "angular_velocity"), ("predicted_landing",),
-    ("predicted_landing", "time"), ("predicted_landing", "tilt_deg"), ("predicted_landing", "window_deg"),
-    ("predicted_landing", "xy"),
+    ("schema",), ("planner",), ("robot",), ("robot", "name"), ("robot", "T_world_base"), ("table_height_m",),
+    ("box",), ("box", "size_m"), ("box", "mass_kg"), ("box", "friction"), ("box_pose",), ("box_pose", "yaw_rad"),
+    ("release_time_s",), ("T_link7_box",), ("release",), ("release", "angular_velocity_rad_s"),
+    ("predicted_landing",), ("predicted_landing", "time_s"), ("predicted_landing", "tilt_deg"),
+    ("predicted_landing", "window_deg"), ("predicted_landing", "xy_m"),
 ]
 
 
@@ -459,22 +622,25 @@ def test_missing_json_key_is_named(tmp_path, key):
         (("planner",), 3, r"key 'planner' must be a string"),
         (("schema",), "flipopt.flip/9",
          r"key 'schema' is 'flipopt.flip/9'; this flipopt reads 'flipopt.flip/1' or 'flipopt.flip/2' or "
-         r"'flipopt.flip/3' or 'flipopt.flip/4' or 'flipopt.flip/5'"),
-        (("table_height",), "0.7", r"key 'table_height' must be a number"),
-        (("table_height",), True, r"key 'table_height' must be a number"),
+         r"'flipopt.flip/3' or 'flipopt.flip/4' or 'flipopt.flip/5' or 'flipopt.flip/6'"),
+        (("table_height_m",), "0.7", r"key 'table_height_m' must be a number"),
+        (("table_height_m",), True, r"key 'table_height_m' must be a number"),
         (("robot",), [], r"key 'robot' must be an object"),
-        (("robot", "base"), np.eye(3).tolist(), r"key 'robot.base' must be a 4x4"),
-        (("robot", "base"), np.diag([2.0, 2, 2, 1]).tolist(), r"key 'robot.base' is invalid: .*orthonormal"),
-        (("robot", "base"), np.diag([1e200, 1, 1, 1]).tolist(), r"key 'robot.base' is invalid: .*= inf"),
-        (("box_in_link7",), np.diag([1.0, 1, -1, 1]).tolist(), r"key 'box_in_link7' is invalid: .*determinant"),
-        (("box", "size"), [0.1, 0.2], r"key 'box.size' must be a list of 3 numbers"),
-        (("box", "mass"), -1.0, r"key 'box' is invalid: Box\.mass"),
+        (("robot", "T_world_base"), np.eye(3).tolist(), r"key 'robot.T_world_base' must be a 4x4"),
+        (("robot", "T_world_base"), np.diag([2.0, 2, 2, 1]).tolist(),
+         r"key 'robot.T_world_base' is invalid: .*orthonormal"),
+        (("robot", "T_world_base"), np.diag([1e200, 1, 1, 1]).tolist(),
+         r"key 'robot.T_world_base' is invalid: .*= inf"),
+        (("T_link7_box",), np.diag([1.0, 1, -1, 1]).tolist(), r"key 'T_link7_box' is invalid: .*determinant"),
+        (("box", "size_m"), [0.1, 0.2], r"key 'box.size_m' must be a list of 3 numbers"),
+        (("box", "mass_kg"), -1.0, r"key 'box' is invalid: Box\.mass"),
         (("box", "shape"), "sphere", r"key 'box' is invalid: Box\.shape must be one of box, cylinder"),
         (("box", "shape"), 3, r"key 'box.shape' must be a string"),
-        (("box_pose", "x"), None, r"key 'box_pose.x' must be a number"),
-        (("release", "velocity"), [1, 2, "3"], r"key 'release.velocity' must be a list of 3 numbers"),
+        (("box_pose", "x_m"), None, r"key 'box_pose.x_m' must be a number"),
+        (("release", "velocity_m_s"), [1, 2, "3"], r"key 'release.velocity_m_s' must be a list of 3 numbers"),
         (("predicted_landing", "window_deg"), [10, -10], r"key 'predicted_landing' is invalid: .*lo <= hi"),
-        (("release_time",), 1e6, r"key 'release_time' = 1000000\.0 s lies outside"),
+        (("predicted_landing", "xy_m"), [1.0], r"key 'predicted_landing.xy_m' must be a list of 2 numbers"),
+        (("release_time_s",), 1e6, r"key 'release_time_s' = 1000000\.0 s lies outside"),
         (("sim",), [1, 2], r"key 'sim' must be an object or null"),
         (("timings",), "fast", r"key 'timings' must be an object or null"),
     ],
@@ -492,7 +658,7 @@ def test_optional_json_keys_may_be_absent(tmp_path):
     doc = written_json(tmp_path)
     for key in ("sim", "timings"):
         del doc[key]
-    del doc["box"]["restitution"]
+    del doc["box"]["restitution"], doc["box"]["shape"], doc["box"]["com_offset_m"]
     rewrite(tmp_path, doc)
     _, record = read_flip(tmp_path)
     assert record.sim is None and record.timings is None and record.diagnostics is None
@@ -558,3 +724,4 @@ def test_the_documented_example_reads(tmp_path):
     assert len(traj) == 3 and traj.release_time == 0.8 and traj.release_index == 1
     assert traj.phase == ("approach", "grasp", "toss") and record.planner == "casadi_nlp"
     assert record.T_world_base[2, 3] == 0.02 and record.predicted_landing.window_deg == (-12.0, 15.0)
+    assert flipfile.record_to_json(record, traj.release_time) == json.loads(json_text)  # what flipopt writes

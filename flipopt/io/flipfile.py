@@ -20,7 +20,7 @@ import json
 import math
 import os
 from pathlib import Path
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -31,14 +31,61 @@ from flipopt.runtime.files import write_atomically
 from flipopt.records import FlipRecord, LandingTolerance, PredictedLanding, ReleaseState, homogeneous_transform
 from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
 
-SCHEMA = "flipopt.flip/5"
+SCHEMA = "flipopt.flip/6"
 """The ``schema`` value written to ``flip.json`` (version 2 added ``predicted_landing.tolerance``, version 3
-``land_at`` and ``predicted_landing.rest_xy``, version 4 ``box.shape``, version 5 ``box.com_offset``)."""
+``land_at`` and ``predicted_landing.rest_xy``, version 4 ``box.shape``, version 5 ``box.com_offset``,
+version 6 renamed the keys to carry their unit (:data:`RENAMED_IN_6`) and added
+``predicted_landing.tolerance.at_search_limit``)."""
 
-READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", "flipopt.flip/3", "flipopt.flip/4", SCHEMA)
+READABLE_SCHEMAS = ("flipopt.flip/1", "flipopt.flip/2", "flipopt.flip/3", "flipopt.flip/4", "flipopt.flip/5",
+                    SCHEMA)
 """The ``schema`` values this flipopt reads (version 1 files have no tolerance, versions 1-2 no target and
 no point at rest, versions 1-3 no shape: their objects are boxes; versions 1-4 no centre-of-mass offset:
-their objects are uniform)."""
+their objects are uniform; versions 1-5 have the key names before :data:`RENAMED_IN_6`)."""
+
+RENAMED_IN_6: dict[str, str | tuple[str, str]] = {
+    # a key of flip/1-5 (its dotted path) -> its name in flip/6 (the last part: the section stays);
+    # a pair: the name of a string value (a name), then of a number
+    "robot.base": "T_world_base",
+    "table_height": "table_height_m",
+    "box.size": "size_m",
+    "box.mass": "mass_kg",
+    "box.com_offset": "com_offset_m",
+    "box_pose.x": "x_m",
+    "box_pose.y": "y_m",
+    "box_pose.yaw": "yaw_rad",
+    "land_at": "land_at_m",
+    "release_time": "release_time_s",
+    "box_in_link7": "T_link7_box",
+    "release.position": "position_m",
+    "release.velocity": "velocity_m_s",
+    "release.angular_velocity": "angular_velocity_rad_s",
+    "predicted_landing.time": "time_s",
+    "predicted_landing.xy": "xy_m",
+    "predicted_landing.rest_xy": "rest_xy_m",
+    "sim.landing_xy": "landing_xy_m",
+    "sim.final_xy": "final_xy_m",
+    "sim.land_at": "land_at_m",
+    "sim.release_measured.position": "position_m",
+    "sim.release_measured.velocity": "velocity_m_s",
+    "sim.release_measured.angular_velocity": "angular_velocity_rad_s",
+    "sim.spin_error": "spin_error_fraction",
+    "sim.perception.x": "x_m",
+    "sim.perception.y": "y_m",
+    "sim.perception.yaw": "yaw_rad",
+    "sim.perception.truth.x": "x_m",
+    "sim.perception.truth.y": "y_m",
+    "sim.perception.truth.yaw": "yaw_rad",
+    "diagnostics.flip.turn": ("turn", "turn_rad"),
+    "diagnostics.flip.aim": "aim_fraction",
+}
+"""flip.json's keys that schema 6 renamed so that each says its unit, by their dotted path in schema 1-5.
+The one table both ways: :func:`record_to_json` builds the document with the old names and renames them
+by it, :func:`record_from_json` renames a schema-6 document back and reads both the same way; the
+records in memory (:class:`~flipopt.records.FlipRecord`, its ``sim``, ``timings`` and ``diagnostics``
+dicts) keep the old names. Keys not in it are the same in both (``schema``, ``box.friction``, ``_deg``,
+``_s`` ...)."""
+
 CSV_NAME = "flip.csv"
 JSON_NAME = "flip.json"
 CSV_HEADER: tuple[str, ...] = (*NUMERIC_COLUMNS, "phase")
@@ -158,6 +205,67 @@ def read_trajectory_csv(path: str | os.PathLike, release_time: float | None = No
     return _trajectory_of(path, table, phases, release_time)
 
 
+# ----- JSON: the names of schema 6 ------------------------------------------------------------------
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def _name_in_6(old_path: str, value: Any) -> str:
+    """The schema-6 name of the key at ``old_path`` (schema 1-5) that holds ``value``."""
+    name = RENAMED_IN_6.get(old_path, old_path.rpartition(".")[2])
+    if isinstance(name, tuple):
+        return name[0] if isinstance(value, str) else name[1]
+    return name
+
+
+def path_in_6(old_path: str) -> str:
+    """The dotted path in a schema-6 file of the key at ``old_path`` in schema 1-5 (``box.mass`` ->
+    ``box.mass_kg``, ``box`` -> ``box``); a pair's name for a string."""
+    parts = old_path.split(".")
+    return ".".join(_name_in_6(".".join(parts[: i + 1]), "") for i in range(len(parts)))
+
+
+def _old_names() -> dict[str, str]:
+    """Schema 6's dotted path -> the key's name in schema 1-5, for each key :data:`RENAMED_IN_6` renames."""
+    names: dict[str, str] = {}
+    for old_path, new in RENAMED_IN_6.items():
+        parent, _, old_name = old_path.rpartition(".")
+        new_parent = path_in_6(parent) if parent else ""
+        for name in (new,) if isinstance(new, str) else new:
+            names[_join(new_parent, name)] = old_name
+    return names
+
+
+_OLD_NAME_OF = _old_names()
+
+
+def _to_6(value: Any, old_path: str = "") -> Any:
+    """``value`` (a document, or the part of one at ``old_path``, with the keys of schema 1-5) with the
+    names of schema 6; keys :data:`RENAMED_IN_6` does not name are kept as they are."""
+    if not isinstance(value, dict):
+        return value
+    return {_name_in_6(_join(old_path, k), v): _to_6(v, _join(old_path, k)) for k, v in value.items()}
+
+
+def _from_6(value: Any, old_path: str = "", new_path: str = "") -> Any:
+    """The inverse of :func:`_to_6`: a schema-6 document with the names of schema 1-5. A key of schema
+    1-5 that schema 6 renamed is not a key of schema 6: left out (readers ignore keys they do not know),
+    so that its absence under the new name is named."""
+    if not isinstance(value, dict):
+        return value
+    renamed: dict[str, Any] = {}
+    for key, item in value.items():
+        new = _join(new_path, str(key))
+        old_key: str = _OLD_NAME_OF.get(new, str(key))
+        old = _join(old_path, old_key)
+        if new not in _OLD_NAME_OF and old in RENAMED_IN_6:
+            continue
+        renamed[old_key] = _from_6(item, old, new)
+    return renamed
+
+
 # ----- JSON -----------------------------------------------------------------------------------------
 
 
@@ -166,8 +274,9 @@ def _matrix(T: np.ndarray) -> list[list[float]]:
 
 
 def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
-    """The ``flip.json`` document of ``record`` with the trajectory's ``release_time`` [s]."""
-    doc: dict[str, Any] = {
+    """The ``flip.json`` document (schema 6) of ``record`` with the trajectory's ``release_time`` [s]."""
+    tolerance = record.predicted_landing.tolerance
+    doc: dict[str, Any] = {  # the names of schema 5, renamed below
         "schema": SCHEMA,
         "planner": record.planner,
         "robot": {"name": record.robot_name, "base": _matrix(record.T_world_base)},
@@ -192,25 +301,26 @@ def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
             "window_deg": list(record.predicted_landing.window_deg),
             "xy": record.predicted_landing.xy.tolist(),
             "rest_xy": None if record.predicted_landing.rest_xy is None else record.predicted_landing.rest_xy.tolist(),
-            "tolerance": (None if record.predicted_landing.tolerance is None
-                          else record.predicted_landing.tolerance.to_dict()),
+            "tolerance": (None if tolerance is None
+                          else {**tolerance.to_dict(), "at_search_limit": list(tolerance.at_search_limit())}),
         },
         "sim": record.sim,
         "timings": record.timings,
     }
     if record.diagnostics is not None:
         doc["diagnostics"] = record.diagnostics
-    return doc
+    return _to_6(doc)
 
 
 class _JsonReader:
     """Typed access to a parsed ``flip.json``; every failure names the file and the dotted key."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, name_in_file: Callable[[str], str] = str):
         self.path = path
+        self.name_in_file = name_in_file  # a key's dotted path in schema 5 -> the file's
 
     def error(self, key: str, problem: str) -> TrajectoryFormatError:
-        return TrajectoryFormatError(f"{self.path}: key '{key}' {problem}")
+        return TrajectoryFormatError(f"{self.path}: key '{self.name_in_file(key)}' {problem}")
 
     def get(self, obj: dict, key: str, prefix: str = "") -> Any:
         if key not in obj:
@@ -291,10 +401,11 @@ def _refuse_constant(name: str) -> float:
     raise ValueError(f"{name} is not a finite number; flip.json holds finite numbers only")
 
 
-def _check_schema(reader: _JsonReader, doc: dict) -> None:
+def _check_schema(reader: _JsonReader, doc: dict) -> str:
     schema = reader.string(doc, "schema")
     if schema not in READABLE_SCHEMAS:
         raise reader.error("schema", f"is {schema!r}; this flipopt reads {' or '.join(map(repr, READABLE_SCHEMAS))}")
+    return schema
 
 
 def _box_of(reader: _JsonReader, doc: dict) -> Box:
@@ -346,6 +457,10 @@ def _tolerance_of(reader: _JsonReader, landing: dict) -> LandingTolerance | None
     names = ("spin_low_pct", "spin_high_pct", "early_ms", "late_ms", "offset_mm", "velocity_m_s")
     values: dict[str, Any] = {k: reader.number(tolerance, k, p) for k in names}
     values["band_deg"] = tuple(reader.numbers(tolerance, "band_deg", 2, p))
+    capped = tolerance.get("at_search_limit", [])  # schema 6 on; derived from the figures, so only checked
+    if not (isinstance(capped, list) and all(isinstance(n, str) and n in names for n in capped)):
+        raise reader.error(p + "at_search_limit", f"must be a list of names out of {', '.join(names)}, "
+                           f"got {capped!r:.200}")
     with reader.building("predicted_landing.tolerance"):
         return LandingTolerance(**values)
 
@@ -358,9 +473,11 @@ def _land_at_of(reader: _JsonReader, doc: dict) -> tuple[float, float] | None:
 
 
 def record_from_json(doc: dict, path: str | os.PathLike = "flip.json") -> tuple[FlipRecord, float]:
-    """(FlipRecord, release_time [s]) from a parsed ``flip.json``; errors name ``path`` and the key."""
+    """(FlipRecord, release_time [s]) from a parsed ``flip.json`` of any schema in :data:`READABLE_SCHEMAS`;
+    errors name ``path`` and the key as the file names it."""
     reader = _JsonReader(Path(path))
-    _check_schema(reader, doc)
+    if _check_schema(reader, doc) == SCHEMA:
+        doc, reader = _from_6(doc), _JsonReader(Path(path), path_in_6)
     robot = reader.mapping(doc, "robot")
     base = reader.matrix4(robot, "base", "robot.")
     box_in_link7 = reader.matrix4(doc, "box_in_link7")
@@ -437,12 +554,14 @@ def read_flip(path: str | os.PathLike) -> tuple[Trajectory, FlipRecord]:
         if not partner.is_file():
             raise TrajectoryFormatError(f"{partner}: no such file; flipopt writes flip.csv and flip.json together "
                                         "(flipopt flip --out DIR): keep both in one directory")
-    record, release_time = record_from_json(_load_json(json_path), json_path)
+    doc = _load_json(json_path)
+    record, release_time = record_from_json(doc, json_path)
     table, phases = _read_csv_table(csv_path)
     t_first, t_last = float(table[0, 0]), float(table[-1, 0])
     if not (t_first <= release_time <= t_last):
         raise TrajectoryFormatError(
-            f"{json_path}: key 'release_time' = {release_time!r} s lies outside the trajectory's "
+            f"{json_path}: key '{path_in_6('release_time') if doc.get('schema') == SCHEMA else 'release_time'}' = "
+            f"{release_time!r} s lies outside the trajectory's "
             f"[{t_first!r}, {t_last!r}] s in {csv_path}"
         )
     return _trajectory_of(csv_path, table, phases, release_time), record
