@@ -130,7 +130,7 @@ def test_flip_command_writes_the_exchange_files(tmp_path, capsys):
 
 
 def record_release(path):
-    return json.loads((path / "flip.json").read_text())["release_time"]
+    return json.loads((path / "flip.json").read_text())["release_time_s"]
 
 
 def test_flip_command_refuses_what_cannot_be_done(tmp_path, capsys):

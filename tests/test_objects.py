@@ -114,7 +114,7 @@ def test_the_flip_command_takes_an_object_by_name(tmp_path, capsys):
     # the sugar box's release is solved once for the test above (the store is shared)
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--yaw", "0.4", "--object", "ycb-sugar-box", "--planner",
                  "ruckig", "--out", str(tmp_path)]) == 0
-    assert json.loads((tmp_path / "flip.json").read_text())["box"]["size"] == [0.175, 0.038, 0.089]
+    assert json.loads((tmp_path / "flip.json").read_text())["box"]["size_m"] == [0.175, 0.038, 0.089]
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--object", "ycb-soup", "--out", str(tmp_path)]) == 2
     assert "object 'ycb-soup' does not exist" in capsys.readouterr().err
 
@@ -140,7 +140,7 @@ def test_the_flip_command_takes_a_custom_box_or_cylinder(tmp_path, capsys):
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--yaw", "0.4", "--cylinder", "0.066,0.101", "--mass", "0.349",
                  "--planner", "ruckig", "--out", str(tmp_path)]) == 0
     box = json.loads((tmp_path / "flip.json").read_text())["box"]
-    assert box["shape"] == "cylinder" and box["size"] == [0.101, 0.066, 0.066] and box["mass"] == 0.349
+    assert box["shape"] == "cylinder" and box["size_m"] == [0.101, 0.066, 0.066] and box["mass_kg"] == 0.349
     capsys.readouterr()
     assert main(["flip", "--x", "0.6", "--y", "0.05", "--box", "0.2,0.05,0.08", "--out", str(tmp_path)]) == 2
     assert "--box needs --mass KG" in capsys.readouterr().err

@@ -122,7 +122,7 @@ def test_a_flip_from_the_cameras_estimate_plans_without_the_unseen_offset_and_th
     run = run_flip(BoxPose(0.6, 0.1, 0.3), box=heavy, planner="ik", out_dir=tmp_path)
     assert run.plan.request.box.com_offset == (0.0, 0.0, 0.005)
     doc = json.loads((tmp_path / "flip.json").read_text())
-    assert doc["box"]["com_offset"] == [0.0, 0.0, 0.005]
+    assert doc["box"]["com_offset_m"] == [0.0, 0.0, 0.005]
     assert doc["sim"]["cell"]["com_offset_m"] == [0.025, 0.0, 0.005]
 
 
