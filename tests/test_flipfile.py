@@ -385,6 +385,18 @@ def test_a_schema_5_name_in_a_schema_6_file_is_not_read(tmp_path):
         read_flip(tmp_path)
 
 
+def test_a_key_of_a_schema_5_file_is_named_as_that_file_names_it(tmp_path):
+    doc = as_schema_5(written_json(tmp_path))
+    del doc["box"]["mass"]
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=r"key 'box\.mass' is missing"):
+        read_flip(tmp_path)
+    doc["box"]["mass"], doc["release_time"] = 0.2, 1e6
+    rewrite(tmp_path, doc)
+    with pytest.raises(TrajectoryFormatError, match=r"key 'release_time' = 1000000\.0 s lies outside"):
+        read_flip(tmp_path)
+
+
 def test_the_renaming_table_is_one_to_one():
     new_paths = [flipfile.path_in_6(old) for old in flipfile.RENAMED_IN_6]
     assert len(set(new_paths)) == len(new_paths)
