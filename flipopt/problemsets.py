@@ -20,8 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from flipopt.box import DEFAULT_FRICTION
+from flipopt.box import DEFAULT_FRICTION, BoxPose
+from flipopt.errors import GraspError
+from flipopt.grasp import plan_grasp
+from flipopt.objects import CATALOGUE, DEFAULT_OBJECT, catalogue_box
 from flipopt.resources import data_dir
+from flipopt.robot.model import RobotModel
+from flipopt.robot.reach import ArmGeometry
 
 RADIUS_M = (0.45, 0.78)
 """Distances from the base axis of the random workspace [m], inside the measured 0.42-0.80 m where the IK
@@ -219,12 +224,6 @@ def pick_radius_band(name: str) -> tuple[float, float]:
     Raises:
         GraspError: the gripper cannot hold the object.
     """
-    from flipopt.box import BoxPose
-    from flipopt.grasp import plan_grasp
-    from flipopt.objects import catalogue_box
-    from flipopt.robot.model import RobotModel
-    from flipopt.robot.reach import ArmGeometry
-
     robot = RobotModel()
     grasp = plan_grasp(catalogue_box(name), BoxPose(0.6, 0.0, 0.0), robot)
     inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
@@ -260,9 +259,6 @@ docs/problem-sets.md."""
 def held_objects() -> tuple[str, ...]:
     """The catalogue objects other than the default box that the gripper can hold (those
     :func:`flipopt.grasp.plan_grasp` does not refuse), in catalogue order."""
-    from flipopt.errors import GraspError
-    from flipopt.objects import CATALOGUE, DEFAULT_OBJECT
-
     held = []
     for name in CATALOGUE:
         try:

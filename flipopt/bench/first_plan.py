@@ -20,6 +20,8 @@ import time
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
+from flipopt.errors import FlipoptError
+
 if TYPE_CHECKING:
     from flipopt.bench.tasks import BenchTask
 
@@ -98,8 +100,6 @@ def measure_first_plan(task: BenchTask, timeout_s: float = FIRST_PLAN_TIMEOUT_S)
         FlipoptError: the process did not end with its JSON line (it crashed or timed out); the message
             carries the end of its stderr.
     """
-    from flipopt.errors import FlipoptError
-
     spec = {"planner": task.planner, "pose": [task.pose.x, task.pose.y, task.pose.yaw], "turn": task.turn,
             "aim": task.aim, "table_height": task.table_height,
             "box": {"size": list(task.box.size), "mass": task.box.mass, "friction": task.box.friction,

@@ -17,10 +17,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flipopt.bench.first_plan import FirstPlan
 from flipopt.bench.summary import read_results, summarise, wilson_interval
 from flipopt.box import offset_mm
-from flipopt.errors import ResultsFileError
+from flipopt.errors import ResultsFileError, UnknownNameError
+from flipopt.grasp import GripperGeometry, choose_grip_axis
+from flipopt.objects import catalogue_box
+from flipopt.physics import window_top_for_spin
 from flipopt.problemsets import OBJECT_SETS, object_set_name
+from flipopt.robot.model import RobotModel
+from flipopt.scenario import load_problem_set
+from flipopt.sim.executor import ExecutionConfig
 
 if TYPE_CHECKING:
     from flipopt.bench.first_plan import FirstPlan
@@ -154,8 +161,6 @@ def read_run_info(folder: Path) -> dict:
 def first_plans_of(info: dict) -> dict[str, FirstPlan]:
     """A run's first plans in a fresh process, per planner (``run.json``'s ``first_plan``; runs made
     before it was measured have none: their tables say "n/a")."""
-    from flipopt.bench.first_plan import FirstPlan
-
     return {name: FirstPlan.from_dict(data) for name, data in info.get("first_plan", {}).items()}
 
 
@@ -167,8 +172,6 @@ def suite_commands(results: Path, workers: int, drake: bool,
     Raises:
         UnknownNameError: a name in ``only`` is not a run of the suite (the error lists them).
     """
-    from flipopt.errors import UnknownNameError
-
     runs = list(SUITE) + ([OPTIONAL_COMPARATOR] if drake else [])
     names = [run.name for run in list(SUITE) + [OPTIONAL_COMPARATOR]]
     for name in only:
@@ -214,8 +217,6 @@ def suite_commands(results: Path, workers: int, drake: bool,
 
 def write_page(results: Path, page: Path) -> Path:
     """``docs/results/README.md`` from every run of the suite found under ``results``."""
-    from flipopt.scenario import load_problem_set
-
     where = _relative(results, page.parent)
     lines = ["# Results", "",
              "Written by `flipopt report` from the runs "
@@ -249,7 +250,6 @@ def write_page(results: Path, page: Path) -> Path:
             continue
         problems = load_problem_set(info["problems"])
         if run.object is not None:  # the run flew a catalogue object instead of the set's box
-            from flipopt.objects import catalogue_box
 
             problems = problems.with_box(catalogue_box(run.object))
         if run.com_offset is not None:
@@ -283,8 +283,6 @@ before the slower default of :class:`flipopt.sim.executor.ExecutionConfig`)."""
 def _release_ramp(info: dict) -> tuple[float, bool]:
     """A run's grip relaxation before the release [s] (``run.json``; the earlier 5 ms where it does not
     say) and whether that is today's default."""
-    from flipopt.sim.executor import ExecutionConfig
-
     ramp = float(info.get("release_ramp_s", EARLIER_RELEASE_RAMP_S))
     return ramp, ramp == ExecutionConfig().release_ramp_s
 
@@ -294,7 +292,6 @@ def _grip_text(info: dict) -> str:
     made with the earlier 5 ms relaxation (runs from before ``run.json`` recorded it)."""
     if not info.get("simulate"):
         return ""
-    from flipopt.sim.executor import ExecutionConfig
 
     ramp, current = _release_ramp(info)
     text = f" The grip relaxed over the last {ramp * 1e3:.0f} ms before the release"
@@ -308,12 +305,6 @@ def _object_table(results: Path, found: list[SuiteRun]) -> list[str]:
     """One row per object flown by the default planner in the cell: its landing window, how many poses
     planned and stood (with the Wilson interval), the median spin, plan time and cycle, and how long the
     grip relaxed before the release in that run."""
-    from flipopt.grasp import GripperGeometry, choose_grip_axis
-    from flipopt.objects import catalogue_box
-    from flipopt.physics import window_top_for_spin
-    from flipopt.robot.model import RobotModel
-    from flipopt.sim.executor import ExecutionConfig
-
     runs = [run for run in found if run.object is not None or run.name in OBJECT_TABLE_RUNS]
     if not runs:
         return []
