@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 
+import flipopt
 import flipopt.cli
 
 
@@ -31,9 +32,11 @@ def replace(monkeypatch: pytest.MonkeyPatch, target: str, replacement: Callable[
     for part in parts[split:-1]:
         owner = getattr(owner, part)
     original = getattr(owner, parts[-1])
+    if parts[-1] in flipopt.__all__:  # bind the package's lazy name (flipopt.plan_flip) to the original now,
+        getattr(flipopt, parts[-1])  # so that it is stubbed and restored, never first bound to the stub
+    bound = [] if split < len(parts) - 1 else [  # a class's attribute: every binding of the class sees it
+        module for name, module in list(sys.modules.items())
+        if name.startswith("flipopt") and module is not None and vars(module).get(parts[-1]) is original]
     monkeypatch.setattr(owner, parts[-1], replacement)
-    if split < len(parts) - 1:  # a class's attribute: every binding of the class sees it
-        return
-    for name, module in list(sys.modules.items()):
-        if name.startswith("flipopt") and module is not None and getattr(module, parts[-1], None) is original:
-            monkeypatch.setattr(module, parts[-1], replacement)
+    for module in bound:
+        monkeypatch.setattr(module, parts[-1], replacement)
