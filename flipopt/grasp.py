@@ -36,7 +36,7 @@ SQUEEZE_M = 0.004
 
 @dataclass(frozen=True)
 class GripperGeometry:
-    """What the grasp needs to know of the gripper (from the robot's ``limits.toml``).
+    """What the grasp needs to know of the gripper (from the robot's ``robot.toml``).
 
     Attributes:
         stroke: largest gap between the pads [m].
@@ -54,13 +54,13 @@ class GripperGeometry:
 
     @classmethod
     def of(cls, robot: RobotModel) -> GripperGeometry:
-        """Read from the robot description's ``limits.toml`` ([gripper]) and its finger stroke."""
-        table = tomllib.loads(robot.description.limits_path.read_text()).get("gripper", {})
+        """Read from the robot description's ``robot.toml`` ([gripper]) and its finger stroke."""
+        table = tomllib.loads(robot.description.toml_path.read_text()).get("gripper", {})
         try:
             return cls(robot.finger_stroke, float(table["fingertip_beyond_tcp"]),
                        float(table["palm_behind_tcp"]), float(table["pad_friction"]), float(table["finger_speed"]))
         except KeyError as exc:
-            raise InvalidValueError(f"{robot.description.limits_path}: [gripper] needs {exc.args[0]!r}") from exc
+            raise InvalidValueError(f"{robot.description.toml_path}: [gripper] needs {exc.args[0]!r}") from exc
 
 
 @dataclass(frozen=True, eq=False)

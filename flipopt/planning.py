@@ -9,16 +9,18 @@ from __future__ import annotations
 
 import functools
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flipopt.box import Box, BoxPose
+from flipopt.errors import InvalidValueError
 from flipopt.objects import catalogue_box
 from flipopt.physics import FlipSpec
 from flipopt.planners.opt_key import read_ahead as read_programme_ahead
 from flipopt.problem import PlanRequest
-from flipopt.robot.model import HOME_Q
+from flipopt.robot.model import DEFAULT_ROBOT, RobotDescription, RobotModel
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -27,18 +29,31 @@ if TYPE_CHECKING:
     from flipopt.planners.base import FlipPlan, FlipPlanner
 
 
-@functools.lru_cache(maxsize=8)
-def shared_planner(name: str) -> FlipPlanner:
-    """This process's planner called ``name`` for flipopt's iiwa 14 at the origin (built once: a planner
+@functools.lru_cache(maxsize=4)
+def shared_robot(robot: str = DEFAULT_ROBOT) -> RobotModel:
+    """This process's model of the robot ``robot`` (a name in ``robots/`` or a description's path), its base
+    at the world's origin (built once)."""
+    return RobotModel(RobotDescription.load(robot))
+
+
+@functools.lru_cache(maxsize=16)
+def shared_planner(name: str, robot: str = DEFAULT_ROBOT) -> FlipPlanner:
+    """This process's planner called ``name`` for :func:`shared_robot` ``(robot)`` (built once: a planner
     keeps its releases and programmes)."""
     from flipopt.planners.registry import get_planner  # lazy: see read_ahead
 
-    return get_planner(name)()
+    return get_planner(name)(shared_robot(robot))
 
 
-def planner_of(planner: str | FlipPlanner) -> FlipPlanner:
-    """``planner`` itself, or the shared planner (:func:`shared_planner`) of that name."""
-    return shared_planner(planner) if isinstance(planner, str) else planner
+def planner_of(planner: str | FlipPlanner, robot: str | Path | None = None) -> FlipPlanner:
+    """``planner`` itself, or the shared planner (:func:`shared_planner`) of that name for ``robot``
+    (default flipopt's iiwa 14); a planner object with another ``robot`` named is refused."""
+    if isinstance(planner, str):
+        return shared_planner(planner, DEFAULT_ROBOT if robot is None else str(robot))
+    if robot is not None and planner.robot.description != RobotDescription.load(robot):
+        raise InvalidValueError(f"planner {planner.name!r} plans for robot {planner.robot.name!r}, not {str(robot)!r}: "
+                                "pass a planner's name with robot=, or a planner object alone")
+    return planner
 
 
 def flip_request(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str | None = None,
@@ -51,7 +66,7 @@ def flip_request(box_pose: BoxPose | tuple[float, float, float], *, box: Box | s
         box = catalogue_box(box)
     spec = FlipSpec() if flip is None else flip if isinstance(flip, FlipSpec) else FlipSpec(flip)
     return PlanRequest(box=box or Box(), box_pose=box_pose, flip=spec,
-                       start=np.array(HOME_Q if start is None else start, dtype=float), table_height=table_height,
+                       start=None if start is None else np.array(start, dtype=float), table_height=table_height,
                        land_at=land_at)
 
 
@@ -68,7 +83,7 @@ def read_ahead(planner: str, request: PlanRequest) -> None:
 def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str | None = None,
               planner: str | FlipPlanner = "auto", flip: FlipSpec | str | float | None = None,
               start: ArrayLike | None = None, table_height: float = 0.0, tolerance: bool = False,
-              land_at: tuple[float, float] | None = None) -> FlipPlan:
+              land_at: tuple[float, float] | None = None, robot: str | Path | None = None) -> FlipPlan:
     """Plan a flip of ``box`` resting at ``box_pose`` (x, y [m], yaw [rad], world frame).
 
     Args:
@@ -88,6 +103,9 @@ def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str 
             :mod:`flipopt.tolerance`; 0.2-0.4 s more, not counted in the planning time).
         land_at: a flip to a place: where the box's centre must come to rest standing, world (x, y) [m]
             (``plan.predicted_landing.rest_xy`` says where it will; :mod:`flipopt.placement`).
+        robot: the robot a planner named by ``planner`` plans for: a description's name in ``robots/``
+            (``"iiwa14_wsg50"``, the default; ``"panda"``) or the path of a ``robot.toml`` (docs/robots.md),
+            its base at the world's origin.
 
     Returns:
         a :class:`flipopt.planners.base.FlipPlan`: trajectory, release state, predicted landing,
@@ -99,9 +117,9 @@ def plan_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | str 
             reach (with the reachable region).
     """
     request = flip_request(box_pose, box=box, flip=flip, start=start, table_height=table_height, land_at=land_at)
-    if isinstance(planner, str):
+    if isinstance(planner, str) and robot is None:
         read_ahead(planner, request)
-    chosen = planner_of(planner)
+    chosen = planner_of(planner, robot)
     plan = chosen.plan(request)
     if tolerance:
         from flipopt.tolerance import with_tolerance  # lazy: see read_ahead (it imports SciPy)

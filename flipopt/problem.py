@@ -29,7 +29,6 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
 from flipopt.physics import FlipSpec
 from flipopt.placement import as_target
-from flipopt.robot.model import HOME_Q  # the default start configuration [rad]
 from flipopt.runtime.disk_cache import box_inputs, files_fingerprint
 
 if TYPE_CHECKING:
@@ -71,7 +70,7 @@ class PlanRequest:
         box: the box.
         box_pose: where it rests on the table (world x, y [m], yaw [rad]).
         flip: the flip asked for (:class:`flipopt.physics.FlipSpec`); None: ``FlipSpec()``, the quarter turn.
-        start: the arm's start configuration (7,) [rad], at rest.
+        start: the arm's start configuration (7,) [rad], at rest; None: the robot's home (:meth:`start_of`).
         table_height: the table plane's height [m].
         velocity_margin, acceleration_margin: fractions in (0, 1] of the robot's limits planned for.
         grasp_dwell_s: time the arm stays still at the pick while the fingers close [s].
@@ -82,7 +81,7 @@ class PlanRequest:
     box: Box
     box_pose: BoxPose
     flip: FlipSpec = field(default_factory=_quarter_flip)  # None is taken too: the quarter turn
-    start: np.ndarray = field(default_factory=lambda: np.array(HOME_Q))
+    start: np.ndarray | None = None
     table_height: float = 0.0
     velocity_margin: float = VELOCITY_MARGIN
     acceleration_margin: float = ACCELERATION_MARGIN
@@ -96,17 +95,22 @@ class PlanRequest:
         if not isinstance(flip, FlipSpec):
             raise InvalidValueError(f"PlanRequest.flip must be a FlipSpec or None, got {self.flip!r}")
         object.__setattr__(self, "flip", flip)
-        start = np.array(self.start, dtype=float).reshape(-1)
-        if start.shape != (7,) or not np.all(np.isfinite(start)):
-            raise InvalidValueError(f"PlanRequest.start must be 7 finite joint angles [rad], got {self.start!r}")
-        start.setflags(write=False)
-        object.__setattr__(self, "start", start)
+        if self.start is not None:
+            start = np.array(self.start, dtype=float).reshape(-1)
+            if start.shape != (7,) or not np.all(np.isfinite(start)):
+                raise InvalidValueError(f"PlanRequest.start must be 7 finite joint angles [rad], got {self.start!r}")
+            start.setflags(write=False)
+            object.__setattr__(self, "start", start)
         for name in ("velocity_margin", "acceleration_margin"):
             value = getattr(self, name)
             if not 0 < value <= 1:
                 raise InvalidValueError(f"PlanRequest.{name} must lie in (0, 1], got {value}")
         if not self.grasp_dwell_s > 0:
             raise InvalidValueError(f"PlanRequest.grasp_dwell_s must be positive [s], got {self.grasp_dwell_s}")
+
+    def start_of(self, robot: RobotModel) -> np.ndarray:
+        """The start configuration (7,) [rad] on ``robot``: :attr:`start`, or the robot's home."""
+        return np.array(robot.description.home_q) if self.start is None else self.start
 
 
 def _signless(values: tuple[float, ...]) -> list[float]:
@@ -138,7 +142,7 @@ class RobotIdentity:
         description, lim = robot.description, robot.limits
         return cls(
             name=description.name,
-            files_sha256=files_fingerprint(str(description.urdf_path), str(description.limits_path)),
+            files_sha256=files_fingerprint(str(description.urdf_path), str(description.toml_path)),
             limits=tuple(tuple(float(v) for v in np.asarray(getattr(lim, n), dtype=float))
                          for n in ("lower", "upper", "velocity", "acceleration", "jerk")),
             T_world_base=matrix_key(robot.T_world_base))

@@ -26,7 +26,7 @@ from flipopt.placement import as_target, check_target
 from flipopt.planning import plan_flip, planner_of
 from flipopt.sim.executor import ExecutionConfig, execute
 from flipopt.sim.judge import judge
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 from flipopt.tolerance import with_tolerance
 from flipopt.validation import random_seed
 
@@ -159,7 +159,7 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         estimate = None
         pose = truth
         if perceive:
-            scene.reset_arm(PERCEPTION_Q)
+            scene.reset_arm(scene.robot.description.perception_q)
             scene.place_box(truth)
             estimate = perceive_box(scene.render(), estimator=estimator, noise_sigma=noise_sigma, seed=seed,
                                     table_height=table_height, shape=box.shape)
@@ -186,6 +186,6 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         sim = {**run.sim_record(), "cell": {"release_delay_s": config.release_delay_s, "grasp_offset_m": grasp_offset_m,
                                             "tracking": config.tracking.name, "release_ramp_s": config.release_ramp_s,
                                             "com_offset_m": list(scene_box.com_offset)}}
-        record = replace(plan.record(robot.name, robot.T_world_base), box_pose=truth, sim=sim, timings=timings)
+        record = replace(plan.record(), box_pose=truth, sim=sim, timings=timings)
         run = replace(run, files=tuple(write_flip(Path(out_dir), plan.trajectory, record)))
     return run

@@ -63,10 +63,10 @@ def releases(robot: RobotModel) -> ReleaseTargets:
 def can_scene():
     """A cell holding the YCB tomato soup can (a cylinder lying on its side), the arm out of the camera's view."""
     from flipopt.box import Box
-    from flipopt.sim.scene import PERCEPTION_Q, Scene
+    from flipopt.sim.scene import Scene
 
     with Scene(Box.cylinder(0.066, 0.101, 0.349)) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         yield scene
 
 

@@ -17,7 +17,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.objects import catalogue_box
 from flipopt.perception.estimators import estimators_for, get_estimator
 from flipopt.perception.pipeline import estimate_error, segment_image
-from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
+from flipopt.sim.scene import Scene, SimConfig
 
 AXIS_ALIGNED_YAWS = (0.0, 0.5 * math.pi, -0.5 * math.pi, math.pi)
 """The yaws along the world axes [rad], where the paper's method fails (Sec. VI.A)."""
@@ -57,14 +57,14 @@ def random_poses(n: int, seed: int = 0, *, aligned_share: float = 0.5,
 def measure(n: int = 100, *, seed: int = 0, noise_sigma: float = 0.001, box: Box = Box(),
             estimators: tuple[str, ...] | None = None, sim_config: SimConfig | None = None,
             standing: bool = False) -> list[Trial]:
-    """Render each of :func:`random_poses` once (arm at PERCEPTION_Q) and run every estimator (default:
-    every one of the box's shape; standing: the standing cylinder's) on the same segment, with depth noise
+    """Render each of :func:`random_poses` once (the arm at its perception posture) and run every estimator
+    (default: every one of the box's shape; standing: the standing cylinder's) on the same segment, with depth noise
     ``noise_sigma`` [m] seeded per pose; ``standing``: the object on its end face (its yaw error is NaN)."""
     names = tuple(estimators or (("standing-cylinder",) if standing else
                                  tuple(n for n in estimators_for(box.shape) if n != "standing-cylinder")))
     trials = []
     with Scene(box, config=sim_config or SimConfig()) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         for i, (pose, aligned) in enumerate(random_poses(n, seed)):
             scene.place_box(pose, standing=standing)
             segment = segment_image(scene.render(), noise_sigma=noise_sigma, seed=seed * 100003 + i)

@@ -34,7 +34,7 @@ from flipopt.physics.edge_impact import moving_standing_band
 from flipopt.physics.flight import GRAVITY, rotation_about_axis
 from flipopt.physics.standing import BAND_IMPACTS_M_S, BAND_SPINS_RAD_S
 from flipopt.sim.judge import tilt_deg
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 
 LEAD_S = 0.03
 """Time in the air before the landing [s]: long enough to start above the table, short enough that
@@ -112,7 +112,7 @@ def measure(box: Box, spins: tuple[float, ...] = BAND_SPINS_RAD_S, impacts: tupl
     """Every (spin, impact, tilt) landing of ``box`` in the cell."""
     out = []
     with Scene(box) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         steps = round(SETTLE_S / scene.config.time_step_s)
         for spin, impact in itertools.product(spins, impacts):
             for tilt in tilts_deg:
@@ -140,7 +140,7 @@ def measure_horizontal(box: Box, spins: tuple[float, ...] = HORIZONTAL_SPINS_RAD
     cases += [(spins[len(spins) // 2], (0.0, w)) for w in lateral_speeds]
     out = []
     with Scene(box) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         steps = round(SETTLE_S / scene.config.time_step_s)
         for spin, horizontal in cases:
             row = []

@@ -47,7 +47,6 @@ def first_poses(problems: ProblemSet, n: int | None) -> ProblemSet:
     """
     from dataclasses import replace
 
-
     if n is None:
         return problems
     if n < 1:

@@ -58,7 +58,6 @@ def _flag_hint(error: FlipoptError) -> str:
     """The option that would change what a library error refused, in the CLI's terms ("" where none)."""
     import math
 
-
     turn = getattr(error, "largest_turn_rad", None) if isinstance(error, InfeasibleFlipError) else None
     if turn is None:
         return ""

@@ -186,7 +186,6 @@ def printed_results(rows: list[BenchRow], files: list[Path], page: str, verbose:
     over what) and its median plan time; then the files written; with ``verbose``, the page first."""
     import statistics
 
-
     if verbose:
         print(page)
     report = Report()

@@ -98,7 +98,6 @@ def throw_reach(releases: ReleaseTargets, problem: FlipProblem) -> dict[str, Any
     (the quarter flip)."""
     import numpy as np
 
-
     problem = problem.with_flip(FlipSpec("quarter"))
     lo, hi = releases.rest_radius_band(problem)
     offsets, azimuths = [], []

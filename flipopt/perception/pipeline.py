@@ -20,7 +20,7 @@ from flipopt.perception.camera import pixel_pitch_at, unproject
 from flipopt.perception.estimators import DEFAULT_ESTIMATORS, BoxEstimate, get_estimator, yaw_error
 from flipopt.perception.segmentation import BoxSegment, SegmentationConfig, segment_box
 from flipopt.robot.model import RobotModel
-from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
+from flipopt.sim.scene import Scene, SimConfig
 from flipopt.validation import random_seed
 
 if TYPE_CHECKING:
@@ -79,7 +79,7 @@ def perceive_box(image: CameraImage, *, estimator: str | None = None, noise_sigm
 
     Args:
         image: a :class:`~flipopt.sim.scene.CameraImage` of the overhead camera (the arm out of view of
-            the box, e.g. at :data:`~flipopt.sim.scene.PERCEPTION_Q`).
+            the box, e.g. at the robot's perception posture (its description's ``perception_rad``)).
         estimator: a registered estimator's name (:data:`~flipopt.perception.estimators.ESTIMATORS`);
             None: the shape's default (:data:`~flipopt.perception.estimators.DEFAULT_ESTIMATORS`).
         noise_sigma: Gaussian depth noise added along each ray [m], seeded by ``seed``.
@@ -131,7 +131,7 @@ class Perception(NamedTuple):
 def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: float = 0.0, seed: int = 0,
              table_height: float = 0.0, sim_config: SimConfig | None = None, standing: bool = False) -> Perception:
     """Place ``box`` at ``pose`` in a fresh :class:`~flipopt.sim.scene.Scene` with the arm at
-    :data:`~flipopt.sim.scene.PERCEPTION_Q`, render the overhead camera once and estimate.
+    the robot's perception posture (its description's ``perception_rad``), render the overhead camera once and estimate.
 
     Args:
         box, pose: the box and where it rests [m, rad, world].
@@ -145,7 +145,7 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: fl
     SegmentationConfig.for_noise(noise, "noise")  # refuse unusable noise before building the scene
     random_seed(seed)
     with Scene(box, config=sim_config or SimConfig(), table_height=table_height) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         scene.place_box(pose, standing=standing)
         image = scene.render()
         base_xy = tuple(np.asarray(scene.robot.T_world_base)[:2, 3])

@@ -36,7 +36,7 @@ from flipopt.physics import evaluate_landing, import_scipy, simulate_flight
 from flipopt.physics.edge_impact import rest_point
 from flipopt.placement import check_target
 from flipopt.planners.clearance import lowest_box_height
-from flipopt.problem import PlanRequest
+from flipopt.problem import PlanRequest, RobotIdentity
 from flipopt.records import FlipRecord, PredictedLanding, ReleaseState
 from flipopt.release.condition import MAX_HORIZONTAL_SPEED_M_S
 from flipopt.release.targets import ReleaseTargets
@@ -158,6 +158,8 @@ class FlipPlan:
             (:class:`flipopt.records.PredictedLanding`).
         landing: the :class:`flipopt.physics.Landing` at first contact (tilt, window, margin).
         diagnostics: how the plan was made.
+        robot: the robot it was planned for (:class:`flipopt.problem.RobotIdentity`: name, description hash,
+            limits, base pose).
     """
 
     request: PlanRequest
@@ -167,6 +169,7 @@ class FlipPlan:
     predicted_landing: PredictedLanding
     landing: Landing
     diagnostics: PlanDiagnostics
+    robot: RobotIdentity
 
     @property
     def release(self) -> ReleaseState:
@@ -190,11 +193,10 @@ class FlipPlan:
         """The box's angular speed at release [rad/s]."""
         return float(np.linalg.norm(self.release.angular_velocity))
 
-    def record(self, robot_name: str = "iiwa14_wsg50", T_world_base: np.ndarray | None = None) -> FlipRecord:
+    def record(self) -> FlipRecord:
         """The :class:`flipopt.records.FlipRecord` of this plan (``flip.json``'s contents)."""
         return FlipRecord(
-            planner=self.diagnostics.planner, robot_name=robot_name,
-            T_world_base=np.eye(4) if T_world_base is None else T_world_base,
+            planner=self.diagnostics.planner, robot_name=self.robot.name, T_world_base=self.robot.base_pose,
             table_height=self.request.table_height, box=self.request.box, box_pose=self.request.box_pose,
             T_link7_box=self.T_link7_box, release=self.release, predicted_landing=self.predicted_landing,
             land_at=self.request.land_at,
@@ -401,7 +403,8 @@ def check_contract(robot: RobotModel, request: PlanRequest, grasp: Grasp, trajec
     order = tuple(p for i, p in enumerate(traj.phase) if i == 0 or traj.phase[i - 1] != p)
     checks.append(ContractCheck("phases", order == PHASES, detail=f"phases {' -> '.join(order)}, "
                                 f"expected {' -> '.join(PHASES)}"))
-    checks.append(_within("start", float(np.abs(traj.q[0] - request.start).max()), tol.start_rad, "rad"))
+    checks.append(_within("start", float(np.abs(traj.q[0] - request.start_of(robot)).max()), tol.start_rad,
+                          "rad"))
     checks.append(_within("rest at the ends", float(max(np.abs(traj.qd[0]).max(), np.abs(traj.qd[-1]).max())),
                           tol.rest_rad_s, "rad/s"))
     if has_release:
@@ -490,7 +493,7 @@ def verify_plan(robot: RobotModel, request: PlanRequest, grasp: Grasp, result: T
         },
         notes=result.notes,
     )
-    return FlipPlan(request, traj, grasp, state, predicted, landing, diagnostics)
+    return FlipPlan(request, traj, grasp, state, predicted, landing, diagnostics, RobotIdentity.of(robot))
 
 
 def _table_clearance(robot: RobotModel, request: PlanRequest, grasp: Grasp, traj: Trajectory,

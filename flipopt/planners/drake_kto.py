@@ -284,7 +284,6 @@ class DrakeKTOPlanner(Planner):
         _require_pydrake()
         from pydrake.solvers import SnoptSolver
 
-
         self.solver = SnoptSolver()
         if not self.solver.available():
             raise MissingExtraError(
@@ -296,11 +295,11 @@ class DrakeKTOPlanner(Planner):
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         """The flip as three KTO programmes and the grasp dwell (module docstring); ``iterations``: the
         programmes' SNOPT major iterations summed; ``status``: their SNOPT exits (distinct ones, in order)."""
-        keys = key_configurations(self.robot, self.ik, grasp, request.start)
+        keys = key_configurations(self.robot, self.ik, grasp, request.start_of(self.robot))
         target = self.releases.for_request(request, grasp, keys.pick)
         launch = LaunchState.of(self.robot, grasp, target.q, target.qd)
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
-        start = np.asarray(request.start, dtype=float)
+        start = request.start_of(self.robot)
         zero = np.zeros(self.robot.dof)
         run_up = 0.5 * target.run_up_time * target.qd
 

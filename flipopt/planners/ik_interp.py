@@ -198,7 +198,6 @@ class IKInterpolationPlanner(Planner):
         super().__init__(robot, releases)
         import_toppra()  # with the planner, not in its first plan: see docs/planners.md
 
-
         self.ik = PoseIK(self.robot)
         self.last_timings: tuple[SegmentTiming, ...] = ()
         """Per timed path, how TOPP-RA did on the last plan (for debugging)."""
@@ -214,7 +213,7 @@ class IKInterpolationPlanner(Planner):
         the TOPP-RA shrink factors used. A path of zero length (e.g. the start already above the box)
         is skipped, so its phase has no samples.
         """
-        keys = key_configurations(self.robot, self.ik, grasp, request.start)
+        keys = key_configurations(self.robot, self.ik, grasp, request.start_of(self.robot))
         target = self.releases.for_request(request, grasp, keys.pick)
         limits = self.robot.limits.scaled(request.velocity_margin, request.acceleration_margin)
         timings: list[SegmentTiming] = []
@@ -243,7 +242,7 @@ class IKInterpolationPlanner(Planner):
         descent = _spline(keys.descent)
         ascent = _spline(keys.descent[::-1])
         segments: list[Segment] = []
-        segments += timed("approach", _line(request.start, keys.above))
+        segments += timed("approach", _line(request.start_of(self.robot), keys.above))
         segments += timed("descend", descent)
         segments.append(hold("grasp", keys.pick, request.grasp_dwell_s))
         segments += timed("lift", ascent)

@@ -376,7 +376,6 @@ class FlipProgramme:
                  land_at: bool = False):
         import casadi as ca
 
-
         self.robot, self.box, self.spec, self.problem = robot, problem.box, problem.flip, problem
         self.grasp_dwell_s = grasp_dwell_s
         lim = robot.limits
@@ -681,7 +680,7 @@ class OptimizationPlanner(Planner):
         exact = opt_key.EXACT_HESSIAN if exact_hessian is None else exact_hessian
         prog = self._solver(self.releases.problem(request, grasp), request.grasp_dwell_s,
                             request.land_at is not None, exact)
-        prog.set_problem(np.asarray(request.start), grasp, end, request.land_at)
+        prog.set_problem(np.asarray(request.start_of(self.robot)), grasp, end, request.land_at)
         return prog
 
     def warm_start(self, request: PlanRequest, grasp: Grasp) -> Trajectory:

@@ -133,14 +133,14 @@ class RuckigPlanner(Planner):
 
     def plan_trajectory(self, request: PlanRequest, grasp: Grasp) -> TrajectoryResult:
         """The flip's joint trajectory for ``request`` and its ``grasp`` (world frame, joint space [rad])."""
-        keys = key_configurations(self.robot, self.ik, grasp, request.start)
+        keys = key_configurations(self.robot, self.ik, grasp, request.start_of(self.robot))
         target = self.releases.for_request(request, grasp, keys.pick)
         assert target.window is not None and target.brake is not None  # the release programme gives both
         window = target.window
         q_in, qd_in = window.start
         limits = ruckig_limits(self.robot, request, qd_in)
         zero = np.zeros(self.robot.dof)
-        start = np.asarray(request.start, dtype=float)
+        start = request.start_of(self.robot)
 
         segments = [self.motion("approach", limits, start, zero, keys.above, zero)]
         segments.append(self._chain("descend", limits, keys.descent))

@@ -347,7 +347,6 @@ def _palm_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake
     PALM_CHECK_S after the release, the arm on its brake."""
     import casadi as ca
 
-
     robot = kin.robot
     palm_behind = GripperGeometry.of(robot).palm_behind_tcp
     half = ca.DM(box.half_extents)
@@ -370,7 +369,6 @@ def _finger_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBra
     ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at
     FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
     import casadi as ca
-
 
     robot = kin.robot
     gripper = GripperGeometry.of(robot)

@@ -37,7 +37,7 @@ from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
-from flipopt.robot.model import HOME_Q, SHOULDER_MIRROR_SIGNS
+from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
 from flipopt.robot.symbolic import SymbolicKinematics
 from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.runtime.solver_threads import limit_solver_threads
@@ -182,7 +182,7 @@ class ReleaseTarget:
         mirror = robot.shoulder_mirror(np.stack(rows), margin=POSITION_MARGIN_RAD)
         if mirror is None:
             return None
-        q = mirror[0]
+        q, home = mirror[0], robot.description.home_q
         window = None if self.window is None else self.window.mirrored(q)
         brake = None
         if self.brake is not None:
@@ -191,18 +191,17 @@ class ReleaseTarget:
         half_turn = np.array([-1.0, -1.0, 1.0])
         return replace(self, q=q, qd=self.qd * SHOULDER_MIRROR_SIGNS, centre=self.centre * half_turn,
                        centre_velocity=self.centre_velocity * half_turn, omega=self.omega * half_turn,
-                       brake=brake, window=window, cost=self.cost - posture_cost(self.q) + posture_cost(q))
+                       brake=brake, window=window, cost=self.cost - posture_cost(self.q, home) + posture_cost(q, home))
 
 
-def posture_cost(q: Any) -> Any:
+def posture_cost(q: Any, home: tuple[float, ...]) -> Any:
     """The objective's posture term: :data:`POSTURE_WEIGHT` x the squared distance of joints 2-7 from
-    home [-]; ``q`` (7,) numeric or symbolic (CasADi)."""
+    the robot's ``home`` [rad] (its description's ``home_rad``) [-]; ``q`` (7,) numeric or symbolic (CasADi)."""
     import casadi as ca
 
-
     if isinstance(q, (ca.MX, ca.SX)):
-        return POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(HOME_Q[1:]))
-    d = np.asarray(q, dtype=float)[1:] - np.asarray(HOME_Q[1:])
+        return POSTURE_WEIGHT * ca.sumsqr(q[1:] - ca.DM(home[1:]))
+    d = np.asarray(q, dtype=float)[1:] - np.asarray(home[1:])
     return POSTURE_WEIGHT * float(d @ d)
 
 
@@ -380,7 +379,7 @@ def release_objective(objective: ReleaseObjective, build: ReleaseBuild) -> Any:
 
     lim, launch = build.kin.robot.limits, build.launch
     regulariser = (1e-3 * ca.sumsqr(build.qd / lim.velocity) + 1e-2 * (build.t_run + build.brake.duration)
-                   + posture_cost(build.q))
+                   + posture_cost(build.q, build.kin.robot.description.home_q))
     if objective is ReleaseObjective.LARGEST_ROTATION:
         return -launch.spin * launch.flight_time + regulariser
     horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
@@ -410,7 +409,6 @@ class ReleaseProgramme:
                  objective: ReleaseObjective = ReleaseObjective.LAND_SOFTLY, in_flight_clearance: bool = True,
                  rest_radius: bool = False, options: ReleaseSolverOptions = ReleaseSolverOptions()):
         import casadi as ca
-
 
         self.problem, self.objective, self.options = problem, objective, options
         self.in_flight_clearance = in_flight_clearance

@@ -1,5 +1,6 @@
 """Joint limits of the arm: position and velocity from the URDF, acceleration and jerk from the
-``limits.toml`` data file beside it (KUKA publishes no acceleration limits; see the robot's README).
+robot description's ``robot.toml`` (``[joints.<name>]``; KUKA publishes no acceleration limits: see the
+robot's README).
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ class JointLimits:
         )
 
     @classmethod
-    def from_files(cls, urdf_path: Path, limits_path: Path, joint_names: tuple[str, ...]) -> JointLimits:
+    def from_files(cls, urdf_path: Path, toml_path: Path, joint_names: tuple[str, ...]) -> JointLimits:
         """Read position, velocity and effort limits of ``joint_names`` from the URDF and
         acceleration and jerk limits from the TOML data file."""
         try:
@@ -93,16 +94,16 @@ class JointLimits:
                     f"{urdf_path}: joint {name!r} needs numeric lower, upper, velocity and effort limits"
                 ) from exc
         try:
-            data = tomllib.loads(Path(limits_path).read_text())
+            data = tomllib.loads(Path(toml_path).read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise RobotDescriptionError(f"cannot read limits file {limits_path}: {exc}") from exc
+            raise RobotDescriptionError(f"cannot read robot description {toml_path}: {exc}") from exc
         table = data.get("joints", {})
         acc, jerk = [], []
         for name in joint_names:
             entry = table.get(name)
             if not isinstance(entry, dict) or "acceleration" not in entry or "jerk" not in entry:
                 raise RobotDescriptionError(
-                    f"{limits_path}: [joints.{name}] with 'acceleration' [rad/s^2] and 'jerk' [rad/s^3] is missing"
+                    f"{toml_path}: [joints.{name}] with 'acceleration' [rad/s^2] and 'jerk' [rad/s^3] is missing"
                 )
             acc.append(float(entry["acceleration"]))
             jerk.append(float(entry["jerk"]))
@@ -113,10 +114,3 @@ class JointLimits:
 def deg(values: ArrayLike) -> np.ndarray:
     """Degrees to radians, elementwise."""
     return np.asarray(values, dtype=float) * (math.pi / 180.0)
-
-
-PUBLISHED_IIWA14_LIMITS_DEG = {
-    "position": (170, 120, 170, 120, 170, 120, 175),
-    "velocity": (85, 85, 100, 75, 130, 135, 135),
-}
-"""KUKA's published iiwa 14 R820 limits [deg, deg/s]: the reference the robot description is tested against."""

@@ -1,7 +1,8 @@
-"""The robot model: Pinocchio kinematics of the iiwa 14 arm with its WSG-50 gripper.
+"""The robot model: Pinocchio kinematics of a 7-DoF arm with a parallel gripper, from its description
+(``robots/<name>/robot.toml`` and the URDF it names; flipopt's iiwa 14 + WSG-50 by default).
 
 Frames: every pose is ``T_world_<frame>`` (4x4 homogeneous, world frame, metres). The robot's base
-(``iiwa_link_0``) sits at ``T_world_base``, identity by default. Velocities of a frame are those of
+(its description's ``base_frame``) sits at ``T_world_base``, identity by default. Velocities of a frame are those of
 its origin, expressed in the world frame (Pinocchio's LOCAL_WORLD_ALIGNED): linear [m/s] and angular
 [rad/s]. Jacobians are (6, 7): rows vx, vy, vz, wx, wy, wz; columns the arm's joints 1-7.
 
@@ -11,9 +12,12 @@ not move the ``tcp`` frame (it hangs from the flange, midway between the pads).
 
 from __future__ import annotations
 
+import math
+import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,48 +26,139 @@ import pinocchio as pin
 from flipopt.errors import InvalidValueError, RobotDescriptionError, UnknownNameError
 from flipopt.resources import robot_dir
 from flipopt.robot.limits import JointLimits
+from flipopt.robot.urdf import loadable, locate
 
-ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
-
-HOME_Q = (0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0)
-"""The home configuration [rad]: the tcp pointing down 0.44 m above the table, 0.49 m in front. The
-planners start there by default; the release programme prefers release postures near it."""
 SHOULDER_MIRROR_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
 """How joint velocities and accelerations map to the other shoulder posture (:meth:`RobotModel.shoulder_mirror`)."""
-FINGER_JOINTS = ("wsg_finger_left_joint", "wsg_finger_right_joint")
+
+DEFAULT_ROBOT = "iiwa14_wsg50"
+"""The robot a :class:`RobotModel` is when none is named: flipopt's iiwa 14 + WSG-50."""
+
+DESCRIPTION_FILE = "robot.toml"
+"""The file of a robot description, in its folder (``robots/<name>/robot.toml``)."""
 
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """Files and names of one robot description in ``robots/``.
+    """One robot, as its ``robot.toml`` describes it (docs/robots.md): files, names, postures, ratings.
 
     Attributes:
         name: the robot's name, as written in exported files.
-        urdf_path: the URDF (position, velocity and effort limits inside).
-        limits_path: the TOML file with acceleration and jerk limits.
+        urdf_path: the URDF (position, velocity and effort limits inside), as flipopt loads it
+            (:func:`flipopt.robot.urdf.loadable`: package URIs resolved).
+        toml_path: the ``robot.toml`` (acceleration and jerk limits, the gripper, the keys below).
         arm_joints: the arm's joints in chain order.
         finger_joints: the gripper's two prismatic joints (left, right); gap = sum of both.
-        link7_frame, flange_frame, tcp_frame: names of the frames the planners use.
+        base_frame, link7_frame, flange_frame, tcp_frame: names of the frames the planners use (the base,
+            the last link, the flange, the tool point midway between the pads).
+        home_q: the home posture [rad], where plans start by default.
+        perception_q: where the arm waits while the overhead camera looks [rad].
+        payload_kg: the arm's rated payload [kg].
+        controller_rate_hz: the rate its controller takes commands at [Hz].
     """
 
     name: str
     urdf_path: Path
-    limits_path: Path
-    arm_joints: tuple[str, ...] = ARM_JOINTS
-    finger_joints: tuple[str, str] = FINGER_JOINTS
-    link7_frame: str = "iiwa_link_7"
-    flange_frame: str = "flange"
-    tcp_frame: str = "tcp"
+    toml_path: Path
+    arm_joints: tuple[str, ...]
+    finger_joints: tuple[str, str]
+    base_frame: str
+    link7_frame: str
+    flange_frame: str
+    tcp_frame: str
+    home_q: tuple[float, ...]
+    perception_q: tuple[float, ...]
+    payload_kg: float
+    controller_rate_hz: float
 
     @classmethod
-    def load(cls, robot: str = "iiwa14_wsg50") -> RobotDescription:
-        """The description in ``robots/<robot>/`` (``<robot>.urdf`` and ``limits.toml``)."""
-        folder = robot_dir(robot)
-        urdf, limits = folder / f"{robot}.urdf", folder / "limits.toml"
-        for path in (urdf, limits):
-            if not path.is_file():
-                raise RobotDescriptionError(f"robot {robot!r}: {path} is missing")
-        return cls(name=robot, urdf_path=urdf, limits_path=limits)
+    def load(cls, robot: str | Path = DEFAULT_ROBOT) -> RobotDescription:
+        """The description named ``robot`` (a folder of ``robots/``), or at the path ``robot`` (a
+        ``robot.toml``, or the folder holding one)."""
+        path = Path(robot)
+        if isinstance(robot, str) and path.name == robot and not path.exists():
+            path = robot_dir(robot)
+        if path.is_dir():
+            path = path / DESCRIPTION_FILE
+        if not path.is_file():
+            raise RobotDescriptionError(f"robot {str(robot)!r}: {path} is missing (a robot description is a "
+                                        f"{DESCRIPTION_FILE}; docs/robots.md)")
+        return cls.read(path)
+
+    @classmethod
+    def read(cls, path: Path) -> RobotDescription:
+        """The description in the ``robot.toml`` at ``path``."""
+        try:
+            data = tomllib.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise RobotDescriptionError(f"cannot read robot description {path}: {exc}") from exc
+        table = _Table(path, data)
+        arm, gripper = table.table("arm"), table.table("gripper")
+        joints = arm.names("joints")
+        try:
+            urdf = loadable(locate(table.text("urdf"), path.parent))
+        except RobotDescriptionError as exc:
+            raise RobotDescriptionError(f"{path}: {exc}") from exc
+        fingers = gripper.names("finger_joints")
+        if len(fingers) != 2:
+            raise RobotDescriptionError(f"{path}: [gripper] finger_joints must name 2 prismatic joints, "
+                                        f"got {len(fingers)}")
+        return cls(name=table.text("name"), urdf_path=urdf, toml_path=path, arm_joints=joints,
+                   finger_joints=(fingers[0], fingers[1]), base_frame=arm.text("base_frame"),
+                   link7_frame=arm.text("link7_frame"), flange_frame=arm.text("flange_frame"),
+                   tcp_frame=arm.text("tcp_frame"), home_q=arm.posture("home_rad", len(joints)),
+                   perception_q=arm.posture("perception_rad", len(joints)),
+                   payload_kg=arm.positive("payload_kg"), controller_rate_hz=arm.positive("controller_rate_hz"))
+
+
+@dataclass(frozen=True)
+class _Table:
+    """A table of a ``robot.toml``, read key by key with errors that name the file and the key."""
+
+    path: Path
+    data: dict[str, Any]
+    where: str = ""
+
+    def _get(self, key: str) -> Any:
+        if key not in self.data:
+            raise RobotDescriptionError(f"{self.path}: {self.where}{key} is missing (docs/robots.md)")
+        return self.data[key]
+
+    def _bad(self, key: str, wanted: str) -> RobotDescriptionError:
+        return RobotDescriptionError(f"{self.path}: {self.where}{key} must be {wanted}, got {self.data[key]!r}")
+
+    def table(self, key: str) -> _Table:
+        value = self._get(key)
+        if not isinstance(value, dict):
+            raise self._bad(key, "a table")
+        return _Table(self.path, value, f"[{key}] ")
+
+    def text(self, key: str) -> str:
+        value = self._get(key)
+        if not isinstance(value, str) or not value:
+            raise self._bad(key, "a non-empty string")
+        return value
+
+    def names(self, key: str) -> tuple[str, ...]:
+        value = self._get(key)
+        if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+            raise self._bad(key, "a list of names")
+        if len(set(value)) != len(value):
+            raise self._bad(key, "a list of distinct names")
+        return tuple(value)
+
+    def posture(self, key: str, n: int) -> tuple[float, ...]:
+        value = self._get(key)
+        if (not isinstance(value, list) or len(value) != n
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
+            raise self._bad(key, f"{n} finite joint angles [rad]")
+        return tuple(float(v) for v in value)
+
+    def positive(self, key: str) -> float:
+        value = self._get(key)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value > 0):
+            raise self._bad(key, "a positive number")
+        return float(value)
 
 
 class RobotModel:
@@ -92,7 +187,7 @@ class RobotModel:
             if not full.existJointName(name):
                 raise UnknownNameError("joint", name, list(full.names)[1:])
         self.limits = JointLimits.from_files(
-            self.description.urdf_path, self.description.limits_path, self.description.arm_joints
+            self.description.urdf_path, self.description.toml_path, self.description.arm_joints
         )
         stroke = float(sum(full.upperPositionLimit[full.joints[full.getJointId(n)].idx_q]
                            for n in self.description.finger_joints))
@@ -113,6 +208,13 @@ class RobotModel:
             )
         self.data = self.model.createData()
         self.frame_names = tuple(f.name for f in self.model.frames)
+        for frame in (self.description.base_frame, self.description.link7_frame, self.description.flange_frame,
+                      self.description.tcp_frame):
+            self.frame_id(frame)
+        for name, posture in (("home_rad", self.description.home_q), ("perception_rad", self.description.perception_q)):
+            if not self.within_position_limits(posture):
+                raise RobotDescriptionError(f"{self.description.toml_path}: [arm] {name} {list(posture)} lies outside "
+                                            "the URDF's joint position limits")
 
     def _place_base(self, M_world_base: pin.SE3) -> None:
         """Move everything attached to the universe (joint 1 and the base's frames) by T_world_base."""

@@ -58,7 +58,6 @@ def plot_joint_velocities(trajectory: Trajectory, path: str | Path, robot: Robot
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-
     robot = robot or RobotModel()
     t, qd = trajectory.t, trajectory.qd
     release = trajectory.require_release()

@@ -68,9 +68,6 @@ TABLE_HALF_EXTENTS_M = (*TABLE_HALF_SIZE_M, 0.05)
 """Half extents of the static table box [m]: its top at ``table_height`` covers the camera's +-1.4 m
 view and every landing; 0.1 m thick."""
 
-PERCEPTION_Q = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-"""Where the arm waits while the overhead camera looks: straight up, out of the view of the table."""
-
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -203,7 +200,7 @@ class Scene:
         pb.changeConstraint(gear, gearRatio=-1, maxForce=1000, erp=0.8, physicsClientId=c)
         self._gear = gear
         pb.setJointMotorControl2(self.robot_id, right, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
-        table = tomllib.loads(d.limits_path.read_text()).get("gripper", {})
+        table = tomllib.loads(d.toml_path.read_text()).get("gripper", {})
         self.pad_friction = float(table.get("pad_friction", 0.8))
         self.finger_force = float(table.get("grip_force", table.get("finger_force", 80.0)))
         self.finger_speed = float(table.get("finger_speed", 0.42))

@@ -3,11 +3,11 @@
 import pytest
 
 from flipopt.box import Box
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 
 
 @pytest.fixture(scope="module")
 def scene():
     with Scene(Box()) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         yield s

@@ -9,7 +9,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
 from flipopt.perception import PointCloud, metric_depth, pixel_pitch_at, project, unproject
 from flipopt.perception.camera import _apply, depth_buffer_from_metric, pixel_ndc
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 
 TABLE = 0.05
 POSE = BoxPose(0.55, -0.2, 0.4)
@@ -19,7 +19,7 @@ POSE = BoxPose(0.55, -0.2, 0.4)
 def raised_table_image():
     """The default box on a table 5 cm up, arm out of view."""
     with Scene(Box(), table_height=TABLE) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         s.place_box(POSE)
         yield s.render()
 

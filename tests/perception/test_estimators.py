@@ -14,7 +14,7 @@ from flipopt.perception import (
 )
 from flipopt.perception.estimators import register_estimator, sampling_bias
 from flipopt.perception.pipeline import estimate_error, true_long_axis_yaw
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 
 YAWS = [0.0, 0.3, math.pi / 4, 1.2, math.pi / 2, -0.7, 2.5, math.pi]
 
@@ -193,7 +193,7 @@ def test_a_standing_cylinder_is_seen_within_the_targets_and_has_nothing_to_flip(
 def test_a_square_top_is_not_taken_for_a_standing_cylinder():
     # a box standing on its 50 x 50 mm end has a round-looking footprint; its corners give it away
     with Scene(Box((0.1, 0.05, 0.05), 0.2)) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         for yaw in (0.0, 0.4, 1.1):
             s.place_box(BoxPose(0.6, 0.1, yaw), standing=True)
             image = s.render()

@@ -11,7 +11,7 @@ from flipopt.errors import InvalidValueError, UnknownNameError
 from flipopt.perception import (
     PerceptionError, SegmentationConfig, grip_width_limit, perceive, perceive_box, segment_image,
 )
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 
 
 def test_robot_and_table_are_removed(scene):
@@ -53,7 +53,7 @@ def test_box_too_large_for_the_gripper():
 
 def test_box_partly_out_of_view():
     with Scene(Box()) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         s.place_box(BoxPose(1.04, 0.0, 0.3))  # the image ends at x = 1.75 tan(31 deg) = 1.05 m
         with pytest.raises(PerceptionError, match="out of view"):
             perceive_box(s.render())

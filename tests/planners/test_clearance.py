@@ -26,7 +26,7 @@ def half_flip_transfer(robot, releases):
     for _, pose in load_problem_set("random200").poses[:40]:
         grasp = plan_grasp(BOX, pose, robot)
         request = PlanRequest(BOX, pose, flip=FlipSpec("half"))
-        keys = key_configurations(robot, PoseIK(robot), grasp, request.start)
+        keys = key_configurations(robot, PoseIK(robot), grasp, request.start_of(robot))
         target = releases.for_request(request, grasp, keys.pick)
         q_in, qd_in = target.window.start
         q_b = q_in - 0.5 * target.run_up_time * qd_in
@@ -70,7 +70,7 @@ def test_an_end_that_cannot_be_lifted_is_refused(robot, half_flip_transfer):
     grasp, above, _ = half_flip_transfer
     pose = grasp.box_pose
     request = PlanRequest(BOX, pose)
-    pick = key_configurations(robot, PoseIK(robot), grasp, request.start).pick  # the box on the table
+    pick = key_configurations(robot, PoseIK(robot), grasp, request.start_of(robot)).pick  # the box on the table
     assert table_clearance(robot, pick, grasp.T_link7_box, BOX) < 0
     with pytest.raises(PlanningError) as refused:
         clear_waypoints(robot, above, pick, grasp.T_link7_box, BOX)

@@ -88,7 +88,9 @@ def test_drake_kinematics_equal_pinocchio(planner, robot, rng):
 def test_urdf_with_unresolvable_meshes_and_mimic_joints_parses(robot, tmp_path, rng):
     pytest.importorskip("pydrake")
     from flipopt.planners.drake_kto import DrakeArm
-    from flipopt.robot.model import RobotDescription, RobotModel
+    import dataclasses
+
+    from flipopt.robot.model import RobotModel
 
     text = robot.description.urdf_path.read_text().replace(
         '<link name="iiwa_link_7">',
@@ -97,7 +99,7 @@ def test_urdf_with_unresolvable_meshes_and_mimic_joints_parses(robot, tmp_path, 
     assert "package://" in text and "<mimic" in text
     urdf = tmp_path / "iiwa14_wsg50.urdf"
     urdf.write_text(text)
-    description = RobotDescription("iiwa14_wsg50", urdf, robot.description.limits_path)
+    description = dataclasses.replace(robot.description, urdf_path=urdf)
     arm = DrakeArm(RobotModel(description))
     q = robot.random_configuration(rng)
     assert np.allclose(arm.frame_pose(q, arm.tcp), robot.frame_pose(q, "tcp"), atol=1e-12)
@@ -122,7 +124,7 @@ def test_phases_in_order_pick_at_rest_rest_at_the_end(plans, robot):
         traj = plan.trajectory
         order = [p for i, p in enumerate(traj.phase) if i == 0 or traj.phase[i - 1] != p]
         assert tuple(order) == PHASES
-        assert np.allclose(traj.q[0], plan.request.start) and np.allclose(traj.qd[0], 0)
+        assert np.allclose(traj.q[0], plan.request.start_of(robot)) and np.allclose(traj.qd[0], 0)
         assert np.all(traj.qd[-1] == 0)
         for i in [k for k, p in enumerate(traj.phase) if p == "grasp"]:
             dp, dr = pose_error(robot.frame_pose(traj.q[i], "tcp"), plan.grasp.T_world_tcp_pick)
@@ -139,7 +141,7 @@ def test_the_release_target_is_reached_and_lands_in_the_window(plans, planner, r
 
     for plan in plans:
         traj = plan.trajectory
-        keys = key_configurations(robot, planner.ik, plan.grasp, plan.request.start)  # the planner's IK seed
+        keys = key_configurations(robot, planner.ik, plan.grasp, plan.request.start_of(robot))  # its IK seed
         target = releases.for_request(plan.request, plan.grasp, keys.pick)
         s = traj.release_sample
         assert np.abs(s.q - target.q).max() <= 1e-6 and np.abs(s.qd - target.qd).max() <= 1e-5

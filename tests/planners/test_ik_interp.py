@@ -87,11 +87,11 @@ def test_every_sample_within_scaled_limits(robot, plans):
         assert np.all(traj.q >= lim.lower) and np.all(traj.q <= lim.upper)
 
 
-def test_dense_sampling_and_rest_at_the_ends(plans):
+def test_dense_sampling_and_rest_at_the_ends(plans, robot):
     for request, plan in plans:
         traj = plan.trajectory
         assert np.diff(traj.t).max() <= SAMPLE_STEP_S + 1e-12
-        np.testing.assert_allclose(traj.q[0], request.start, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(traj.q[0], request.start_of(robot), rtol=0, atol=1e-12)
         assert np.abs(traj.qd[0]).max() == 0.0
         assert np.abs(traj.qd[-1]).max() < 1e-9  # the brake phase ends at rest
         for phase in ("approach", "descend", "lift"):

@@ -40,7 +40,7 @@ def solved(robot, programme):
     partial = FlipSolver(prog.functions(), grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
     out = {}
     for exact, solver in ((False, partial), (True, partial.exact())):
-        solver.set_problem(np.asarray(REQUEST.start), grasp, target.end)
+        solver.set_problem(REQUEST.start_of(robot), grasp, target.end)
         solver.set_initial_guess(guess, flight_time=target.flight_time, brake=brake)
         out[exact] = (solver, solver.solve())
     return out

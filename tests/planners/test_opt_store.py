@@ -23,6 +23,7 @@ from flipopt.physics import FlipSpec
 from flipopt.planners import nlp_functions
 from flipopt.planners import opt_key, optimization
 from flipopt.problem import PlanRequest
+from flipopt.robot.model import RobotModel
 from flipopt.planners.registry import get_planner
 from flipopt.planners.nlp_functions import NlpFunctions
 from flipopt.planners.optimization import (
@@ -77,7 +78,7 @@ def test_a_programme_of_bounds_and_rows_solves_to_its_closed_form(tiny):
 
 def _solve(functions: NlpFunctions, problem):
     solver = FlipSolver(functions, grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
-    solver.set_problem(np.asarray(REQUEST.start), problem["grasp"], problem["target"].end)
+    solver.set_problem(REQUEST.start_of(RobotModel()), problem["grasp"], problem["target"].end)
     solver.set_initial_guess(problem["guess"], flight_time=problem["target"].flight_time, brake=problem["brake"])
     return solver, solver.solve()
 

@@ -214,7 +214,8 @@ def test_the_mirrored_release_is_the_same_release_turned_half_a_turn(robot, gras
     window_q, _, _ = mirror.window.state(np.array([-mirror.window.before_s, 0.0, mirror.window.after_s]))
     lim = robot.limits
     assert np.all((window_q >= lim.lower + POSITION_MARGIN_RAD) & (window_q <= lim.upper - POSITION_MARGIN_RAD))
-    assert mirror.cost - target.cost == pytest.approx(posture_cost(mirror.q) - posture_cost(target.q))
+    home = robot.description.home_q
+    assert mirror.cost - target.cost == pytest.approx(posture_cost(mirror.q, home) - posture_cost(target.q, home))
 
 
 def test_the_release_leans_forward_for_either_grasp_frame(robot, grasp, releases):

@@ -8,8 +8,14 @@ import pybullet as p
 import pybullet_data
 import pytest
 
-from flipopt.robot.limits import PUBLISHED_IIWA14_LIMITS_DEG
-from flipopt.robot.model import RobotDescription
+from flipopt.errors import RobotDescriptionError, UnknownNameError
+from flipopt.robot.model import RobotDescription, RobotModel
+
+PUBLISHED_IIWA14_LIMITS_DEG = {
+    "position": (170, 120, 170, 120, 170, 120, 175),
+    "velocity": (85, 85, 100, 75, 130, 135, 135),
+}
+"""KUKA's published iiwa 14 R820 limits [deg, deg/s]: the reference the robot description is tested against."""
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +99,7 @@ def test_gripper_is_a_realistic_wsg50(robot):
         limit = joint.find("limit")
         assert float(limit.get("lower")) == 0.0 and float(limit.get("upper")) == pytest.approx(0.055)
     assert robot.finger_stroke == pytest.approx(0.110)
-    gripper = tomllib.loads(robot.description.limits_path.read_text())["gripper"]
+    gripper = tomllib.loads(robot.description.toml_path.read_text())["gripper"]
     assert 0.5 <= gripper["pad_friction"] <= 1.0
 
 
@@ -123,3 +129,93 @@ def test_yourdfpy_reads_the_same_chain_and_the_finger_coupling(robot, rng):
         left = urdf.get_transform("wsg_finger_left", "tcp")[:3, 3]
         right = urdf.get_transform("wsg_finger_right", "tcp")[:3, 3]
         assert left[1] - right[1] == pytest.approx(0.04)  # gap = q_left + q_right
+
+
+# ----- robot.toml --------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def own_copy(tmp_path):
+    """A copy of the iiwa's description under another name, in a folder of its own (a user's robot)."""
+    source = RobotDescription.load()
+    folder = tmp_path / "my_iiwa"
+    folder.mkdir()
+    (folder / source.urdf_path.name).write_bytes(source.urdf_path.read_bytes())
+    text = source.toml_path.read_text().replace('name = "iiwa14_wsg50"', 'name = "my_iiwa"', 1)
+    (folder / "robot.toml").write_text(text)
+    return folder
+
+
+def test_a_description_loads_by_name_and_by_path_with_the_same_robot(own_copy, rng):
+    default = RobotDescription.load("iiwa14_wsg50")
+    for where in (own_copy, own_copy / "robot.toml", str(own_copy)):
+        mine = RobotDescription.load(where)
+        assert mine.name == "my_iiwa" and mine.toml_path == own_copy / "robot.toml"
+        assert mine.arm_joints == default.arm_joints and mine.home_q == default.home_q
+    a, b = RobotModel(default), RobotModel(RobotDescription.load(own_copy))
+    for _ in range(5):
+        q = a.random_configuration(rng)
+        np.testing.assert_array_equal(a.frame_pose(q, default.tcp_frame), b.frame_pose(q, default.tcp_frame))
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (('joints = ["iiwa_joint_1"', 'joints_ = ["iiwa_joint_1"'), r"\[arm\] joints is missing"),
+    (('home_rad = [0.0, 0.2, 0.0, -1.5, 0.0, 1.4, 0.0]', 'home_rad = [0.0, 0.2]'),
+     r"\[arm\] home_rad must be 7 finite joint angles"),
+    (('payload_kg = 14.0', 'payload_kg = "heavy"'), r"\[arm\] payload_kg must be a positive number"),
+    (('urdf = "iiwa14_wsg50.urdf"', 'urdf = "nowhere.urdf"'), r"urdf = 'nowhere.urdf' names no file"),
+    (('finger_joints = ["wsg_finger_left_joint", "wsg_finger_right_joint"]', 'finger_joints = ["a"]'),
+     r"finger_joints must name 2 prismatic joints"),
+    (('name = "my_iiwa"', 'name = '), r"cannot read robot description"),
+])
+def test_a_malformed_description_names_the_file_and_the_key(own_copy, edit, message):
+    path = own_copy / "robot.toml"
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(RobotDescriptionError, match=message) as refused:
+        RobotDescription.load(own_copy)
+    assert str(path) in str(refused.value)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (('perception_rad = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]', 'perception_rad = [0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0]'),
+     "perception_rad .* lies outside the URDF's joint position limits"),
+    (('tcp_frame = "tcp"', 'tcp_frame = "tool0"'), "tool0"),
+])
+def test_a_description_the_urdf_contradicts_is_refused_when_the_model_is_built(own_copy, edit, message):
+    path = own_copy / "robot.toml"
+    path.write_text(path.read_text().replace(edit[0], edit[1], 1))
+    with pytest.raises((RobotDescriptionError, UnknownNameError), match=message):
+        RobotModel(RobotDescription.load(own_copy))
+
+
+def test_a_robot_that_does_not_exist_is_refused_with_what_does():
+    with pytest.raises(RobotDescriptionError, match="available: iiwa14_wsg50"):
+        RobotDescription.load("no_such_robot")
+
+
+def test_the_code_names_no_robot_s_joints_frames_or_postures():
+    """Every robot's names live in its description: no string in flipopt's code (docstrings aside) names
+    a joint, link or frame of a robot in robots/."""
+    import ast
+    from pathlib import Path
+
+    import flipopt
+    from flipopt.resources import data_dir
+
+    names: set[str] = set()
+    for urdf in data_dir("robots").glob("*/*.urdf"):
+        root = ET.parse(urdf).getroot()
+        names |= {e.get("name") for e in (*root.iter("link"), *root.iter("joint"))}
+    names.discard(None)
+    found = []
+    for path in Path(flipopt.__file__).parent.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        documentation = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Expr)}
+        documentation |= {id(v) for n in ast.walk(tree) if isinstance(n, ast.JoinedStr) for v in n.values}  # text
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in documentation:
+                found += [f"{path.name}:{node.lineno}: {name}" for name in names
+                          if name in node.value.replace(" ", "").split(",") or node.value == name]
+    assert found == []

@@ -90,7 +90,7 @@ def test_limits_scaled_and_validated(robot):
 
 
 def test_limits_file_missing_a_joint_says_which(tmp_path, robot):
-    bad = tmp_path / "limits.toml"
+    bad = tmp_path / "robot.toml"
     bad.write_text("[joints.iiwa_joint_1]\nacceleration = 1.0\njerk = 10.0\n")
     with pytest.raises(RobotDescriptionError, match="iiwa_joint_2"):
         JointLimits.from_files(robot.description.urdf_path, bad, robot.description.arm_joints)

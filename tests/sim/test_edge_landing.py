@@ -11,7 +11,7 @@ from flipopt.box import Box
 from flipopt.physics import simulate_flight
 from flipopt.physics.edge_impact import DEFAULT_BODY, edge_contact, rest_offset, rigid_standing_band
 from flipopt.sim.judge import tilt_deg
-from flipopt.sim.scene import PERCEPTION_Q, Scene
+from flipopt.sim.scene import Scene
 from tools.standing_band import (
     SETTLE_S,
     UPRIGHT_DEG,
@@ -37,7 +37,7 @@ def test_the_edge_landing_state_lands_with_the_asked_horizontal_speed(horizontal
 @pytest.fixture(scope="module")
 def scene(robot):
     with Scene(BOX, robot) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         yield s
 
 

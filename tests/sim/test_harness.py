@@ -11,7 +11,7 @@ from flipopt.physics import BoxState, FlipSpec, evaluate_landing, simulate_fligh
 from flipopt.errors import TrackingError
 from flipopt.sim.executor import ExecutionConfig, execute
 from flipopt.sim.judge import judge, tilt_deg
-from flipopt.sim.scene import PERCEPTION_Q, Scene, SimConfig
+from flipopt.sim.scene import Scene, SimConfig
 from tools.standing_band import edge_landing_state
 from flipopt.trajectory import Trajectory
 
@@ -21,7 +21,7 @@ BOX = Box()
 @pytest.fixture(scope="module")
 def scene(robot):
     with Scene(BOX, robot) as s:
-        s.reset_arm(PERCEPTION_Q)
+        s.reset_arm(s.robot.description.perception_q)
         yield s
 
 
@@ -170,7 +170,7 @@ def test_a_planned_flip_lands_upright_deterministically(robot):
 def test_a_box_gripped_slightly_askew_leaves_the_soft_pads_cleanly(robot, truth, seen):
     """Perception leaves the gripper a little off the box. With rigid pads the first case's box was
     held on the pad edges and left 18 ms late with 88 % too much spin; the soft pads
-    (robots/iiwa14_wsg50/limits.toml) let it go within 10 ms with the planned spin."""
+    (robots/iiwa14_wsg50/robot.toml) let it go within 10 ms with the planned spin."""
     from flipopt.planning import plan_flip
 
     plan = plan_flip(seen, planner="ik")

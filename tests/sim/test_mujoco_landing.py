@@ -174,11 +174,11 @@ def test_the_box_table_takes_a_level_edge_along_its_length_whatever_the_phase():
     contact point at a level edge's first contact, which threw the box into an off-axis spin, and whether a
     half flip stood then depended on the phase of the step at which it arrived. The box table takes the edge
     at two points at every phase, and the half flip stands at every phase."""
-    from flipopt.sim.scene import PERCEPTION_Q, Scene
+    from flipopt.sim.scene import Scene
 
     first_points, stood = [], []
     with Scene(BOX) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         for state in landing_phases(HALF_FLIP_RELEASE, 10):
             scene.set_box_state(state)
             scene.step()  # contact points are those of the last step
@@ -197,12 +197,12 @@ def test_the_box_table_takes_a_level_edge_along_its_length_whatever_the_phase():
 def test_the_standing_range_of_tilt_is_pybullets(height, vz):
     """Ideal releases whose spin is scaled 0.86-1.06 (first contact 15-30 deg) land in both engines:
     the verdicts agree on every release but at most one at the edges of the standing range."""
-    from flipopt.sim.scene import PERCEPTION_Q, Scene
+    from flipopt.sim.scene import Scene
 
     factors = np.round(np.arange(0.86, 1.061, 0.01), 3)
     states = [ideal_release(0.9, height, vz, f) for f in factors]
     with Scene(BOX) as scene:
-        scene.reset_arm(PERCEPTION_Q)
+        scene.reset_arm(scene.robot.description.perception_q)
         pybullet = []
         for s in states:
             scene.set_box_state(s)
