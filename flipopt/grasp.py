@@ -133,6 +133,19 @@ def reference_closing_direction(x: float, y: float) -> np.ndarray:
     return np.array([-math.sin(azimuth), math.cos(azimuth), 0.0])
 
 
+def grasp_height(box: Box, gripper: GripperGeometry, centre_z: float, table_height: float) -> float:
+    """The tcp's height [m, world z] for a top-down grasp of ``box`` lying with its centre at ``centre_z``:
+    its centre height where that fits, else the nearest height at which the fingertips clear the table and
+    the palm clears the box's top (each by :data:`CLEARANCE_M`). A box taller than the fingers reach at
+    its centre is held above its centre (its centre of mass then lies below the grasp, which the launch
+    and the flight take as any centre of mass off the grasp); a flat one is held at the fingertips'
+    lowest height. Both bounds are lower bounds, so some height always works."""
+    top_z = centre_z + 0.5 * box.size[2]
+    lowest_for_fingertips = table_height + gripper.fingertip_beyond_tcp + CLEARANCE_M
+    lowest_for_palm = top_z - gripper.palm_behind_tcp + CLEARANCE_M
+    return max(centre_z, lowest_for_fingertips, lowest_for_palm)
+
+
 def plan_grasp(
     box: Box,
     box_pose: BoxPose,
@@ -143,10 +156,11 @@ def plan_grasp(
 ) -> Grasp:
     """The top-down grasp of ``box`` at ``box_pose``: among the two symmetric grasps (closing axis
     along +-box axis) the one whose closing axis is nearest the arm's pitch-joint direction, so joint 7
-    stays within +-90 deg at the pick and near zero at a release in the arm's plane.
+    stays within +-90 deg at the pick and near zero at a release in the arm's plane; at the height
+    :func:`grasp_height` chooses.
 
     Raises:
-        GraspError: the box is too wide, too tall for the palm, or already upright.
+        GraspError: the box is too wide for the stroke, or already upright.
         UnreachableError: the pick lies outside the arm's reach (checked before any solver sees it).
     """
     if not approach_height > 0:
@@ -162,17 +176,7 @@ def plan_grasp(
     approach = np.array([0.0, 0.0, -1.0])
     R_world_tcp = np.column_stack([np.cross(closing, approach), closing, approach])
 
-    half_height = 0.5 * box.size[2]
-    centre_z = T_world_box[2, 3]
-    tcp_z = max(centre_z, table_height + gripper.fingertip_beyond_tcp + CLEARANCE_M)
-    top_z = centre_z + half_height
-    palm_z = tcp_z + gripper.palm_behind_tcp
-    if top_z > palm_z - CLEARANCE_M:
-        raise GraspError(
-            f"{box.describe()} is too tall for a top-down grasp: its top ({top_z - table_height:.3f} m above the "
-            f"table) would reach the palm ({palm_z - table_height:.3f} m); boxes up to "
-            f"{2 * (gripper.palm_behind_tcp - CLEARANCE_M):.3f} m tall fit"
-        )
+    tcp_z = grasp_height(box, gripper, T_world_box[2, 3], table_height)
     T_world_tcp_pick = np.eye(4)
     T_world_tcp_pick[:3, :3] = R_world_tcp
     T_world_tcp_pick[:3, 3] = [box_pose.x, box_pose.y, tcp_z]

@@ -278,7 +278,8 @@ def _object_generator(name: str) -> Callable[[], GeneratedSet]:
     return generate
 
 
-OBJECT_SETS = ("ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can", "ycb-tomato-soup-can")
+OBJECT_SETS = ("ycb-cracker-box", "ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
+               "ycb-tomato-soup-can")
 """The catalogue objects with a random set of their own: :func:`held_objects` (a test holds the two equal)."""
 
 GENERATED: tuple[Callable[[], GeneratedSet], ...] = (

@@ -6,11 +6,13 @@ import math
 from dataclasses import replace
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from flipopt.box import BoxPose
+from flipopt.box import Box, BoxPose
 from flipopt.cli import main
 from flipopt.errors import GraspError, UnknownNameError
-from flipopt.grasp import GripperGeometry, plan_grasp
+from flipopt.grasp import CLEARANCE_M, GripperGeometry, plan_grasp
 from flipopt.objects import CATALOGUE, catalogue_box, catalogue_object
 from flipopt.planning import plan_flip
 
@@ -59,9 +61,30 @@ def test_the_master_chef_can_is_refused_naming_its_diameter_and_the_stroke(robot
         plan_grasp(catalogue_box("ycb-master-chef-can"), POSE, robot)
 
 
-def test_the_cracker_box_is_refused_by_the_grasp_naming_the_palm(robot):
-    with pytest.raises(GraspError, match="too tall"):
-        plan_grasp(catalogue_box("ycb-cracker-box"), POSE, robot)
+def test_the_cracker_box_is_held_above_its_centre_with_the_palm_clear_of_its_top(robot):
+    """The paper's object, 158 mm tall: the WSG-50's palm (83 mm behind the tcp) would touch its top at
+    its centre height, so the grasp rises until the palm clears it."""
+    box = catalogue_box("ycb-cracker-box")
+    grasp = plan_grasp(box, POSE, robot)
+    gripper = GripperGeometry.of(robot)
+    tcp_z, top_z = grasp.T_world_tcp_pick[2, 3], box.size[2]
+    assert tcp_z + gripper.palm_behind_tcp == pytest.approx(top_z + CLEARANCE_M)
+    assert tcp_z > 0.5 * box.size[2]  # above its centre: the centre of mass hangs below the grasp
+    assert grasp.T_tcp_box[2, 3] == pytest.approx(tcp_z - 0.5 * box.size[2])  # the centre beyond the tcp (z down)
+
+
+@settings(max_examples=60, deadline=None)
+@given(height=st.floats(0.02, 0.25), width=st.floats(0.02, 0.08))
+def test_a_grasp_clears_the_table_and_the_palm_and_holds_at_the_centre_where_that_fits(robot, height, width):
+    box = Box(size=(0.26, width, height), mass=0.2)  # lying: its length the largest
+    gripper = GripperGeometry.of(robot)
+    grasp = plan_grasp(box, POSE, robot)
+    tcp_z = grasp.T_world_tcp_pick[2, 3]
+    assert tcp_z - gripper.fingertip_beyond_tcp >= CLEARANCE_M - 1e-12  # the fingertips above the table
+    assert tcp_z + gripper.palm_behind_tcp >= height + CLEARANCE_M - 1e-12  # the palm above the top
+    centre_fits = (0.5 * height >= gripper.fingertip_beyond_tcp + CLEARANCE_M
+                   and 0.5 * height + gripper.palm_behind_tcp >= height + CLEARANCE_M)
+    assert (tcp_z == pytest.approx(0.5 * height)) == centre_fits
 
 
 @pytest.mark.parametrize("name", BOXES)

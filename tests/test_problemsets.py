@@ -85,7 +85,7 @@ def test_every_catalogue_object_the_gripper_holds_has_a_set():
     from flipopt.problemsets import OBJECT_SETS, held_objects
 
     assert OBJECT_SETS == held_objects()
-    assert "ycb-cracker-box" not in OBJECT_SETS and "ycb-master-chef-can" not in OBJECT_SETS  # refused objects
+    assert "ycb-master-chef-can" not in OBJECT_SETS  # too wide for the stroke
 
 
 @pytest.mark.parametrize("name", ["ycb-sugar-box", "ycb-gelatin-box", "ycb-tomato-soup-can"])
