@@ -26,11 +26,11 @@ from flipopt.grasp import plan_grasp
 from flipopt.objects import CATALOGUE, DEFAULT_OBJECT, catalogue_box
 from flipopt.resources import data_dir
 from flipopt.robot.model import RobotModel
-from flipopt.robot.reach import ArmGeometry
+from flipopt.robot.reach import ReachBands
 
 RADIUS_M = (0.45, 0.78)
-"""Distances from the base axis of the random workspace [m], inside the measured 0.42-0.80 m where the IK
-finds top-down picks (the arm's geometry bounds them: :class:`flipopt.robot.reach.ArmGeometry`)."""
+"""Distances from the base axis of the random workspace [m], inside the 0.418-0.817 m where the IK finds
+top-down picks of the default box (:class:`flipopt.robot.reach.ReachBand`)."""
 
 AZIMUTH_RAD = 2.36
 """Largest |azimuth| of a pose about world z [rad] (+-135 deg: not behind the robot)."""
@@ -212,22 +212,42 @@ them, naming the reachable band). Regenerate: see docs/problem-sets.md."""
 
 
 PICK_MARGIN_M = 0.04
-"""How far inside an object's top-down pick range its random set's radii lie [m] (random200's 0.45-0.78 m
-lie 0.04 m inside the default box's 0.408-0.818 m)."""
+"""How far inside an object's top-down pick range its random set's radii lie [m]."""
+
+STORED_RADII_M: dict[str, tuple[float, float]] = {
+    "ycb-sugar-box": (0.44891288803362506, 0.7773798076781686),
+    "ycb-pudding-box": (0.44891288803362506, 0.7773798076781686),
+    "ycb-gelatin-box": (0.4482107298932746, 0.77794620850029),
+    "ycb-potted-meat-can": (0.4486024963213025, 0.7776527380251349),
+    "ycb-tomato-soup-can": (0.4482107298932746, 0.77794620850029),
+}
+"""The radii [m] the shipped ``random100_<object>`` sets were drawn in, kept so that the generator writes
+those files byte for byte: :data:`PICK_MARGIN_M` inside the bound flipopt then derived from the iiwa's link
+lengths and joint 4's limit (0.408-0.818 m, the law of cosines), which the band measured with the IK
+replaced. Every pose of them lies inside the measured band (``tests/robot/test_reach.py``); a new object's
+set is drawn inside the measured band."""
 
 
-def pick_radius_band(name: str) -> tuple[float, float]:
-    """The radii [m] from the base axis of catalogue object ``name``'s random set: its top-down pick range
-    (:meth:`flipopt.robot.reach.ArmGeometry.pick_range` at the heights of its pick and of the pose above
-    it, :func:`flipopt.grasp.plan_grasp`) less :data:`PICK_MARGIN_M` at each end.
+def pick_radius_band(name: str, robot: RobotModel | None = None) -> tuple[float, float]:
+    """The radii [m] from the base axis of catalogue object ``name``'s random set: for a shipped set those it
+    was drawn in (:data:`STORED_RADII_M`), else the object's top-down pick range (the
+    :class:`flipopt.robot.reach.ReachBand` measured with the IK at the heights of its pick and of the pose
+    above it, :func:`flipopt.grasp.plan_grasp`) less :data:`PICK_MARGIN_M` at each end.
+
+    Args:
+        robot: the robot whose reach bounds it (default: flipopt's iiwa 14 + WSG-50 at the origin); the
+            shipped sets are the default robot's.
 
     Raises:
         GraspError: the gripper cannot hold the object.
     """
-    robot = RobotModel()
+    default = robot is None
+    robot = RobotModel() if robot is None else robot
     grasp = plan_grasp(catalogue_box(name), BoxPose(0.6, 0.0, 0.0), robot)
-    inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
-    return inner + PICK_MARGIN_M, outer - PICK_MARGIN_M
+    if default and name in STORED_RADII_M:
+        return STORED_RADII_M[name]
+    band = ReachBands.of(robot).band(robot, (grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
+    return band.inner_m + PICK_MARGIN_M, band.outer_m - PICK_MARGIN_M
 
 
 def object_set_name(name: str) -> str:

@@ -66,7 +66,10 @@ def assert_one_line_error(status: int, err: str, *named: str) -> None:
 
 
 @pytest.mark.parametrize("pose", [("1e308", "0"), ("0", "1e308"), ("-1e308", "-1e308"), ("1.3", "0")])
-def test_poses_out_of_reach_are_refused_before_any_solver(pose, capsys, monkeypatch, tmp_path):
+def test_poses_out_of_reach_are_refused_before_any_solver(pose, capsys, monkeypatch, tmp_path, robot):
+    from flipopt.grasp import plan_grasp
+
+    plan_grasp(Box(), BoxPose(0.6, 0.0), robot)  # the reach band measured with the IK (and stored) first
     stub_work(monkeypatch, "flipopt.robot.ik.PoseIK.solve")
     status, err = run(["flip", f"--x={pose[0]}", f"--y={pose[1]}", "--out", str(tmp_path)], capsys)
     assert_one_line_error(status, err, "reach")
@@ -80,9 +83,8 @@ def test_plan_flip_refuses_a_huge_coordinate_as_unreachable():
     assert info.value.status == "out_of_reach"
 
 
-def test_the_derived_reach_holds_every_pose_of_the_random_sets_and_the_817_mm_that_plans(robot):
+def test_the_measured_reach_holds_every_pose_of_the_random_sets_and_the_817_mm_that_plans(robot):
     from flipopt.grasp import plan_grasp
-    from flipopt.robot.reach import ArmGeometry
     from flipopt.scenario import load_problem_set
 
     problems = load_problem_set("random200")
@@ -91,8 +93,6 @@ def test_the_derived_reach_holds_every_pose_of_the_random_sets_and_the_817_mm_th
     plan_grasp(Box(), BoxPose(0.817, 0.0), robot)
     with pytest.raises(UnreachableError):
         plan_grasp(Box(), BoxPose(0.83, 0.0), robot)
-    geometry = ArmGeometry.of(robot)
-    assert geometry.upper_arm + geometry.forearm == pytest.approx(0.82)  # the iiwa 14's 420 + 400 mm
 
 
 def test_a_problem_set_with_a_far_pose_reports_that_pose_as_failed(tmp_path):

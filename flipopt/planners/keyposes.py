@@ -10,14 +10,11 @@ import numpy as np
 
 from flipopt.errors import UnreachableError
 from flipopt.grasp import Grasp
-from flipopt.robot.reach import ArmGeometry
+from flipopt.robot.reach import DESCENT_SAMPLES, ReachBands
 
 if TYPE_CHECKING:
     from flipopt.robot.ik import PoseIK
     from flipopt.robot.model import RobotModel
-
-DESCENT_SAMPLES = 5
-"""Configurations along the vertical line from above to the pick (both included)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,11 +54,11 @@ def key_configurations(robot: RobotModel, ik: PoseIK, grasp: Grasp, start: np.nd
             line.append(q)
     except UnreachableError as exc:
         p = grasp.box_pose
-        inner, outer = ArmGeometry.of(robot).pick_range((grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
+        band = ReachBands.of(robot).band(robot, (grasp.T_world_tcp_pick[2, 3], grasp.T_world_tcp_above[2, 3]))
         raise UnreachableError(
             f"box at x={p.x:.3f} m, y={p.y:.3f} m ({np.hypot(x_base, y_base):.3f} m from the base axis) cannot be "
-            f"picked top-down: {exc}. Picks need {inner:.2f}-{outer:.2f} m from the base axis (the arm's link "
-            "lengths and joint 4's limit; the other joints' limits narrow it)", status=exc.status, binding=exc.binding,
-            value=float(np.hypot(x_base, y_base)), limit=outer) from exc
+            f"picked top-down: {exc}. Top-down picks reach {band.describe()} from the base axis "
+            f"({band.how_measured()})", status=exc.status, binding=exc.binding,
+            value=float(np.hypot(x_base, y_base)), limit=band.outer_m) from exc
     descent = np.array(line)
     return KeyConfigurations(above=descent[0], pick=descent[-1], descent=descent)

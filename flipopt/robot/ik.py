@@ -7,14 +7,20 @@ room to move. Failure raises :class:`flipopt.errors.UnreachableError` with the r
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import re
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from flipopt.errors import InvalidValueError, UnreachableError
+from flipopt.runtime.files import write_atomically
 
 if TYPE_CHECKING:
     from flipopt.robot.model import RobotModel
@@ -40,6 +46,46 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, float(math.acos(max(-1.0, min(1.0, c))))
 
 
+def urdf_for_placo(urdf_path: Path) -> Path:
+    """``urdf_path``, or where its ``package://`` mesh names are resolved, a copy of it (placo loads the meshes
+    and knows no ROS packages): a package is the folder of its name among the URDF's folders, or under one
+    of them or a ``$ROS_PACKAGE_PATH`` entry (as ``<package>`` or ``share/<package>``, a cmeel prefix's
+    layout); relative mesh names are made absolute too. The copy is named by its text's hash in the
+    temporary directory (written once, atomically)."""
+    urdf_path = Path(urdf_path)
+    text = urdf_path.read_text(encoding="utf-8")
+    if "package://" not in text:
+        return urdf_path
+    ros_paths = os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)
+    roots = [*urdf_path.resolve().parents, *(Path(p) for p in ros_paths if p)]
+
+    def package_dir(name: str) -> Path | None:
+        for root in roots:
+            for candidate in (root, root / name, root / "share" / name):
+                if candidate.name == name and candidate.is_dir():
+                    return candidate
+        return None
+
+    def absolute(match: re.Match[str]) -> str:
+        name = match.group(2)
+        if name.startswith("package://"):
+            package, _, rest = name.removeprefix("package://").partition("/")
+            folder = package_dir(package)
+            if folder is None:
+                return match.group(0)  # left to placo, which names the mesh it cannot find
+            name = str(folder / rest)
+        elif "://" not in name and not Path(name).is_absolute():
+            name = str(urdf_path.resolve().parent / name)
+        return f"{match.group(1)}{name}{match.group(3)}"
+
+    resolved = re.sub(r'(filename\s*=\s*")([^"]*)(")', absolute, text)
+    copy = Path(tempfile.gettempdir()) / "flipopt-urdf" / f"{hashlib.sha256(resolved.encode()).hexdigest()}.urdf"
+    if not copy.is_file():
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically([(copy, [resolved])])
+    return copy
+
+
 class PoseIK:
     """IK of one frame of a :class:`flipopt.robot.model.RobotModel` by placo.
 
@@ -57,7 +103,8 @@ class PoseIK:
         self.robot = robot
         self.frame = frame or robot.description.tcp_frame
         robot.frame_id(self.frame)  # raises UnknownNameError listing the frames
-        self._wrapper = placo.RobotWrapper(str(robot.description.urdf_path), placo.Flags.ignore_collisions)
+        self._wrapper = placo.RobotWrapper(str(urdf_for_placo(robot.description.urdf_path)),
+                                           placo.Flags.ignore_collisions)
         lim = robot.limits
         for name, lo, hi in zip(lim.names, lim.lower, lim.upper, strict=True):
             self._wrapper.set_joint_limits(name, lo + limit_margin, hi - limit_margin)
