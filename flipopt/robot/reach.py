@@ -10,30 +10,32 @@ base axis at which that same procedure succeeds, found by a scan and a bisection
 IK reaches and a pose it refuses is one the IK refuses: no formula of link lengths (which misses link
 offsets and asymmetric joint ranges: the Panda's) stands in for it.
 
-Where it is measured: along the base's x axis (azimuth 0 about joint 1, in the base frame), with the
-pads closing across the arm's vertical plane (:func:`flipopt.grasp.reference_closing_direction`: the
-grasp :func:`flipopt.grasp.plan_grasp` turns towards, of the two a box offers), seeded from the home
-posture. That is representative because the problem is the same at every azimuth (joint 1 turns the whole
-arm about the base axis; only joint 1's own range cuts it off, behind the robot) and because another
-closing direction turns the tool about its own axis, which joint 7 takes up where its range allows.
-Checked (default box, tcp at 0.04 and 0.14 m): the iiwa 14 + WSG-50's band, 0.418-0.817 m, is the same
-to the millimetre at azimuths 0, +-1.5, +-2.36 and 2.9 rad with closing directions turned 0, +-45 and
-+-90 deg, and the IK reaches every radius between its ends (a 2 mm sweep). The Franka Panda's
-(example-robot-data, seeded from the same home posture) is 0.136-0.802 m: its outer end holds within
-6 mm at those azimuths and turns (0.796 m with the closing direction turned +45 deg), but its inner end
-does not: near the base axis the IK's walk from that posture takes other branches, so the inner end moves
-between 0.13 and 0.44 m with the azimuth and the closing direction, and 2-6 mm stretches between 0.26 and
-0.30 m are missed (a scan step narrower than :data:`SCAN_STEP_M` would find them, at several times the
-cost). The check passes such a pose and the IK refuses it with its own message, as it refuses a pose
-beyond joint 1's range or a closing direction joint 7 cannot take.
+Where it is measured: along the base's x axis (azimuth 0 about joint 1, in the base frame), with the pads
+closing across the arm's vertical plane (:func:`flipopt.grasp.reference_closing_direction`: the grasp
+:func:`flipopt.grasp.plan_grasp` turns towards, of the two a box offers), seeded from the home posture.
+That is representative because the problem is the same at every azimuth (joint 1 turns the whole arm about
+the base axis; only joint 1's own range cuts it off, behind the robot) and because another closing
+direction turns the tool about its own axis, which joint 7 takes up where its range allows. Checked
+(default box, tcp at 0.04 and 0.14 m): the iiwa 14 + WSG-50's band, 0.418-0.817 m, is the same to the
+millimetre at azimuths 0, +-1.5, +-2.36 and 2.9 rad with closing directions turned 0, +-45 and +-90 deg,
+and the IK reaches every radius between its ends (a 2 mm sweep). The Franka Panda's (example-robot-data,
+seeded from the same home posture) is 0.136-0.802 m: its outer end holds within 6 mm at those azimuths and
+turns (0.796 m with the closing direction turned +45 deg; one probe, azimuth -2.36 rad turned +45 deg,
+loses the pose beyond 0.40 m), but its inner end does not: near the base axis the IK's walk from that
+posture takes other branches, so the inner end moves between 0.13 and 0.64 m with the azimuth and the
+closing direction, and 2-6 mm stretches between 0.26 and 0.30 m are missed (a scan step narrower than
+:data:`SCAN_STEP_M` would find them, at several times the cost). The check passes such a pose and the IK
+refuses it with its own message, as it refuses a pose beyond joint 1's range or a closing direction joint
+7 cannot take.
 
 Bands are kept per robot and heights in a :class:`ReachBands`: in memory for each robot model object (for
 as long as it lives, :meth:`ReachBands.of`) and on disk under
 :func:`flipopt.runtime.disk_cache.cache_root` (``reach-bands/``), keyed by the robot's identity (name,
 the hash of its description's files, its arm joints, tcp frame and position limits, its base's tilt), the
 heights relative to the base, the IK's seed and margin, and the code and solver versions, so that an
-entry is never stale. Measuring costs about 0.2 s (the iiwa: 0.15-0.2 s; the Panda: 0.1-0.15 s); a band
-kept in memory a few microseconds, one read from the disk about a millisecond.
+entry is never stale. Measuring costs 0.15-0.3 s for the iiwa and 0.1-1 s for the Panda (idle to loaded
+machine, two cores); a band kept in memory about 50 microseconds (its key), one read from the disk about a
+millisecond.
 """
 
 from __future__ import annotations
