@@ -23,10 +23,10 @@ seeded from the same home posture) is 0.136-0.802 m: its outer end holds within 
 turns (0.796 m with the closing direction turned +45 deg; one probe, azimuth -2.36 rad turned +45 deg,
 loses the pose beyond 0.40 m), but its inner end does not: near the base axis the IK's walk from that
 posture takes other branches, so the inner end moves between 0.13 and 0.64 m with the azimuth and the
-closing direction, and 2-6 mm stretches between 0.26 and 0.30 m are missed (a scan step narrower than
-:data:`SCAN_STEP_M` would find them, at several times the cost). The check passes such a pose and the IK
-refuses it with its own message, as it refuses a pose beyond joint 1's range or a closing direction joint
-7 cannot take.
+closing direction, and 2-6 mm stretches between 0.26 and 0.30 m are missed (turned +45 deg, stretches of
+1-5 cm between 0.15 and 0.44 m) (a scan step narrower than :data:`SCAN_STEP_M` would find them, at several
+times the cost). The check passes such a pose and the IK refuses it with its own message, as it refuses a
+pose beyond joint 1's range or a closing direction joint 7 cannot take.
 
 Bands are kept per robot and heights in a :class:`ReachBands`: in memory for each robot model object (for
 as long as it lives, :meth:`ReachBands.of`) and on disk under

@@ -17,6 +17,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import UnreachableError
 from flipopt.grasp import plan_grasp, reference_closing_direction
 from flipopt.planners.keyposes import key_configurations
+from flipopt.problemsets import MEASURED_REACH_M
 from flipopt.resources import data_dir
 from flipopt.robot import reach
 from flipopt.robot.ik import PoseIK, urdf_for_placo
@@ -44,6 +45,12 @@ def _planners_ik_reaches(robot: RobotModel, ik: PoseIK, radius: float, azimuth: 
     """Whether the planners' key poses (flipopt.planners.keyposes, seeded from the home posture) reach a
     top-down pick ``radius`` [m] from the base axis at ``azimuth`` [rad] about it (from the base's x axis),
     the pads closing ``turn`` [rad] from across the arm's plane, at tcp heights (pick, above) [m]."""
+    return _planners_ik_error(robot, ik, radius, azimuth, turn, heights) is None
+
+
+def _planners_ik_error(robot: RobotModel, ik: PoseIK, radius: float, azimuth: float, turn: float,
+                       heights: tuple[float, float]) -> UnreachableError | None:
+    """The key poses' refusal of the pick of :func:`_planners_ik_reaches`, or None when they reach it."""
     base = robot.T_world_base
     world_azimuth = azimuth + math.atan2(base[1, 0], base[0, 0])
     x, y = base[0, 3] + radius * math.cos(world_azimuth), base[1, 3] + radius * math.sin(world_azimuth)
@@ -59,9 +66,9 @@ def _planners_ik_reaches(robot: RobotModel, ik: PoseIK, radius: float, azimuth: 
     grasp = SimpleNamespace(box_pose=BoxPose(x, y, 0.0), T_world_tcp_pick=pick, T_world_tcp_above=above)
     try:
         key_configurations(robot, ik, grasp, np.array(HOME_Q))  # type: ignore[arg-type]
-    except UnreachableError:
-        return False
-    return True
+    except UnreachableError as exc:
+        return exc
+    return None
 
 
 def _assert_refused(robot: RobotModel, x: float, y: float, heights, band: ReachBand, end: str) -> None:
@@ -87,6 +94,7 @@ def test_the_iiwa_band_is_the_one_the_planners_ik_reaches(robot, iiwa_heights):
     band = ReachBands.of(robot).band(robot, iiwa_heights)
     assert band.inner_m == pytest.approx(0.418, abs=0.002) and band.outer_m == pytest.approx(0.817, abs=0.002)
     assert band.describe() == "0.418-0.817 m"  # each end rounded into the band
+    assert band.describe() == "{:.3f}-{:.3f} m".format(*MEASURED_REACH_M)  # what every planner plans (the sweep)
     ik = PoseIK(robot)
     for azimuth, turn in [(0.0, 0.0), (1.2, 0.7), (-2.3, -1.5), (2.36, math.pi / 2)]:
         for radius in (band.inner_m + 0.0015, band.outer_m - 0.0015):
@@ -203,6 +211,12 @@ def test_the_panda_band_is_not_empty_and_the_ik_reaches_its_edges(panda, iiwa_he
         assert _planners_ik_reaches(panda, ik, band.outer_m - 0.0015, azimuth, turn, iiwa_heights), (azimuth, turn)
     for end, radius in (("inner", band.inner_m - 0.002), ("outer", band.outer_m + 0.002)):
         _assert_refused(panda, radius, 0.0, iiwa_heights, band, end)
+    # inside the band, a closing direction turned 45 deg: the check passes, the IK refuses with its own message
+    check_top_down_reach(panda, 0.17, 0.0, iiwa_heights)
+    error = _planners_ik_error(panda, ik, 0.17, 0.0, math.pi / 4, iiwa_heights)
+    assert error is not None and error.status == "ik_not_converged"
+    assert "IK cannot place 'panda_hand_tcp'" in str(error)
+    assert f"Top-down picks reach {band.describe()} from the base axis (measured with the IK" in str(error)
     assert ReachBands.of(panda).band(panda, iiwa_heights).outer_m < ReachBands.of(reach_robot := RobotModel()).band(
         reach_robot, iiwa_heights).outer_m  # the Panda's reach is its own, not the iiwa's
 
