@@ -277,3 +277,12 @@ def test_measuring_costs_a_fraction_of_a_second_and_a_kept_band_nothing(robot):
     warm = time.perf_counter() - started
     assert (kept.inner_m, kept.outer_m) == (band.inner_m, band.outer_m)
     assert cold < 5.0 and warm < 0.01
+
+
+def test_heights_no_pick_reaches_give_an_empty_band_and_a_refusal_that_says_so(robot):
+    band = ReachBands.of(robot).band(robot, (2.0, 2.1))  # the tcp pointing down 2 m above the floor
+    assert band.empty and band.describe() == "no distance" and not band.contains(0.6)
+    with pytest.raises(UnreachableError) as info:
+        check_top_down_reach(robot, 0.6, 0.0, (2.0, 2.1))
+    assert "no top-down pick reaches tcp heights 2.100 and 2.000 m at any distance" in str(info.value)
+    assert (info.value.status, info.value.binding, info.value.value) == ("out_of_reach", "reach", 0.6)
