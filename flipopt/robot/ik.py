@@ -57,7 +57,8 @@ class PoseIK:
         self.robot = robot
         self.frame = frame or robot.description.tcp_frame
         robot.frame_id(self.frame)  # raises UnknownNameError listing the frames
-        self._wrapper = placo.RobotWrapper(str(robot.description.urdf_path), placo.Flags.ignore_collisions)
+        self._wrapper = placo.RobotWrapper(str(robot.description.urdf_path),
+                                           placo.Flags.ignore_collisions)
         lim = robot.limits
         for name, lo, hi in zip(lim.names, lim.lower, lim.upper, strict=True):
             self._wrapper.set_joint_limits(name, lo + limit_margin, hi - limit_margin)

@@ -17,6 +17,15 @@ PUBLISHED_IIWA14_LIMITS_DEG = {
 }
 """KUKA's published iiwa 14 R820 limits [deg, deg/s]: the reference the robot description is tested against."""
 
+FRANKA_PUBLISHED = {  # Franka's "limits in the joint space" (FCI documentation), joints 1-7
+    "lower": (-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973),  # rad
+    "upper": (2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973),  # rad
+    "velocity": (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),  # rad/s
+    "acceleration": (15, 7.5, 10, 12.5, 15, 20, 20),  # rad/s^2
+    "jerk": (7500, 3750, 5000, 6250, 7500, 10000, 10000),  # rad/s^3
+}
+"""The Panda's published limits: what robots/panda must carry, each number checked against the model."""
+
 
 @pytest.fixture(scope="module")
 def bullet():
@@ -219,3 +228,12 @@ def test_the_code_names_no_robot_s_joints_frames_or_postures():
                 found += [f"{path.name}:{node.lineno}: {name}" for name in names
                           if name in node.value.replace(" ", "").split(",") or node.value == name]
     assert found == []
+
+
+def test_the_panda_carries_frankas_published_limits_and_its_hand():
+    panda = RobotModel(RobotDescription.load("panda"))
+    for name, published in FRANKA_PUBLISHED.items():
+        np.testing.assert_allclose(getattr(panda.limits, name), published, rtol=0, atol=1e-12, err_msg=name)
+    assert panda.finger_stroke == pytest.approx(0.08)  # the Franka Hand: 80 mm
+    home = panda.frame_pose(panda.description.home_q, panda.description.tcp_frame)
+    assert home[:3, 2] == pytest.approx([0, 0, -1], abs=1e-6)  # the ready posture points the tool down
