@@ -20,11 +20,12 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from flipopt.box import Box, BoxPose
-from flipopt.errors import InvalidValueError, ScenarioFileError, UnknownNameError
+from flipopt.errors import InvalidValueError, RobotDescriptionError, ScenarioFileError, UnknownNameError
 from flipopt.objects import catalogue_box
 from flipopt.physics import FlipSpec
 from flipopt.placement import as_target
 from flipopt.resources import data_dir
+from flipopt.robot.model import DEFAULT_ROBOT, RobotDescription
 
 
 _Built = TypeVar("_Built")
@@ -41,6 +42,8 @@ class Scenario:
         box_pose: where it rests on the table (world x, y [m], yaw [rad]).
         turn, aim: the flip asked for (see :class:`flipopt.physics.FlipSpec`; aim None: the flip's default).
         table_height: the table plane's height [m], world frame.
+        robot: the robot that flips it: a description's name in ``robots/`` or the path of its
+            ``robot.toml`` (docs/robots.md).
     """
 
     name: str
@@ -49,6 +52,7 @@ class Scenario:
     turn: str | float = "quarter"
     aim: float | None = None
     table_height: float = 0.0
+    robot: str = DEFAULT_ROBOT
 
     def flip_spec(self) -> FlipSpec:
         """The flip asked for, as a :class:`flipopt.physics.FlipSpec`."""
@@ -93,7 +97,7 @@ class ProblemSet:
         for pid, pose in self.poses:
             if pid == pose_id:
                 return Scenario(self.base.name, self.base.box, pose, self.base.turn, self.base.aim,
-                                self.base.table_height)
+                                self.base.table_height, self.base.robot)
         ids = ", ".join(pid for pid, _ in self.poses)
         raise ScenarioFileError(f"problem set {self.name!r}: pose id {pose_id!r} not found; available: {ids}")
 
@@ -179,7 +183,11 @@ _KEYS: dict[str, dict[str, _Key]] = {
         "restitution": _Key((float,), 0.0, "restitution = 0.0  # in [0, 1]"),
         "com_offset": _Key((list,), (0.0, 0.0, 0.0), "com_offset = [0.02, 0.0, 0.0]  # m, box frame"),
     },
-    "scene": {"table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane")},
+    "scene": {
+        "table_height": _Key((float,), 0.0, "table_height = 0.0  # m, world z of the table plane"),
+        "robot": _Key((str,), DEFAULT_ROBOT,
+                      'robot = "panda"  # a description in robots/, or a robot.toml path (docs/robots.md)'),
+    },
     "flip": {
         "turn": _Key((str, float), "quarter", 'turn = "quarter"  # or "half", "three-quarter", a rotation [rad]'),
         "aim": _Key((float,), None,
@@ -249,14 +257,27 @@ class _Reader:
         """The whole file, checked in file order: top level, [box], [scene], [flip], each [[pose]]."""
         self._check_top_level()
         box = self._object()
-        table_height = self._value("scene", None, self._table("scene", required=False), "table_height")
+        scene = self._table("scene", required=False)
+        table_height = self._value("scene", None, scene, "table_height")
+        robot = self._robot(self._value("scene", None, scene, "robot"))
         flip = self._table("flip", required=False)
         turn, aim = (self._value("flip", None, flip, k) for k in ("turn", "aim"))
         self._build("flip", None, _flip_spec, turn=turn, aim=aim)
         poses, paper_success, targets = self._poses()
         name = self.data.get("name", self.path.stem)
-        base = Scenario(name, box, poses[0][1], turn, aim, table_height)
+        base = Scenario(name, box, poses[0][1], turn, aim, table_height, robot)
         return ProblemSet(name, base, tuple(poses), paper_success, targets)
+
+    def _robot(self, robot: str) -> str:
+        """The ``[scene] robot``, checked: a description's name, or a path (relative to this file) to one."""
+        path = self.path.parent / robot
+        if robot != DEFAULT_ROBOT and (path.is_file() or path.is_dir()):
+            robot = str(path)
+        try:
+            RobotDescription.load(robot)
+        except RobotDescriptionError as exc:
+            raise self._error(self._line("scene", None, "robot"), f"[scene] robot: {exc}") from exc
+        return robot
 
     def _object(self) -> Box:
         """The object: a ``[box]`` (size, mass, friction), or an ``[object]``: a catalogue ``name`` alone, a

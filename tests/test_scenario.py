@@ -3,6 +3,7 @@ the field."""
 
 import math
 import re
+import shutil
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -10,7 +11,10 @@ from hypothesis import strategies as st
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, ScenarioFileError
+from flipopt.resources import data_dir
 from flipopt.scenario import load_problem_set, load_scenario, problem_set_names
+
+ROOT_PROBLEMS = data_dir("problems")
 
 GOOD = """\
 # a comment
@@ -273,3 +277,22 @@ def test_a_bad_object_table_names_its_line_and_what_to_change(tmp_path, table, m
     error = error_of(tmp_path, text)
     assert error.startswith(f"{tmp_path / 's.toml'}:{line_of(text, mark)}: "), error
     assert re.search(message, error), error
+
+
+def test_a_set_names_its_robot_by_name_or_by_a_path_beside_it(tmp_path):
+    text = (ROOT_PROBLEMS / "default.toml").read_text()
+    assert load_problem_set(ROOT_PROBLEMS / "default.toml").base.robot == "iiwa14_wsg50"
+    panda = tmp_path / "panda.toml"
+    panda.write_text(text.replace("[scene]", '[scene]\nrobot = "panda"', 1))
+    assert load_problem_set(panda).scenario(load_problem_set(panda).poses[0][0]).robot == "panda"
+    mine = tmp_path / "mine"
+    shutil.copytree(data_dir("robots") / "panda", mine)
+    by_path = tmp_path / "by_path.toml"
+    by_path.write_text(text.replace("[scene]", '[scene]\nrobot = "mine"', 1))
+    assert load_problem_set(by_path).base.robot == str(mine)
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text(text.replace("[scene]", '[scene]\nrobot = "no_such_robot"', 1))
+    line = unknown.read_text().splitlines().index('robot = "no_such_robot"') + 1
+    message = rf"unknown.toml:{line}: \[scene\] robot: robot 'no_such_robot' not found"
+    with pytest.raises(ScenarioFileError, match=message):
+        load_problem_set(unknown)
