@@ -119,7 +119,9 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     quarter = {o: _upright(_rows(f"random100-sim-{o}")) for o in (*boxes, "tomato-soup-can", "cracker-box")}
     figures.append((", ".join(f"{o.replace('-', ' ')} {quarter[o]}" for o in boxes), "random100-sim-<object>"))
     figures.append((f"tomato soup can (a cylinder) {quarter['tomato-soup-can']}", "random100-sim-tomato-soup-can"))
-    figures.append((f"the cracker box, the paper's object, {quarter['cracker-box']}", "random100-sim-cracker-box"))
+    cracker_half = _upright(_rows("random100-sim-half-cracker-box"))
+    figures.append((f"the cracker box, the paper's object, {quarter['cracker-box']} (held above its centre; the half "
+                    f"flip {cracker_half})", "random100-sim-cracker-box and random100-sim-half-cracker-box"))
     halves = sorted(sum(r.sim_success == "true" for r in _rows(f"random100-sim-half-{o}")) for o in boxes)
     figures.append((f"the half flip: {halves[0]}-{halves[-1]}/100 for the boxes, "
                     f"{_upright(_rows('random100-sim-half-tomato-soup-can'))} for the can",
