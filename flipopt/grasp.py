@@ -44,6 +44,7 @@ class GripperGeometry:
         palm_behind_tcp: distance from the tcp back to the palm along -tcp z [m].
         pad_friction: Coulomb coefficient of the pads [-].
         finger_speed: largest speed of each finger [m/s] (the WSG-50's 0.42 m/s).
+        finger_width: each finger's width across the closing axis, along tcp x [m] (the WSG-50's 30 mm).
     """
 
     stroke: float
@@ -51,6 +52,7 @@ class GripperGeometry:
     palm_behind_tcp: float
     pad_friction: float
     finger_speed: float
+    finger_width: float
 
     @classmethod
     def of(cls, robot: RobotModel) -> GripperGeometry:
@@ -58,7 +60,8 @@ class GripperGeometry:
         table = tomllib.loads(robot.description.toml_path.read_text()).get("gripper", {})
         try:
             return cls(robot.finger_stroke, float(table["fingertip_beyond_tcp"]),
-                       float(table["palm_behind_tcp"]), float(table["pad_friction"]), float(table["finger_speed"]))
+                       float(table["palm_behind_tcp"]), float(table["pad_friction"]), float(table["finger_speed"]),
+                       float(table["finger_width"]))
         except KeyError as exc:
             raise InvalidValueError(f"{robot.description.toml_path}: [gripper] needs {exc.args[0]!r}") from exc
 
@@ -128,9 +131,23 @@ def reference_closing_direction(x: float, y: float) -> np.ndarray:
     """The horizontal direction (world) normal to the arm's vertical plane through (x, y) [m] from the base
     axis (world axes, the base axis at the origin): the
     direction of the parallel pitch joints 2, 4, 6 when joints 1 points at (x, y) and 3, 5, 7 are zero.
-    A tcp closing axis along it leaves joint 7 at zero with the tcp pointing down."""
+    Which way along it the robot's own tcp closes at home is :func:`home_closing_direction`'s."""
     azimuth = math.atan2(y, x)
     return np.array([-math.sin(azimuth), math.cos(azimuth), 0.0])
+
+
+def home_closing_direction(robot: RobotModel, x: float, y: float) -> np.ndarray:
+    """The horizontal direction (world) the tcp's closing axis (tcp y) takes in the robot's home posture
+    (its description's ``home_rad``) with joint 1 turned to (x, y) [m] from the base axis (world axes, the
+    base axis at the origin): :func:`reference_closing_direction`, signed as the robot's hand sits on its
+    flange. A grasp closing near it leaves joint 7 near its home value at the pick: the iiwa's WSG-50 closes
+    along the reference at its home joint 7 = 0; the Panda's hand, turned -45 deg on its flange, closes
+    against it at its home ("ready") joint 7 = 45 deg, where the reference alone put joint 7 near -135 deg."""
+    reference = reference_closing_direction(x, y)
+    home = np.array(robot.description.home_q, dtype=float)
+    home[0] = 0.0  # the arm's plane is the base's x-z plane: the pitch axis is the base's y
+    R_base_tcp = robot.T_world_base[:3, :3].T @ robot.frame_pose(home, robot.description.tcp_frame)[:3, :3]
+    return reference if R_base_tcp[1, 1] >= 0.0 else -reference
 
 
 def grasp_height(box: Box, gripper: GripperGeometry, centre_z: float, table_height: float) -> float:
@@ -155,8 +172,9 @@ def plan_grasp(
     approach_height: float = APPROACH_HEIGHT_M,
 ) -> Grasp:
     """The top-down grasp of ``box`` at ``box_pose``: among the two symmetric grasps (closing axis
-    along +-box axis) the one whose closing axis is nearest the arm's pitch-joint direction, so joint 7
-    stays within +-90 deg at the pick and near zero at a release in the arm's plane; at the height
+    along +-box axis) the one whose closing axis is nearest the one the tcp has at home
+    (:func:`home_closing_direction`), so joint 7 stays within +-90 deg of its home value at the pick and
+    near it at a release in the arm's plane; at the height
     :func:`grasp_height` chooses.
 
     Raises:
@@ -171,7 +189,7 @@ def plan_grasp(
     R_world_box = T_world_box[:3, :3]
     closing = R_world_box[:, axis]
     base = robot.T_world_base[:2, 3]  # the arm's vertical plane through the box holds the base axis
-    if closing @ reference_closing_direction(box_pose.x - base[0], box_pose.y - base[1]) < 0:
+    if closing @ home_closing_direction(robot, box_pose.x - base[0], box_pose.y - base[1]) < 0:
         closing = -closing
     approach = np.array([0.0, 0.0, -1.0])
     R_world_tcp = np.column_stack([np.cross(closing, approach), closing, approach])

@@ -12,6 +12,7 @@ release [s], world frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, TypeVar
 
@@ -363,34 +364,72 @@ def _palm_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake
         opti.subject_to(gap >= PALM_CLEARANCE_M + PALM_RETREAT_M_S * t)
 
 
+def finger_opening(gripper: GripperGeometry, width: float) -> tuple[float, float]:
+    """The finger gap [m] commanded while the box of ``width`` [m] across the pads is held (the squeeze
+    below its width) and the one the fingers open to after the release."""
+    return width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
+
+
+def fingers_clear_s(gripper: GripperGeometry, width: float) -> float:
+    """How long after the release [s] the opening fingers (at the gripper's own speed, from the squeezed
+    gap) stand FINGER_MARGIN_M outside the faces of a box of ``width`` [m] on both sides; inf where they
+    never open that far."""
+    closed, opened = finger_opening(gripper, width)
+    needed = width + 2 * FINGER_MARGIN_M
+    return math.inf if opened < needed else (needed - closed) / (2 * gripper.finger_speed)
+
+
+def finger_check_times(gripper: GripperGeometry, width: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The times after the release [s] at which the fingers' points are checked against the slab of a box
+    of ``width`` [m] (:func:`_finger_clearance`): (sliding, clear). Fingers that open fast (clear of the
+    faces by FINGER_CHECK_S's first time: the WSG-50's, in 14 ms) are checked clear of the slab at
+    FINGER_CHECK_S, and none slide. A slow hand's fingers (the Franka Hand's 0.05 m/s need 0.12 s) cannot
+    clear it that soon whatever the arm does: the same checks start at the first 10 ms after they can
+    (as many, as far apart), and at the times of FINGER_CHECK_S before that the hand slides along the
+    box's faces (:func:`_finger_clearance`)."""
+    clear_s = fingers_clear_s(gripper, width)
+    if clear_s <= FINGER_CHECK_S[0] or not math.isfinite(clear_s):
+        return (), FINGER_CHECK_S
+    shift = math.ceil((clear_s - FINGER_CHECK_S[0]) / 0.01 + 1e-9) * 0.01
+    clear = tuple(round(t + shift, 2) for t in FINGER_CHECK_S)
+    return tuple(t for t in FINGER_CHECK_S if t < clear[0]), clear
+
+
 def _finger_clearance(opti: ca.Opti, kin: SymbolicKinematics, brake: SymbolicBrake, launch: LaunchExpressions,
                       box: Box, spin_axis: int) -> None:
-    """Each finger's points (palm to tip, both edges) stay on their own side of the slab
-    ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at
-    FINGER_CHECK_S after the release; the fingers open at the gripper's speed meanwhile."""
+    """Each finger's points (palm to tip, both edges of its width) stay on their own side of the slab
+    ``|(p - c) . n| <= W/2`` that the box, spinning about its grip axis ``n``, occupies, at the clear times
+    of :func:`finger_check_times` after the release; the fingers open at the gripper's speed meanwhile.
+    At its sliding times (a slow hand's, before its fingers can clear the faces) no finger point goes
+    further into the slab than the pads held the box (half the squeezed gap from its middle): the hand
+    moves away from the box along its faces, its fingers' opening the only room it has to turn or shift
+    across them."""
     import casadi as ca
 
     robot = kin.robot
     gripper = GripperGeometry.of(robot)
     n = launch.spin_axis
     width = float(box.size[spin_axis])
-    closed, opened = width - SQUEEZE_M, min(gripper.stroke, width + 0.03)
+    closed, opened = finger_opening(gripper, width)
     # the slab's middle is the box's centre, c_s behind the flying centre of mass along n (R c . n = c_s
     # while the box turns about n)
     com_along_n = float(box.com[spin_axis])
     tcp = robot.description.tcp_frame
+    edge = 0.5 * gripper.finger_width
+    sliding, clear = finger_check_times(gripper, width)
     # the tcp frame's y axis is the closing axis, +-n (sign fixed by the grasp)
-    for t in FINGER_CHECK_S:
+    for t in sliding + clear:
         p, R = kin.frame_pose(brake.arm_at(t), tcp)
         centre = _centre_at(launch, t) - com_along_n * n if com_along_n else _centre_at(launch, t)
         half_gap = 0.5 * min(opened, closed + 2 * gripper.finger_speed * t)
         side = ca.sign(ca.dot(R[:, 1], n))
+        least = 0.5 * closed if t in sliding else 0.5 * width + FINGER_MARGIN_M
         for y in (half_gap, -half_gap):
-            for x in (-0.015, 0.015):
+            for x in (-edge, edge):
                 for z in (-gripper.palm_behind_tcp, gripper.fingertip_beyond_tcp):
                     point = p + R @ ca.DM([x, y, z])
                     s_n = ca.dot(point - centre, n) * side * (1 if y > 0 else -1)
-                    opti.subject_to(s_n >= 0.5 * width + FINGER_MARGIN_M)
+                    opti.subject_to(s_n >= least)
 
 
 def hand_points(kin: SymbolicKinematics, qk: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:

@@ -205,6 +205,18 @@ def posture_cost(q: Any, home: tuple[float, ...]) -> Any:
     return POSTURE_WEIGHT * float(d @ d)
 
 
+SEED_SPREAD = 0.6
+"""Seeded release configurations lie uniformly within this fraction of each joint's range about its middle."""
+
+
+def seed_range(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds [rad] (7,) of the seeded release configurations: :data:`SEED_SPREAD` of each joint's range
+    [``lower``, ``upper``] about its middle (ranges need not be symmetric about zero: the Panda's joints 4
+    and 6 are not); for a range symmetric about zero, SEED_SPREAD x its limits."""
+    middle = 0.5 * (lower + upper)
+    return SEED_SPREAD * lower + (1.0 - SEED_SPREAD) * middle, SEED_SPREAD * upper + (1.0 - SEED_SPREAD) * middle
+
+
 class ReleaseObjective(Enum):
     """What the release programme optimises.
 
@@ -342,11 +354,13 @@ class BrakeToRest:
 
 @dataclass(frozen=True)
 class Joint1NearItsMiddle:
-    """Joint 1 within +-pi/2 at the release: it is turned towards the box afterwards
-    (:meth:`ReleaseTarget.turned`), so the release keeps room either way."""
+    """Joint 1 within +-pi/2 of the middle of its range at the release: it is turned towards the box
+    afterwards (:meth:`ReleaseTarget.turned`), so the release keeps room either way."""
 
     def add_to(self, build: ReleaseBuild) -> None:
-        build.opti.subject_to(build.opti.bounded(-math.pi / 2, build.q[0], math.pi / 2))
+        lim = build.kin.robot.limits
+        middle = 0.5 * float(lim.lower[0] + lim.upper[0])
+        build.opti.subject_to(build.opti.bounded(middle - math.pi / 2, build.q[0], middle + math.pi / 2))
 
 
 @dataclass(frozen=True)
@@ -536,7 +550,7 @@ class ReleaseProgramme:
         found: list[ReleaseTarget] = []
         repeats = 0
         for _ in range(n_starts):
-            q0 = rng.uniform(0.6 * self._lim.lower, 0.6 * self._lim.upper)
+            q0 = rng.uniform(*seed_range(self._lim.lower, self._lim.upper))
             qd0 = rng.uniform(-0.5, 0.5, 7) * self._lim.velocity
             target = self._solve_from(end, q0, qd0, 0.3, 0.4, q0 + 0.15 * qd0, 0.3)
             if isinstance(target, str):
