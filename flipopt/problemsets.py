@@ -1,10 +1,11 @@
 """The generated problem sets in ``problems/``, written deterministically (seeded) from this file.
 
 ``python -m flipopt.problemsets [--out DIR]`` (re)writes ``random200.toml``, ``random100.toml``,
-``axis_aligned.toml``, ``hard.toml``, ``place100.toml`` and one ``random100_<object>.toml`` per catalogue
-object the gripper can hold (default DIR: the data dir's ``problems/``); the same code gives the same
-bytes. ``default.toml``, ``paper_table1.toml`` and ``soup_can.toml`` are written by hand. The sets use
-the default box (the per-object sets their object), the default scene and the quarter flip; poses are
+``axis_aligned.toml``, ``hard.toml``, ``place100.toml``, one ``random100_<object>.toml`` per catalogue
+object the gripper can hold and one ``random200_<robot>.toml`` per other robot (default DIR: the data dir's
+``problems/``); the same code gives the same bytes. ``default.toml``, ``paper_table1.toml`` and
+``soup_can.toml`` are written by hand. The sets use the default box (the per-object sets their object),
+the default scene (the per-robot sets their robot) and the quarter flip; poses are
 world x, y [m] of the object's centre and yaw [rad] about world z (``docs/problem-sets.md``);
 ``place100.toml``'s poses also have a target.
 """
@@ -66,6 +67,7 @@ class GeneratedSet:
         targets: a flip to a place per pose: where the box must come to rest (x, y [m]), in pose order;
             None: no targets.
         object_name: a catalogue object (``[object] name``); None: the default box (``[box]``).
+        robot: the robot (``[scene] robot``); None: the default robot (no line).
     """
 
     name: str
@@ -74,6 +76,7 @@ class GeneratedSet:
     exact_yaw: bool = False
     targets: tuple[tuple[float, float], ...] | None = None
     object_name: str | None = None
+    robot: str | None = None
 
     def toml(self) -> str:
         """The file's text."""
@@ -84,7 +87,9 @@ class GeneratedSet:
         poses = "\n".join(f'[[pose]]\nid = "{pid}"\nx = {x:.6f}\ny = {y:.6f}\nyaw = {yaw(float(t))}\n{land[i]}'
                           for i, (pid, x, y, t) in enumerate(self.poses))
         obj = _DEFAULT_BOX if self.object_name is None else f'[object]\nname = "{self.object_name}"\n'
-        return f'{comment}\n\nname = "{self.name}"\n\n{obj}\n{_SHARED}\n{poses}'
+        shared = _SHARED if self.robot is None else _SHARED.replace(
+            "table_height = 0.0\n", f'table_height = 0.0\nrobot = "{self.robot}"\n', 1)
+        return f'{comment}\n\nname = "{self.name}"\n\n{obj}\n{shared}\n{poses}'
 
 
 def _polar(r: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +120,31 @@ default_rng(0)), radius from the base axis uniform in [0.45, 0.78] m, azimuth un
 rad (+-135 deg, not behind the robot), yaw uniform in [-pi, pi). Top-down picks of the default box are
 reachable from about 0.42 to 0.80 m (docs/planners.md). Regenerate: see docs/problem-sets.md."""
     return GeneratedSet("random100", header, random200().poses[:100])
+
+
+ROBOT_RADIUS_M: dict[str, tuple[float, float]] = {"panda": (0.35, 0.76)}
+"""The radii [m] of each other robot's random set: 0.04 m inside the range where the planners' key poses
+reach every top-down pick of the default box probed (``python tools/reach_sweep.py --robot panda``: none of
+24 random azimuths and yaws fails from 0.31 to 0.80 m, 6 of 24 at 0.30 m)."""
+
+
+def robot_random200(robot: str) -> GeneratedSet:
+    """200 seeded random poses of the default box over robot ``robot``'s workspace (seed: the CRC-32 of its
+    name): radius uniform in :data:`ROBOT_RADIUS_M`, azimuth and yaw as :func:`random200`."""
+    seed = zlib.crc32(robot.encode())
+    rng = np.random.default_rng(seed)
+    inner, outer = ROBOT_RADIUS_M[robot]
+    r = rng.uniform(inner, outer, 200)
+    a = rng.uniform(-AZIMUTH_RAD, AZIMUTH_RAD, 200)
+    yaw = rng.uniform(-math.pi, math.pi, 200)
+    x, y = _polar(r, a)
+    poses = tuple((f"r{i:03d}", x[i], y[i], yaw[i]) for i in range(200))
+    header = f"""\
+200 seeded random poses of the default box for the robot {robot} (robots/{robot}; numpy default_rng({seed}),
+the CRC-32 of its name): radius from the base axis uniform in [{inner:.2f}, {outer:.2f}] m (0.04 m inside the
+range where its key poses reach every pick probed: tools/reach_sweep.py), azimuth uniform in [-2.36, 2.36]
+rad, yaw uniform in [-pi, pi). Regenerate: see docs/problem-sets.md."""
+    return GeneratedSet(f"random200_{robot}", header, poses, robot=robot)
 
 
 def axis_aligned() -> GeneratedSet:
@@ -298,12 +328,21 @@ def _object_generator(name: str) -> Callable[[], GeneratedSet]:
     return generate
 
 
+def _robot_generator(robot: str) -> Callable[[], GeneratedSet]:
+    def generate() -> GeneratedSet:
+        return robot_random200(robot)
+
+    generate.__name__ = generate.__qualname__ = f"random200_{robot}"
+    return generate
+
+
 OBJECT_SETS = ("ycb-cracker-box", "ycb-sugar-box", "ycb-pudding-box", "ycb-gelatin-box", "ycb-potted-meat-can",
                "ycb-tomato-soup-can")
 """The catalogue objects with a random set of their own: :func:`held_objects` (a test holds the two equal)."""
 
 GENERATED: tuple[Callable[[], GeneratedSet], ...] = (
-    random200, random100, axis_aligned, hard, place100, *(_object_generator(name) for name in OBJECT_SETS))
+    random200, random100, axis_aligned, hard, place100, *(_object_generator(name) for name in OBJECT_SETS),
+    *(_robot_generator(robot) for robot in ROBOT_RADIUS_M))
 """The generators of every generated set, in the order they are written."""
 
 
