@@ -49,14 +49,16 @@ class DemoReport:
         return self.run.plan
 
 
-def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pictures: bool = True) -> DemoReport:
-    """Flip ``scenario``'s box in the simulated cell and write the files into ``out_dir``."""
+def run_demo(scenario: Scenario, out_dir: str | Path, planner: str = "auto", pictures: bool = True,
+             robot: str | Path | None = None) -> DemoReport:
+    """Flip ``scenario``'s box in the simulated cell and write the files into ``out_dir`` (``robot``: a
+    description's name or path, :func:`flipopt.run.run_flip`; None: flipopt's iiwa 14 + WSG-50)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     recorder = None
     if pictures:
         recorder = FrameRecorder(fps=20.0)
-    run = run_flip(scenario.box_pose, box=scenario.box, planner=planner, flip=scenario.flip_spec(),
+    run = run_flip(scenario.box_pose, box=scenario.box, planner=planner, robot=robot, flip=scenario.flip_spec(),
                    table_height=scenario.table_height, out_dir=out, recorder=recorder)
     plan = run.plan
     sens = sensitivity(scenario.box, plan.box_state, table_height=scenario.table_height)

@@ -129,12 +129,15 @@ class RobotIdentity:
         limits: lower, upper [rad], velocity [rad/s], acceleration [rad/s^2] and jerk [rad/s^3] limits of
             the arm's joints, each a tuple in chain order.
         T_world_base: the base's pose in the world, 16 floats row by row [m] (:func:`matrix_key`).
+        joints: the arm's joint names in chain order (what exported files name; not part of the key or of
+            equality: the files' hash holds them).
     """
 
     name: str
     files_sha256: str
     limits: tuple[tuple[float, ...], ...]
     T_world_base: tuple[float, ...]
+    joints: tuple[str, ...] = field(default=(), compare=False)
 
     @classmethod
     def of(cls, robot: RobotModel) -> RobotIdentity:
@@ -145,7 +148,7 @@ class RobotIdentity:
             files_sha256=files_fingerprint(str(description.urdf_path), str(description.toml_path)),
             limits=tuple(tuple(float(v) for v in np.asarray(getattr(lim, n), dtype=float))
                          for n in ("lower", "upper", "velocity", "acceleration", "jerk")),
-            T_world_base=matrix_key(robot.T_world_base))
+            T_world_base=matrix_key(robot.T_world_base), joints=tuple(lim.names))
 
     @property
     def base_pose(self) -> np.ndarray:

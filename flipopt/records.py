@@ -231,6 +231,11 @@ class FlipRecord(_ArrayFieldsEq):
         timings: planning timings (JSON-serialisable dict, seconds) or None.
         diagnostics: free JSON-serialisable dict or None.
         land_at: a flip to a place: the target asked for, world x, y [m]; None otherwise.
+        robot_description_sha256: the hash of the robot's description files it was planned with
+            (:attr:`flipopt.problem.RobotIdentity.files_sha256`, hex; json ``robot.description_sha256``);
+            None in files written before flipopt recorded it.
+        robot_joints: the robot's arm joints in chain order, the names of the CSV's joint columns 1..n
+            (json ``robot.joints``); None in files written before flipopt recorded them.
 
     The release time is the trajectory's (:attr:`Trajectory.release_time`), not stored here.
     """
@@ -248,8 +253,21 @@ class FlipRecord(_ArrayFieldsEq):
     timings: dict | None = None
     diagnostics: dict | None = None
     land_at: tuple[float, float] | None = None
+    robot_description_sha256: str | None = None
+    robot_joints: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
+        sha = self.robot_description_sha256
+        if sha is not None and not (isinstance(sha, str) and len(sha) == 64
+                                    and all(c in "0123456789abcdef" for c in sha)):
+            raise InvalidValueError(f"FlipRecord.robot_description_sha256 must be 64 lower-case hex digits (a "
+                                    f"sha256) or None, got {sha!r}")
+        if self.robot_joints is not None:
+            joints = tuple(self.robot_joints)
+            if not joints or not all(isinstance(j, str) and j for j in joints) or len(set(joints)) != len(joints):
+                raise InvalidValueError(f"FlipRecord.robot_joints must be distinct non-empty joint names or None, got "
+                                        f"{self.robot_joints!r}")
+            object.__setattr__(self, "robot_joints", joints)
         if self.land_at is not None:
             x, y = _vector(self.land_at, "FlipRecord.land_at", 2, "m")
             object.__setattr__(self, "land_at", (float(x), float(y)))

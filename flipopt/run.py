@@ -107,7 +107,7 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
              estimator: str | None = None, noise_sigma: float = 0.0, seed: int = 0, table_height: float = 0.0,
              out_dir: str | Path | None = None, scene: Scene | None = None, recorder: FrameRecorder | None = None,
              sim_box: Box | None = None, grasp_offset_m: float = 0.0, execution_config: ExecutionConfig | None = None,
-             land_at: tuple[float, float] | None = None) -> FlipRun:
+             land_at: tuple[float, float] | None = None, robot: str | Path | None = None) -> FlipRun:
     """Flip ``box`` lying at ``box_pose`` (x, y [m], yaw [rad]) in the simulated cell.
 
     Raises:
@@ -117,8 +117,11 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
 
     Args:
         planner: a planner's name (this process's shared planner of that name, for flipopt's iiwa 14 at the
-            origin) or a planner object (:class:`flipopt.planners.base.FlipPlanner`): its robot, wherever its
-            base stands, is the one the cell holds and flies.
+            origin, or for ``robot``) or a planner object (:class:`flipopt.planners.base.FlipPlanner`): its
+            robot, wherever its base stands, is the one the cell holds and flies.
+        robot: the robot a planner named by ``planner`` plans for and the cell flies: a description's name
+            in ``robots/`` or the path of a ``robot.toml`` (:func:`flipopt.planning.plan_flip`); None:
+            flipopt's iiwa 14 + WSG-50 (a planner object brings its own robot).
         perceive: estimate the pose from the overhead depth camera (else plan for the true pose). The
             camera's yaw is known only to a half turn, so a plan from it drops the horizontal part of
             ``box``'s centre-of-mass offset (:meth:`flipopt.box.Box.seen_from_above`; the cell keeps it).
@@ -145,16 +148,16 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         random_seed(seed)
     if not (math.isfinite(grasp_offset_m) and abs(grasp_offset_m) < 0.1):
         raise InvalidValueError(f"grasp_offset_m must be under 0.1 m either way, got {grasp_offset_m}")
-    chosen = planner_of(planner)
-    robot = chosen.robot
-    plan_grasp(box, truth, robot, table_height=table_height)
+    chosen = planner_of(planner, robot)
+    model = chosen.robot
+    plan_grasp(box, truth, model, table_height=table_height)
     target = as_target(land_at)
     if target is not None:
-        check_target(target, box, truth, (float(robot.T_world_base[0, 3]), float(robot.T_world_base[1, 3])))
+        check_target(target, box, truth, (float(model.T_world_base[0, 3]), float(model.T_world_base[1, 3])))
     started = time.perf_counter()
     own = scene is None
     scene_box = sim_box or box
-    scene = scene or Scene(scene_box, robot=robot, table_height=table_height)
+    scene = scene or Scene(scene_box, robot=model, table_height=table_height)
     try:
         estimate = None
         pose = truth
@@ -170,7 +173,7 @@ def run_flip(box_pose: BoxPose | tuple[float, float, float], *, box: Box | None 
         t_perceived = time.perf_counter()
         plan = plan_flip(pose, box=planned, planner=chosen, flip=flip, table_height=table_height, land_at=target)
         t_planned = time.perf_counter()
-        plan = with_tolerance(robot, plan)
+        plan = with_tolerance(model, plan)
         on_step = recorder.around_release(plan.release_time) if recorder is not None else None
         execution = execute(scene, plan.trajectory, truth, execution_config or ExecutionConfig(), on_step=on_step)
         verdict = judge(scene_box, execution, math.degrees(plan.landing.window_top))

@@ -278,7 +278,7 @@ UNITLESS = {
     "perception", "truth", "cell", "timings", "diagnostics", "residuals", "flip",
     # names, texts, flags, counts and coefficients
     "schema", "planner", "name", "shape", "friction", "restitution", "at_search_limit", "upright", "at_rest",
-    "bounced", "tipped", "reason", "tracking", "status", "iterations", "notes", "turn",
+    "bounced", "tipped", "reason", "tracking", "status", "iterations", "notes", "turn", "description_sha256", "joints",
 }
 """The flip.json keys that are unitless by nature; a new key needs a unit suffix or a place here (and a
 row in docs/exchange-format.md)."""

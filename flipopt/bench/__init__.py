@@ -13,11 +13,14 @@ its programmes (done once per box and flip) is not counted against a pose.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from flipopt.bench.executors import Executor, Progress, make_executor
 from flipopt.bench.summary import RESULT_COLUMNS, read_results, summarise, wilson_interval, write_results
 from flipopt.bench.tasks import BenchRow, BenchTask, Perturbation
 from flipopt.errors import InvalidValueError
 from flipopt.planners.registry import get_planner
+from flipopt.robot.model import DEFAULT_ROBOT
 from flipopt.scenario import ProblemSet
 
 __all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tasks", "check_planners", "first_poses",
@@ -26,16 +29,18 @@ __all__ = ["RESULT_COLUMNS", "BenchRow", "BenchTask", "Perturbation", "bench_tas
 
 
 def bench_tasks(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
-                perturbation: Perturbation | None = None, engine: str = "pybullet") -> list[BenchTask]:
-    """One task per planner and pose, planner by planner in the set's pose order; ``engine`` judges
-    simulated landings (``flipopt.bench.tasks.ENGINES``)."""
+                perturbation: Perturbation | None = None, engine: str = "pybullet",
+                robots: Sequence[str] | None = None) -> list[BenchTask]:
+    """One task per robot, planner and pose: robot by robot (``robots``: names in ``robots/`` or absolute
+    paths of descriptions; None: flipopt's iiwa 14 + WSG-50), planner by planner, in the set's pose
+    order; ``engine`` judges simulated landings (``flipopt.bench.tasks.ENGINES``)."""
     base = problems.base
     extra: dict = {} if perturbation is None else {"perturbation": perturbation}
     if engine != "pybullet":
         extra["engine"] = engine
     return [BenchTask(pose_id, name, pose, base.box, base.turn, base.aim, base.table_height, simulate, perceive,
-                      land_at=problems.land_at.get(pose_id), **extra)
-            for name in planner_names for pose_id, pose in problems.poses]
+                      land_at=problems.land_at.get(pose_id), robot=robot, **extra)
+            for robot in (robots or [DEFAULT_ROBOT]) for name in planner_names for pose_id, pose in problems.poses]
 
 
 def first_poses(problems: ProblemSet, n: int | None) -> ProblemSet:
@@ -68,12 +73,15 @@ def check_planners(planner_names: list[str]) -> None:
 
 def run_benchmark(problems: ProblemSet, planner_names: list[str], *, simulate: bool = False, perceive: bool = True,
                   executor: Executor | None = None, progress: Progress | None = None,
-                  perturbation: Perturbation | None = None, engine: str = "pybullet") -> list[BenchRow]:
-    """Every pose with every planner; with ``simulate``, each flip is also perceived (unless
+                  perturbation: Perturbation | None = None, engine: str = "pybullet",
+                  robots: Sequence[str] | None = None) -> list[BenchRow]:
+    """Every pose with every planner on every robot (``robots``: names or description paths; None:
+    flipopt's iiwa 14 + WSG-50; rows name theirs); with ``simulate``, each flip is also perceived (unless
     ``perceive`` is False), simulated and judged (its landing by ``engine``: pybullet, mujoco or
     both), in a cell that differs from the plan by ``perturbation`` (None: the nominal cell). Rows
-    come planner by planner in the set's pose order, whichever executor (default: serial) ran them."""
+    come robot by robot, planner by planner in the set's pose order, whichever executor (default: serial)
+    ran them."""
     check_planners(planner_names)
     tasks = bench_tasks(problems, planner_names, simulate=simulate, perceive=perceive, perturbation=perturbation,
-                        engine=engine)
+                        engine=engine, robots=robots)
     return (executor or make_executor()).run(tasks, progress)

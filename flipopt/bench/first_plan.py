@@ -20,7 +20,9 @@ import time
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
+from flipopt.bench.tasks import series_label
 from flipopt.errors import FlipoptError
+from flipopt.planning import shared_robot
 
 if TYPE_CHECKING:
     from flipopt.bench.tasks import BenchTask
@@ -40,7 +42,7 @@ spec = json.loads(sys.argv[1])
 request = PlanRequest(box=Box(**spec["box"]), box_pose=BoxPose(*spec["pose"]), flip=FlipSpec(spec["turn"], spec["aim"]),
                       table_height=spec["table_height"])
 read_ahead(spec["planner"], request)
-planner = shared_planner(spec["planner"])
+planner = shared_planner(spec["planner"], spec["robot"])
 loaded = time.perf_counter()
 out = {"load_s": loaded - started, "solved": False, "error": "", "plan_s": float("nan"), "setup_s": float("nan")}
 try:
@@ -100,8 +102,8 @@ def measure_first_plan(task: BenchTask, timeout_s: float = FIRST_PLAN_TIMEOUT_S)
         FlipoptError: the process did not end with its JSON line (it crashed or timed out); the message
             carries the end of its stderr.
     """
-    spec = {"planner": task.planner, "pose": [task.pose.x, task.pose.y, task.pose.yaw], "turn": task.turn,
-            "aim": task.aim, "table_height": task.table_height,
+    spec = {"planner": task.planner, "robot": task.robot, "pose": [task.pose.x, task.pose.y, task.pose.yaw],
+            "turn": task.turn, "aim": task.aim, "table_height": task.table_height,
             "box": {"size": list(task.box.size), "mass": task.box.mass, "friction": task.box.friction,
                     "restitution": task.box.restitution, "shape": task.box.shape,
                     "com_offset": list(task.box.com_offset)}}
@@ -123,10 +125,13 @@ def measure_first_plan(task: BenchTask, timeout_s: float = FIRST_PLAN_TIMEOUT_S)
 
 
 def first_plans(tasks: list[BenchTask]) -> dict[str, FirstPlan]:
-    """Per planner, the first plan of its first task in ``tasks`` in a fresh process, one after another."""
+    """Per planner (and robot), the first plan of its first task in ``tasks`` in a fresh process, one
+    after another; keyed by the planner's name, or where the tasks hold several robots by
+    :func:`flipopt.bench.tasks.series_label` (``"ik (panda)"``)."""
     from dataclasses import replace
 
+    several = len({task.robot for task in tasks}) > 1
     firsts: dict[str, BenchTask] = {}
     for task in tasks:
-        firsts.setdefault(task.planner, task)
+        firsts.setdefault(series_label(task.planner, shared_robot(task.robot).name, several), task)
     return {name: measure_first_plan(replace(task, simulate=False)) for name, task in firsts.items()}

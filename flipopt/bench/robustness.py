@@ -104,9 +104,11 @@ def conditions() -> list[tuple[Factor, float, Perturbation]]:
 
 
 def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20, *,
-              executor: Executor | None = None, progress: Progress | None = None) -> list[StudyRow]:
+              executor: Executor | None = None, progress: Progress | None = None,
+              robot: str | None = None) -> list[StudyRow]:
     """Every factor and level of :data:`FACTORS` over the first ``n_poses`` poses with every planner,
-    perception in the loop. A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
+    perception in the loop, on ``robot`` (a description's name or absolute path; None: flipopt's
+    iiwa 14 + WSG-50). A perturbation equal to the nominal cell (e.g. friction 0.8 for a box of
     friction 0.8) is flown once and reported under every factor it belongs to."""
     check_planners(planner_names)
     base = problems.base
@@ -116,7 +118,8 @@ def run_study(problems: ProblemSet, planner_names: list[str], n_poses: int = 20,
     unique: dict[Perturbation, int] = {}
     for _, _, p in studied:
         unique.setdefault(_canonical(p, base.box), len(unique))
-    tasks = [task for p in unique for task in bench_tasks(subset, planner_names, simulate=True, perturbation=p)]
+    tasks = [task for p in unique for task in bench_tasks(subset, planner_names, simulate=True, perturbation=p,
+                                                                    robots=None if robot is None else [robot])]
     rows = (executor or make_executor()).run(tasks, progress)
     per_condition = len(planner_names) * len(poses)
     out = []

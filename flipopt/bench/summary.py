@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import math
 import platform
-from dataclasses import asdict, fields
+from dataclasses import asdict, fields, replace
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from flipopt.bench.first_plan import FirstPlan
-from flipopt.bench.tasks import BenchRow
+from flipopt.bench.tasks import BenchRow, series_label
 from flipopt.box import offset_mm
 from flipopt.errors import ResultsFileError
 from flipopt.scenario import ProblemSet
@@ -31,9 +31,9 @@ TARGET_COLUMNS = ("target_x", "target_y", "landing_error_m")
 
 RESULT_COLUMNS = ("problem_id", "planner", "solved", "error", "plan_time_s", "duration_s", "max_qd_ratio",
                   "max_qdd_ratio", "release_spin", "predicted_tilt_deg", "sim_success", "final_tilt_deg",
-                  "mujoco_success", "mujoco_ideal_success", *TOLERANCE_COLUMNS, *TARGET_COLUMNS)
+                  "mujoco_success", "mujoco_ideal_success", *TOLERANCE_COLUMNS, *TARGET_COLUMNS, "robot")
 
-ADDED_COLUMNS = ("mujoco_success", "mujoco_ideal_success", *TOLERANCE_COLUMNS, *TARGET_COLUMNS)
+ADDED_COLUMNS = ("mujoco_success", "mujoco_ideal_success", *TOLERANCE_COLUMNS, *TARGET_COLUMNS, "robot")
 """Columns newer than some results files, in the order they came: a file that ends before some of
 them reads back with those empty."""
 
@@ -125,24 +125,33 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
                  else f"Object: a {box.describe()} (lying on its side)")
     if box.has_com_offset and not box.is_cylinder:  # a cylinder's describe() says it already
         described += f", centre of mass at {offset_mm(box.com_offset)} mm"
+    robots = [name for name in dict.fromkeys(r.robot for r in rows) if name]
+    several = len(robots) > 1
+    robot_column = " robot |" if several else ""
     lines = [f"# Benchmark: {problems.name} ({len(problems.poses)} poses, {problems.base.turn} flip)", "",
-             f"{described}, friction {box.friction:g}.", "",
-             "| planner | solved | median plan time [s] | p95 plan time [s] | first plan, fresh process [s] | "
-             "median duration [s] | max qd ratio | max qdd ratio | median spin [rad/s] | median cycle [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for name in dict.fromkeys(r.planner for r in rows):
-        mine = [r for r in rows if r.planner == name]
+             f"{described}, friction {box.friction:g}.", ""]
+    if robots:
+        lines += [f"Robot{'s' if several else ''}: {', '.join(robots)}"
+                  f"{' (every planner on each; the other sections name each as planner (robot))' if several else ''}"
+                  ".", ""]
+    lines += [f"| planner |{robot_column} solved | median plan time [s] | p95 plan time [s] | first plan, fresh "
+              "process [s] | median duration [s] | max qd ratio | max qdd ratio | median spin [rad/s] | median cycle "
+              "[s] |", "|---|" + "---|" * (10 if several else 9)]
+    for name, robot in dict.fromkeys((r.planner, r.robot) for r in rows):
+        mine = [r for r in rows if r.planner == name and r.robot == robot]
         ok = [r for r in mine if r.solved]
         t = np.array([r.plan_time_s for r in ok]) if ok else np.array([math.nan])
         def stat(attr: str, f: Callable[[list[float]], float], ok: list[BenchRow] = ok) -> float:
             values = [getattr(r, attr) for r in ok]
             return f(values) if values else math.nan
         lines.append(
-            f"| {name} | {len(ok)}/{len(mine)} ({100 * len(ok) / len(mine):.1f} %) | {np.median(t):.4f} | "
-            f"{np.percentile(t, 95):.4f} | {_first_plan_cell(firsts.get(name))} | "
+            f"| {name} |{f' {robot} |' if several else ''} {len(ok)}/{len(mine)} "
+            f"({100 * len(ok) / len(mine):.1f} %) | {np.median(t):.4f} | "
+            f"{np.percentile(t, 95):.4f} | {_first_plan_cell(firsts.get(series_label(name, robot, several)))} | "
             f"{stat('duration_s', np.median):.3f} | {stat('max_qd_ratio', max):.4f} | "
             f"{stat('max_qdd_ratio', max):.4f} | {stat('release_spin', np.median):.3f} | "
             f"{np.median([r.plan_time_s + r.duration_s for r in ok]) if ok else math.nan:.3f} |")
+    rows = labelled(rows)
     if firsts:
         lines += ["", "First plan, fresh process: a new Python process imports the planning path, builds the "
                   "planner and plans the set's first pose (`flipopt/bench/first_plan.py`): the whole process, start "
@@ -179,6 +188,14 @@ def summarise(rows: list[BenchRow], problems: ProblemSet, perceive: bool = True,
               "Ratios are to the published limits (velocity) and the stated acceleration limits; planning "
               "aims at 0.9 of both.", ""]
     return "\n".join(lines)
+
+
+def labelled(rows: list[BenchRow]) -> list[BenchRow]:
+    """``rows`` as the per-planner sections show them: where they hold several robots, each planner named
+    with its robot (:func:`flipopt.bench.tasks.series_label`, ``"ik (panda)"``); else as they are."""
+    if len({r.robot for r in rows}) < 2:
+        return rows
+    return [replace(r, planner=series_label(r.planner, r.robot, True)) for r in rows]
 
 
 def _first_plan_cell(first: FirstPlan | None) -> str:

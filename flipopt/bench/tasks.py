@@ -21,8 +21,9 @@ from typing import TYPE_CHECKING
 from flipopt.box import Box, BoxPose
 from flipopt.errors import FlipoptError, InvalidValueError, UnknownNameError
 from flipopt.physics import FlipSpec
-from flipopt.planning import shared_planner
+from flipopt.planning import shared_planner, shared_robot
 from flipopt.problem import PlanRequest
+from flipopt.robot.model import DEFAULT_ROBOT
 from flipopt.run import run_flip
 from flipopt.sim.executor import ExecutionConfig
 from flipopt.sim.mujoco_landing import judge_landing
@@ -110,6 +111,8 @@ class BenchTask:
         perturbation: what the cell differs in from the plan (with ``simulate``).
         engine: with ``simulate``, which engine judges the landing (:data:`ENGINES`).
         land_at: a flip to a place: where the box must come to rest, world x, y [m]; None: no target.
+        robot: the robot that plans and flies: a description's name in ``robots/`` or the absolute path of
+            a ``robot.toml`` (a worker process loads it by this: :func:`flipopt.planning.shared_robot`).
     """
 
     problem_id: str
@@ -124,6 +127,7 @@ class BenchTask:
     perturbation: Perturbation = field(default_factory=Perturbation)
     engine: str = "pybullet"
     land_at: tuple[float, float] | None = None
+    robot: str = DEFAULT_ROBOT
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
@@ -161,7 +165,8 @@ class BenchRow:
     late and early [ms], grasp offset [mm], spin either way [%]), computed after the plan is timed.
     ``target_x``, ``target_y``: a flip to a place's target [m] (nan without one); ``landing_error_m``: the
     distance from it to where the box's centre came to rest in PyBullet's cell [m] (nan where not
-    simulated or without a target).
+    simulated or without a target). ``robot``: the name of the robot that planned (and flew) it ("" in
+    results files written before the column).
     """
 
     problem_id: str
@@ -185,6 +190,7 @@ class BenchRow:
     target_x: float = math.nan
     target_y: float = math.nan
     landing_error_m: float = math.nan
+    robot: str = ""
 
     def outcome(self) -> tuple:
         """Every field but the wall time: what must agree between runs of the same task (nan as None, so that
@@ -193,17 +199,23 @@ class BenchRow:
                      for k, v in self.__dict__.items() if k != "plan_time_s")
 
 
-_warmed: set[str] = set()
+def series_label(planner: str, robot: str, several: bool) -> str:
+    """How a planner's results are named where several robots ran (``"ik (panda)"``); its name alone
+    where one did."""
+    return f"{planner} ({robot})" if several else planner
+
+
+_warmed: set[tuple[str, str]] = set()
 
 
 def run_task(task: BenchTask) -> BenchRow:
     """Plan ``task`` (and with ``task.simulate``, perceive, execute and judge it); a FlipoptError
     becomes an unsolved row carrying the error's type and message."""
-    planner = shared_planner(task.planner)
+    planner = shared_planner(task.planner, task.robot)
     request = PlanRequest(box=task.box, box_pose=task.pose, flip=task.flip_spec(),
                           table_height=task.table_height, land_at=task.land_at)
-    if task.planner not in _warmed:
-        _warmed.add(task.planner)
+    if (task.planner, task.robot) not in _warmed:
+        _warmed.add((task.planner, task.robot))
         try:
             planner.plan(request)
         except FlipoptError:
@@ -221,20 +233,22 @@ def run_task(task: BenchTask) -> BenchRow:
 def _failed_row(task: BenchTask, exc: FlipoptError, plan_time_s: float) -> BenchRow:
     tx, ty = task.land_at or (math.nan, math.nan)
     return BenchRow(task.problem_id, task.planner, False, f"{type(exc).__name__}: {exc}", plan_time_s,
-                    target_x=tx, target_y=ty)
+                    target_x=tx, target_y=ty, robot=shared_robot(task.robot).name)
 
 
 def _row(task: BenchTask, plan: FlipPlan, plan_time_s: float, landing_error_m: float = math.nan, **sim: str
          ) -> BenchRow:
     res = plan.diagnostics.residuals
     tx, ty = task.land_at or (math.nan, math.nan)
-    tolerance = with_tolerance(shared_planner(task.planner).robot, plan).predicted_landing.tolerance
+    robot = shared_planner(task.planner, task.robot).robot
+    tolerance = with_tolerance(robot, plan).predicted_landing.tolerance
     assert tolerance is not None  # with_tolerance fills it
     return BenchRow(task.problem_id, task.planner, True, "", plan_time_s, plan.trajectory.duration,
                     res["max_velocity_ratio"], res["max_acceleration_ratio"], plan.spin,
                     plan.predicted_landing.tilt_deg, **sim, tolerance_late_ms=tolerance.late_ms,
                     tolerance_early_ms=tolerance.early_ms, tolerance_offset_mm=tolerance.offset_mm,
-                    tolerance_spin_pct=tolerance.spin_pct, landing_error_m=landing_error_m, target_x=tx, target_y=ty)
+                    tolerance_spin_pct=tolerance.spin_pct, landing_error_m=landing_error_m, target_x=tx, target_y=ty,
+                    robot=robot.name)
 
 
 def _simulated_row(task: BenchTask) -> BenchRow:
@@ -242,7 +256,7 @@ def _simulated_row(task: BenchTask) -> BenchRow:
     sim_box = p.sim_box(task.box)
     started = time.perf_counter()
     try:
-        run = run_flip(task.pose, box=task.box, planner=task.planner, flip=task.flip_spec(),
+        run = run_flip(task.pose, box=task.box, planner=task.planner, robot=task.robot, flip=task.flip_spec(),
                        perceive=task.perceive, noise_sigma=p.noise_sigma_m if task.perceive else 0.0,
                        seed=task.seed, table_height=task.table_height,
                        sim_box=sim_box, grasp_offset_m=p.grasp_offset_m, land_at=task.land_at,

@@ -25,7 +25,7 @@ from flipopt.bench.first_plan import first_plans
 from flipopt.bench.plots import write_plots
 from flipopt.bench.report import write_run_info
 from flipopt.bench.robustness import plot_sensitivity, run_study, summarise_study, write_study
-from flipopt.bench.summary import comparator_ratios, machine_summary
+from flipopt.bench.summary import comparator_ratios, labelled, machine_summary
 from flipopt.bench.tasks import ENGINES
 from flipopt.cli.common import (
     CELL_ERROR_OPTIONS,
@@ -36,10 +36,11 @@ from flipopt.cli.common import (
     object_of,
     planner_names,
     refuse_unused,
+    robot_of,
     turn_of,
 )
 from flipopt.cli.output import Report, add_files, progress_printer
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.scenario import load_problem_set
 from flipopt.sim.executor import RELEASE_DELAY_RANGE_S, ExecutionConfig
 
@@ -55,12 +56,15 @@ SIM_ONLY = {"no_perception": "--no-perception", "engine": "--engine", "release_j
 @dataclass
 class Study:
     """What a ``bench`` or ``robustness`` run is of: the problem set (its object and flip as the options
-    set them; for ``bench --limit N`` its first N poses), the planners, the executor, the output folder
-    and the command line that makes the run again."""
+    set them; for ``bench --limit N`` its first N poses), the planners, the robots (as the tasks load
+    them: names or absolute paths; and their names), the executor, the output folder and the command
+    line that makes the run again."""
 
     problems: ProblemSet
     problems_name: str
     names: list[str]
+    robots: list[str]
+    robot_names: list[str]
     executor: Executor
     out: Path
     command: str
@@ -70,6 +74,7 @@ class Study:
 def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
     """The shared part of ``bench`` and ``robustness``, after each command's own checks."""
     check_out_dir(args.out)
+    robots, robot_names = robots_of(args)
     problems = load_problem_set(args.problems)
     if args.flip is not None:
         problems = problems.with_turn(turn_of(args.flip))
@@ -79,16 +84,36 @@ def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
     problems = first_poses(problems, limit)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     command = command_line(args, always=("--problems", "--planners", "--workers", "--out"))
-    return Study(problems, str(args.problems), planner_names(args.planners), executor, Path(args.out), command,
-                 time.perf_counter())
+    return Study(problems, str(args.problems), planner_names(args.planners), robots, robot_names, executor,
+                 Path(args.out), command, time.perf_counter())
+
+
+def robots_of(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """The robots of ``--robots A,B`` (bench) or ``--robot`` (robustness), each checked
+    (:func:`flipopt.cli.common.robot_of`), and their names; refused if two descriptions share a name
+    (their results would share a label)."""
+    from flipopt.robot.model import RobotDescription
+
+    several = hasattr(args, "robots")
+    given = list(args.robots) if several else [args.robot]
+    robots = [robot_of(r, "--robots" if several else "--robot") for r in given]
+    names = [RobotDescription.load(r).name for r in robots]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise RobotDescriptionError(f"--robots {','.join(given)}: more than one description is named "
+                                    f"{', '.join(map(repr, twice))}; give each robot once (a copy needs a name of its "
+                                    "own in its robot.toml)")
+    return robots, names
 
 
 def run_info(study: Study, workers: int, **info: Any) -> tuple[str, dict[str, Any]]:
     """The run's one-line description (for its summary) and what run.json records of it; call it when
     the flips are done (its wall time ends there)."""
     wall = time.perf_counter() - study.started
-    text = f"Run: `{study.command}` ({study.executor.name} executor): {wall:.0f} s wall time."
-    return text, {"command": study.command, "problems": study.problems_name, "planners": study.names, **info,
+    text = (f"Run: `{study.command}` ({study.executor.name} executor): {wall:.0f} s wall time; "
+            f"robot{'s' if len(study.robot_names) > 1 else ''} {', '.join(study.robot_names)}.")
+    return text, {"command": study.command, "problems": study.problems_name, "planners": study.names,
+                  "robots": study.robot_names, **info,
                   "executor": study.executor.name, "workers": workers, "wall_s": wall, "machine": machine_summary()}
 
 
@@ -101,7 +126,7 @@ def run_bench(args: argparse.Namespace) -> int:
     perceive = not args.no_perception  # None (not given) or True
     rows = run_benchmark(study.problems, study.names, simulate=args.sim, perceive=perceive,
                          executor=study.executor, progress=progress_printer("flips" if args.sim else "plans"),
-                         perturbation=perturbation, engine=args.engine or "pybullet")
+                         perturbation=perturbation, engine=args.engine or "pybullet", robots=study.robots)
     write_results(rows, study.out / "results.csv")
     text, info = run_info(study, args.workers, simulate=args.sim, flip=args.flip, perceive=perceive, **cell)
     write_bench_outputs(args, study, rows, perturbation, text, info)
@@ -144,7 +169,7 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[Bench
     if args.sim:
         text += " " + cell_errors_text(*cell)
     print(f"first plan of each planner in a fresh process ({', '.join(study.names)})", file=sys.stderr, flush=True)
-    firsts = first_plans(bench_tasks(study.problems, study.names))
+    firsts = first_plans(bench_tasks(study.problems, study.names, robots=study.robots))
     single = args.sim and not p.release_jitter_s  # the predictions are checked against one error at a time
     summary = summarise(rows, study.problems, perceive=not args.no_perception, run_info=text, first_plans=firsts,
                         release_delay_s=p.release_delay_s if single else 0.0,
@@ -159,8 +184,8 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[Bench
                    comparator_ratios=ratios)
     written = [study.out / "results.csv", study.out / "summary.md", study.out / "run.json"]
     if not args.no_plots:
-        written += write_plots(rows, study.problems, study.out)
-    printed_results(rows, written, summary, args.verbose)
+        written += write_plots(labelled(rows), study.problems, study.out)
+    printed_results(labelled(rows), written, summary, args.verbose)
 
 
 def run_robustness(args: argparse.Namespace) -> int:
@@ -169,7 +194,7 @@ def run_robustness(args: argparse.Namespace) -> int:
         raise InvalidValueError(f"--poses must be at least 1, got {args.poses}")
     study = prepare(args)
     rows = run_study(study.problems, study.names, args.poses, executor=study.executor,
-                     progress=progress_printer("flips"))
+                     progress=progress_printer("flips"), robot=study.robots[0])
     text, info = run_info(study, args.workers, simulate=True, perceive=True, poses=args.poses)
     write_run_info(study.out, **info, release_ramp_s=ExecutionConfig().release_ramp_s)
     write_study(rows, study.out / "robustness.csv")

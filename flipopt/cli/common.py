@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from flipopt.box import Box, offset_mm
-from flipopt.errors import InvalidValueError
+from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.objects import catalogue_box
 from flipopt.perception.segmentation import SegmentationConfig
 from flipopt.planning import read_ahead, shared_planner
@@ -129,17 +129,40 @@ def with_com_offset(box: Box, offset: tuple[float, ...] | None) -> Box:
     return dataclasses.replace(box, com_offset=(x, y, z))
 
 
-def load_planner(name: str, request: PlanRequest | None = None) -> float:
-    """Build this process's planner ``name`` (:func:`flipopt.planning.shared_planner`: its imports and
-    models) before anything is timed, reading what it will read from disk for ``request`` beside it
-    (:func:`flipopt.planning.read_ahead`); returns the time it took [s]."""
+def robot_of(text: str, option: str = "--robot") -> str:
+    """The robot ``text`` names (``--robot NAME|PATH``), checked before any work, as
+    :func:`flipopt.planning.shared_robot` takes it: the name, or the description's absolute path (so that
+    worker processes find it from anywhere).
+
+    Raises:
+        RobotDescriptionError: naming the option: a name not in ``robots/`` (with the robots that are), a
+            path with no ``robot.toml``, or a description that does not read (the file and the key).
+    """
+    from flipopt.robot.model import RobotDescription
+
+    try:
+        RobotDescription.load(text)
+    except RobotDescriptionError as exc:
+        raise RobotDescriptionError(f"{option} {text}: {exc}") from exc
+    path = Path(text)
+    return str(path.resolve()) if path.exists() else text
+
+
+def load_planner(name: str, request: PlanRequest | None = None, robot: str | None = None) -> float:
+    """Build this process's planner ``name`` for ``robot`` (a name or path; None: the default robot;
+    :func:`flipopt.planning.shared_planner`: its imports and models) before anything is timed, reading
+    what it will read from disk for ``request`` beside it (:func:`flipopt.planning.read_ahead`); returns
+    the time it took [s]."""
     import time
 
     started = time.perf_counter()
 
     if request is not None:
         read_ahead(name, request)
-    shared_planner(name)
+    if robot is None:
+        shared_planner(name)
+    else:
+        shared_planner(name, robot)
     return time.perf_counter() - started
 
 

@@ -7,7 +7,7 @@ import math
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
-from flipopt.cli.common import check_out_dir, load_planner
+from flipopt.cli.common import check_out_dir, load_planner, robot_of
 from flipopt.cli.output import Report, add_files, add_plan, add_verdict
 from flipopt.demo import run_demo
 from flipopt.planning import flip_request
@@ -20,10 +20,11 @@ if TYPE_CHECKING:
 
 def run(args: argparse.Namespace) -> int:
     check_out_dir(args.out)
+    robot = robot_of(args.robot)
     scenario = load_scenario(args.scenario, args.pose)
     load_s = load_planner(args.planner, flip_request(scenario.box_pose, box=scenario.box, flip=scenario.flip_spec(),
-                                                     table_height=scenario.table_height))
-    demo = run_demo(scenario, args.out, planner=args.planner, pictures=not args.no_pictures)
+                                                     table_height=scenario.table_height), robot)
+    demo = run_demo(scenario, args.out, planner=args.planner, pictures=not args.no_pictures, robot=robot)
     report = Report()
     add_scenario(report, scenario)
     add_perceived(report, demo)

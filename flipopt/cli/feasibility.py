@@ -12,14 +12,14 @@ from typing import TYPE_CHECKING, Any
 from flipopt.bench.report import ENVELOPE_FILE, write_run_info
 from flipopt.bench.summary import machine_summary
 from flipopt.box import BoxPose
-from flipopt.cli.common import check_out_dir, command_line, object_of
+from flipopt.cli.common import check_out_dir, command_line, object_of, robot_of
 from flipopt.cli.output import Report
 from flipopt.errors import InvalidValueError
 from flipopt.grasp import plan_grasp
 from flipopt.physics import TURNS_TO_UPRIGHT, FlipSpec
 from flipopt.problem import VELOCITY_MARGIN
 from flipopt.release.targets import ReleaseTargets
-from flipopt.robot.model import RobotModel
+from flipopt.planning import shared_robot
 
 if TYPE_CHECKING:
     from flipopt.problem import FlipProblem
@@ -35,10 +35,11 @@ def run(args: argparse.Namespace) -> int:
                                 f"{', '.join(map(str, bad))}; e.g. --margins 1.0 0.9")
     if args.out is not None:
         check_out_dir(args.out)
+    robot_of(args.robot)
     data, grip_width_m = envelope_data(args)
     if args.out is not None:
         out = Path(args.out)
-        write_run_info(out, command=command_line(args, always=("--margins", "--out")),
+        write_run_info(out, command=command_line(args, always=("--margins", "--out")), robot=data["robot"],
                        wall_s=time.perf_counter() - started, executor="serial", machine=machine_summary())
         (out / ENVELOPE_FILE).write_text(json.dumps(data, indent=2) + "\n")
     if args.json:
@@ -51,14 +52,15 @@ def run(args: argparse.Namespace) -> int:
 def envelope_data(args: argparse.Namespace) -> tuple[dict[str, Any], float]:
     """envelope.json (the object, the envelope at each margin, the named flips' verdicts, the reach) and
     the width the gripper holds the object across [m]."""
-    robot, box = RobotModel(), object_of(args)
+    robot, box = shared_robot(robot_of(args.robot)), object_of(args)
     assert box is not None  # feasibility has a default object
     grasp = plan_grasp(box, BoxPose(0.55, 0.0, 0.0), robot)
     releases = ReleaseTargets(robot)
     problem = releases.problem_for(grasp, FlipSpec("quarter"))  # at the planning margins
     limits = releases.envelope(problem, margins=tuple(args.margins))
     verdicts = {turn: releases.verdict(problem.with_flip(FlipSpec(turn))) for turn in TURNS_TO_UPRIGHT}
-    return {"box_size_m": list(box.size), "object": box.describe(), "planning_margin": VELOCITY_MARGIN,
+    return {"robot": robot.name, "box_size_m": list(box.size), "object": box.describe(),
+            "planning_margin": VELOCITY_MARGIN,
             "margins": [limit.as_dict() for limit in limits],
             "flips": {turn: v.as_dict() for turn, v in verdicts.items()},
             "reach": throw_reach(releases, problem)}, float(box.size[grasp.grip_axis])
@@ -67,6 +69,7 @@ def envelope_data(args: argparse.Namespace) -> tuple[dict[str, Any], float]:
 def text_report(data: dict[str, Any], grip_width_m: float) -> Report:
     """The lines of :func:`envelope_data`: one per margin and per named flip, then the reach."""
     report = Report()
+    report.line("robot", data["robot"])
     report.line("object", f"{data['object']}, gripped across {grip_width_m * 1e3:.0f} mm")
     for m in data["margins"]:
         label = f"envelope at {m['margin']:.2f}"

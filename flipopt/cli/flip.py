@@ -14,6 +14,7 @@ from flipopt.cli.common import (
     load_planner,
     object_of,
     refuse_unused,
+    robot_of,
     turn_of,
 )
 from flipopt.cli.output import Report, add_files, add_plan, add_verdict
@@ -32,13 +33,14 @@ def run(args: argparse.Namespace) -> int:
     box = object_of(args)
     assert box is not None  # flip has a default object
     check_out_dir(args.out, flip_file=True)
+    robot = robot_of(args.robot)
     if args.sim:
-        return simulated(args, box, turn)
+        return simulated(args, box, turn, robot)
 
     refuse_unused(args, "--sim", {"noise": "--noise", "seed": "--seed", **CELL_ERROR_OPTIONS})
-    load_s = load_planner(args.planner, request_of(args, box, turn))
+    load_s = load_planner(args.planner, request_of(args, box, turn), robot)
     plan = plan_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, flip=turn, tolerance=True,
-                     land_at=args.land_at)
+                     land_at=args.land_at, robot=robot)
     files = plan.write(args.out)
     report = Report()
     add_plan(report, plan, load_s)
@@ -47,13 +49,15 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def simulated(args: argparse.Namespace, box: Box, turn: str | float) -> int:
-    """``flip --sim``: the flip flown and judged in the cell, with the cell's errors if given."""
+def simulated(args: argparse.Namespace, box: Box, turn: str | float, robot: str) -> int:
+    """``flip --sim``: the flip flown and judged in the cell (by ``robot``, a name or a description's
+    path), with the cell's errors if given."""
     noise, seed = args.noise or 0.0, args.seed or 0
     check_noise_and_seed(noise, seed)
     delay, offset, tracking = cell_errors(args)
-    load_s = load_planner(args.planner, request_of(args, box, turn))
-    flown = run_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, flip=turn, noise_sigma=noise,
+    load_s = load_planner(args.planner, request_of(args, box, turn), robot)
+    flown = run_flip((args.x, args.y, args.yaw), box=box, planner=args.planner, robot=robot, flip=turn,
+                     noise_sigma=noise,
                      seed=seed, out_dir=args.out, grasp_offset_m=offset, land_at=args.land_at,
                      execution_config=ExecutionConfig(release_delay_s=delay, tracking=TrackingModel.named(tracking)))
     report = Report()

@@ -16,6 +16,10 @@ from typing import Any
 DESCRIPTION = "Plan, check and simulate box flips with a KUKA iiwa 14 and a WSG-50 gripper."
 
 PLANNER_HELP = "auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)"
+DEFAULT_ROBOT = "iiwa14_wsg50"
+"""The robot ``--robot`` names by default (:data:`flipopt.robot.model.DEFAULT_ROBOT`; written out here so
+that parsing imports no robot model)."""
+
 FLIP_HELP = ("the flip for every pose instead of the set's own: quarter, half, three-quarter or a rotation to "
              "upright [rad]")
 
@@ -76,7 +80,38 @@ def offsets(count: int) -> Callable[[str], tuple[float, ...]]:
     return parse
 
 
+def robot_list(text: str) -> tuple[str, ...]:
+    """An argparse type: robots (names in ``robots/`` or paths of descriptions) joined by commas, each once."""
+    names = tuple(n.strip() for n in text.split(","))
+    if not names or any(not n for n in names):
+        raise argparse.ArgumentTypeError(f"must be robots (names or paths) joined by commas, e.g. "
+                                         f"{DEFAULT_ROBOT},panda, got {text!r}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"names a robot twice: {text!r}")
+    return names
+
+
 # ----- argument groups that several commands share ----------------------------------------------------
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser, *, several: bool = False, recorded: bool = False) -> None:
+    """--robot NAME|PATH (``several``: --robots A,B): the robot the command plans for and flies, a
+    description's name in ``robots/`` or the path of a ``robot.toml`` (or its folder); ``recorded``: no
+    default, the robot a file names (``play``)."""
+    group = parser.add_argument_group("robot", "the robot (docs/robots.md); a name in robots/ or the path of a "
+                                      "robot.toml or of the folder holding one")
+    if several:
+        group.add_argument("--robots", type=robot_list, default=(DEFAULT_ROBOT,), metavar="NAME|PATH,...",
+                           help=f"comma-separated robots, every planner on each (default: {DEFAULT_ROBOT}); the "
+                           "results have a robot column")
+    elif recorded:
+        group.add_argument("--robot", default=None, metavar="NAME|PATH",
+                           help="the description to play on (default: the robot flip.json names, by its name in "
+                           "robots/); refused unless its name and description hash are flip.json's")
+    else:
+        group.add_argument("--robot", default=DEFAULT_ROBOT, metavar="NAME|PATH",
+                           help=f"the robot: a name in robots/ or a description's path (default: {DEFAULT_ROBOT})")
+
 
 
 def add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
@@ -154,6 +189,7 @@ def add_demo(sub: Commands) -> None:
     demo_.add_argument("--out", default="out", help="output directory (default: out)")
     demo_.add_argument("--planner", default="auto", help=PLANNER_HELP)
     demo_.add_argument("--no-pictures", action="store_true", help="skip flip.gif and joint_velocities.png")
+    add_robot_arguments(demo_)
     add_output_arguments(demo_)
     demo_.set_defaults(run=command("demo", "run"))
 
@@ -174,6 +210,7 @@ def add_flip(sub: Commands) -> None:
     flip_.add_argument("--noise", type=float, default=None, help="with --sim: depth noise sigma [m] (default 0)")
     flip_.add_argument("--seed", type=int, default=None, help="with --sim: seed of the depth noise (default 0)")
     add_cell_error_arguments(flip_)
+    add_robot_arguments(flip_)
     add_output_arguments(flip_)
     flip_.set_defaults(run=command("flip", "run"))
 
@@ -181,6 +218,7 @@ def add_flip(sub: Commands) -> None:
 def add_play_and_perceive(sub: Commands) -> None:
     play_ = sub.add_parser("play", help="play a flip.csv (+ flip.json beside it) in the simulated cell and judge it")
     play_.add_argument("flip", help="flip.csv, flip.json or the directory holding both")
+    add_robot_arguments(play_, recorded=True)
     play_.set_defaults(run=command("play", "run"))
 
     per = sub.add_parser("perceive", help="place an object (the default box), render the overhead camera, estimate "
@@ -193,6 +231,7 @@ def add_play_and_perceive(sub: Commands) -> None:
                      "its side (--yaw then turns it about its axis)")
     per.add_argument("--noise", type=float, default=0.0, help="depth noise sigma [m] (default 0)")
     per.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
+    add_robot_arguments(per)
     per.set_defaults(run=command("perceive", "run"))
 
 
@@ -213,6 +252,7 @@ def add_bench(sub: Commands) -> None:
     bench_ = sub.add_parser("bench", help="plan (and with --sim fly) every pose of a problem set with every planner; "
                             "results.csv, summary.md and plots")
     add_problem_set_arguments(bench_, None, "opt,ik,ruckig")
+    add_robot_arguments(bench_, several=True)
     bench_.add_argument("--limit", type=int, default=None, metavar="N",
                         help="only the set's first N poses (default: every pose)")
     bench_.add_argument("--sim", action="store_true", help="also perceive, simulate and judge every flip")
@@ -241,6 +281,7 @@ def add_bench(sub: Commands) -> None:
                                             "perception noise, grasp offset, friction, late or early release, "
                                             "release jitter, box mass, tracking lag")
     add_problem_set_arguments(rob, "random100", "ik,ruckig,opt")
+    add_robot_arguments(rob)
     rob.add_argument("--poses", type=int, default=20, help="the set's first N poses (default 20)")
     add_executor_arguments(rob)
     rob.add_argument("--out", default="robustness-out", help="output directory (default: robustness-out)")
@@ -273,11 +314,12 @@ def add_feasibility_and_robot(sub: Commands) -> None:
                       "margins are followed down from the largest by continuation")
     add_object_arguments(feas, "default-box")
     feas.add_argument("--out", default=None, help="also write envelope.json and run.json into this directory")
+    add_robot_arguments(feas)
     add_output_arguments(feas)
     feas.set_defaults(run=command("feasibility", "run"))
 
     robot_ = sub.add_parser("robot", help="print the robot description's joints, limits and frames")
-    robot_.add_argument("--robot", default="iiwa14_wsg50", help="folder name in robots/ (default: iiwa14_wsg50)")
+    add_robot_arguments(robot_)
     robot_.set_defaults(run=command("robot", "run"))
 
 

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 
+from flipopt.cli.common import robot_of
 from flipopt.cli.output import Report
 from flipopt.robot.model import RobotDescription, RobotModel
 
 
 def run(args: argparse.Namespace) -> int:
-    robot = RobotModel(RobotDescription.load(args.robot))
+    robot = RobotModel(RobotDescription.load(robot_of(args.robot)))
     lim = robot.limits
     print(f"robot: {robot.name}, {robot.dof} arm joints")
     print(f"URDF: {robot.description.urdf_path}")

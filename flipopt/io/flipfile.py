@@ -29,7 +29,7 @@ from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError, TrajectoryFormatError
 from flipopt.runtime.files import write_atomically
 from flipopt.records import FlipRecord, LandingTolerance, PredictedLanding, ReleaseState, homogeneous_transform
-from flipopt.trajectory import NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
+from flipopt.trajectory import JOINT_COLUMNS, NUMERIC_COLUMNS, InvalidSampleError, Trajectory, check_phase_label
 
 SCHEMA = "flipopt.flip/6"
 """The ``schema`` value written to ``flip.json`` (version 2 added ``predicted_landing.tolerance``, version 3
@@ -279,7 +279,10 @@ def record_to_json(record: FlipRecord, release_time: float) -> dict[str, Any]:
     doc: dict[str, Any] = {  # the names of schema 5, renamed below
         "schema": SCHEMA,
         "planner": record.planner,
-        "robot": {"name": record.robot_name, "base": _matrix(record.T_world_base)},
+        "robot": {"name": record.robot_name, "base": _matrix(record.T_world_base),
+                  **({} if record.robot_description_sha256 is None
+                     else {"description_sha256": record.robot_description_sha256}),
+                  **({} if record.robot_joints is None else {"joints": list(record.robot_joints)})},
         "table_height": record.table_height,
         "box": {
             "shape": record.box.shape, "size": list(record.box.size), "mass": float(record.box.mass),
@@ -499,8 +502,23 @@ def record_from_json(doc: dict, path: str | os.PathLike = "flip.json") -> tuple[
         timings=reader.optional_mapping(doc, "timings"),
         diagnostics=reader.optional_mapping(doc, "diagnostics"),
         land_at=_land_at_of(reader, doc),
+        robot_description_sha256=(reader.string(robot, "description_sha256", "robot.")
+                                  if "description_sha256" in robot else None),
+        robot_joints=_joints_of(reader, robot),
     )
     return record, reader.number(doc, "release_time")
+
+
+def _joints_of(reader: _JsonReader, robot: dict) -> tuple[str, ...] | None:
+    """``robot.joints``: the arm's joint names, the CSV's joint columns in order (None: not recorded)."""
+    if "joints" not in robot:
+        return None
+    joints = robot["joints"]
+    if not (isinstance(joints, list) and len(joints) == len(JOINT_COLUMNS["q"])
+            and all(isinstance(j, str) and j for j in joints)):
+        raise reader.error("robot.joints", f"must be a list of {len(JOINT_COLUMNS['q'])} joint names (the CSV's "
+                           f"q1..q{len(JOINT_COLUMNS['q'])} in order), got {joints!r:.200}")
+    return tuple(joints)
 
 
 # ----- the pair -------------------------------------------------------------------------------------

@@ -129,7 +129,8 @@ class Perception(NamedTuple):
 
 
 def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: float = 0.0, seed: int = 0,
-             table_height: float = 0.0, sim_config: SimConfig | None = None, standing: bool = False) -> Perception:
+             table_height: float = 0.0, sim_config: SimConfig | None = None, standing: bool = False,
+             robot: RobotModel | None = None) -> Perception:
     """Place ``box`` at ``pose`` in a fresh :class:`~flipopt.sim.scene.Scene` with the arm at
     the robot's perception posture (its description's ``perception_rad``), render the overhead camera once and estimate.
 
@@ -141,10 +142,11 @@ def perceive(box: Box, pose: BoxPose, *, estimator: str | None = None, noise: fl
         noise: Gaussian depth noise along each ray [m], seeded by ``seed``.
         table_height: the table plane's z [m].
         sim_config: a :class:`~flipopt.sim.scene.SimConfig` (its ``overhead`` camera is used); None: the default.
+        robot: the robot in the cell (at its perception posture); None: flipopt's iiwa 14 + WSG-50.
     """
     SegmentationConfig.for_noise(noise, "noise")  # refuse unusable noise before building the scene
     random_seed(seed)
-    with Scene(box, config=sim_config or SimConfig(), table_height=table_height) as scene:
+    with Scene(box, robot=robot, config=sim_config or SimConfig(), table_height=table_height) as scene:
         scene.reset_arm(scene.robot.description.perception_q)
         scene.place_box(pose, standing=standing)
         image = scene.render()

@@ -128,7 +128,8 @@ def test_bench_sim_records_the_cells_errors_in_run_json_and_the_summary(tmp_path
 
     seen = {}
 
-    def fake_benchmark(problems, names, *, simulate, perceive, executor, progress, perturbation, engine="pybullet"):
+    def fake_benchmark(problems, names, *, simulate, perceive, executor, progress, perturbation, engine="pybullet",
+                       robots=None):
         seen["perturbation"] = perturbation
         return [BenchRow(pid, names[0], True, "", 0.01, sim_success="true", final_tilt_deg="0.50")
                 for pid, _ in problems.poses]
