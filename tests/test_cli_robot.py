@@ -96,7 +96,7 @@ def test_an_unknown_robot_is_refused_with_the_robots_there_are(argv, tmp_path, m
     out = ["--out", str(tmp_path / "out")] if argv[0] not in ("perceive", "robot") else []
     assert main([*argv, *out, "--robot", "ur5"]) == 2
     err = capsys.readouterr().err
-    assert "--robot ur5: robot 'ur5' not found" in err and "available: iiwa14_wsg50, panda" in err
+    assert "--robot: robot 'ur5' not found" in err and "available: iiwa14_wsg50, panda" in err
 
 
 @pytest.mark.parametrize("argv", COMMAND_LINES, ids=lambda a: " ".join(a[:2]))
@@ -115,7 +115,7 @@ def test_bench_refuses_an_unknown_robot_and_two_descriptions_of_one_name(tmp_pat
     replace(monkeypatch, "flipopt.bench.run_benchmark", never)
     base = ["bench", "--problems", "paper_table1", "--planners", "ik", "--out", str(tmp_path / "b")]
     assert main([*base, "--robots", "iiwa14_wsg50,ur5"]) == 2
-    assert "--robots ur5: robot 'ur5' not found" in capsys.readouterr().err
+    assert "--robots: robot 'ur5' not found" in capsys.readouterr().err
     twin = tmp_path / "twin"
     shutil.copytree(panda_copy, twin)
     assert main([*base, "--robots", f"{panda_copy},{twin}"]) == 2
@@ -183,7 +183,7 @@ def test_flip_json_names_the_robot_its_description_hash_and_its_joints(planned):
 def test_play_refuses_another_robots_file(planned, tmp_path, monkeypatch, capsys):
     replace(monkeypatch, "flipopt.sim.scene.Scene", never)
     assert main(["play", str(planned), "--robot", "panda"]) == 2
-    assert "was planned for robot 'iiwa14_wsg50'; --robot panda is robot 'panda'" in capsys.readouterr().err
+    assert "was planned for robot 'iiwa14_wsg50'; --robot 'panda' is robot 'panda'" in capsys.readouterr().err
     pandas = copy_of(planned, tmp_path, name="panda")  # a file that says panda, with the iiwa's hash
     assert main(["play", str(pandas)]) == 2
     err = capsys.readouterr().err

@@ -100,7 +100,7 @@ def robots_of(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     names = [RobotDescription.load(r).name for r in robots]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
-        raise RobotDescriptionError(f"--robots {','.join(given)}: more than one description is named "
+        raise RobotDescriptionError(f"--robots {','.join(given)!r}: more than one description is named "
                                     f"{', '.join(map(repr, twice))}; give each robot once (a copy needs a name of its "
                                     "own in its robot.toml)")
     return robots, names
@@ -178,8 +178,9 @@ def write_bench_outputs(args: argparse.Namespace, study: Study, rows: list[Bench
         title, rest = summary.split("\n", 1)
         summary = f"{title}\n\n{cell_errors_text(*cell)}\n{rest}"
     (study.out / "summary.md").write_text(summary)
+    compared = comparator_ratios(rows) if len(study.robot_names) == 1 else {}  # within one robot only
     ratios = {n: {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
-              for n, r in comparator_ratios(rows).items()}
+              for n, r in compared.items()}
     write_run_info(study.out, **info, first_plan={n: f.as_dict() for n, f in firsts.items()},
                    comparator_ratios=ratios)
     written = [study.out / "results.csv", study.out / "summary.md", study.out / "run.json"]

@@ -143,7 +143,7 @@ def robot_of(text: str, option: str = "--robot") -> str:
     try:
         RobotDescription.load(text)
     except RobotDescriptionError as exc:
-        raise RobotDescriptionError(f"{option} {text}: {exc}") from exc
+        raise RobotDescriptionError(f"{option}: {exc}") from exc
     path = Path(text)
     return str(path.resolve()) if path.exists() else text
 

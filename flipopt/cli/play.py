@@ -63,14 +63,14 @@ def recorded_robot(record: FlipRecord, given: str | None, source: Path) -> Robot
     else:
         description = RobotDescription.load(robot_of(given))
         if description.name != name:
-            raise RobotDescriptionError(f"{source} was planned for robot {name!r}; --robot {given} is robot "
+            raise RobotDescriptionError(f"{source} was planned for robot {name!r}; --robot {given!r} is robot "
                                         f"{description.name!r}: play it on {name!r}, or replan it for "
                                         f"{description.name!r}")
     robot = RobotModel(description)
     recorded = record.robot_description_sha256
     here = RobotIdentity.of(robot).files_sha256
     if recorded is not None and recorded != here:
-        where = "this flipopt's" if given is None else f"--robot {given}'s"
+        where = "this flipopt's" if given is None else f"--robot {given!r}'s description of"
         raise RobotDescriptionError(f"{source} was planned for robot {name!r} (description sha256 {recorded}); "
                                     f"{where} {name!r} has {here}: replan, or pass --robot PATH to the description "
                                     "it was planned with")
