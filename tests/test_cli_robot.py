@@ -287,3 +287,24 @@ def test_a_results_file_without_the_robot_column_reads_with_it_empty(tmp_path):
     assert lines[0].endswith(",robot") and RESULT_COLUMNS[-1] == "robot"
     path.write_text("\n".join([lines[0].removesuffix(",robot"), lines[1].removesuffix(",panda")]) + "\n")
     assert read_results(path)[0].robot == ""
+
+
+def test_a_users_own_robot_plans_by_path_and_plays_only_from_its_description(tmp_path, capsys):
+    """A copy of the iiwa's description under another name, in a temporary folder: `flip --robot PATH`
+    plans for it, flip.json names it, and `play` finds it only by its path."""
+    source = RobotDescription.load()
+    mine = tmp_path / "my_iiwa"
+    mine.mkdir()
+    (mine / source.urdf_path.name).write_bytes(source.urdf_path.read_bytes())
+    text = source.toml_path.read_text()
+    assert 'name = "iiwa14_wsg50"' in text
+    (mine / "robot.toml").write_text(text.replace('name = "iiwa14_wsg50"', 'name = "my_iiwa"', 1))
+    out = tmp_path / "out"
+    assert main(["flip", "--x", "0.6", "--y", "0.1", "--yaw", "0.3", "--planner", "ik", "--robot", str(mine),
+                 "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plan"]["robot"] == "my_iiwa"
+    assert json.loads((out / "flip.json").read_text())["robot"]["name"] == "my_iiwa"
+    assert main(["play", str(out)]) == 2
+    assert "planned for robot 'my_iiwa', which this flipopt does not know" in capsys.readouterr().err
+    assert main(["play", str(out), "--robot", str(mine / "robot.toml")]) == 0
+    assert "\nrobot: my_iiwa\n" in capsys.readouterr().out

@@ -77,6 +77,7 @@ def add_plan(report: Report, plan: FlipPlan, load_s: float) -> None:
     report.line("landing", f"tilt {land.tilt_deg:.1f} deg in ({land.window_deg[0]:.1f}, {land.window_deg[1]:.1f}) "
                 f"deg, {flight_s:.3f} s after the release")
     report.line("planned in", f"{d.plan_time_s * 1000:.0f} ms")
+    report.line("robot", plan.robot.name, detail=True)
     report.line("of it one-off work", f"{d.setup_s * 1000:.0f} ms (kept for later plans in this process)",
                 detail=True)
     report.line("planner loaded in", f"{load_s:.2f} s (imports and models, before the plan)", detail=True)
@@ -86,7 +87,8 @@ def add_plan(report: Report, plan: FlipPlan, load_s: float) -> None:
     for note in d.notes:
         report.line("note", note, detail=True)
     report.facts["plan"] = {
-        "planner": d.planner, "duration_s": plan.trajectory.duration, "release_time_s": plan.release_time,
+        "planner": d.planner, "robot": plan.robot.name, "duration_s": plan.trajectory.duration,
+        "release_time_s": plan.release_time,
         "spin_rad_s": plan.spin, "landing_tilt_deg": land.tilt_deg, "landing_window_deg": list(land.window_deg),
         "flight_s": flight_s, "plan_time_s": d.plan_time_s, "setup_s": d.setup_s, "load_s": load_s,
         "status": d.status, "iterations": d.iterations, "residuals": dict(d.residuals), "notes": list(d.notes)}
