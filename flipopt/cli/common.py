@@ -16,6 +16,7 @@ from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.objects import catalogue_box
 from flipopt.perception.segmentation import SegmentationConfig
 from flipopt.planning import read_ahead, shared_planner
+from flipopt.robot.model import DEFAULT_ROBOT
 from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
 from flipopt.validation import random_seed
 
@@ -159,10 +160,7 @@ def load_planner(name: str, request: PlanRequest | None = None, robot: str | Non
 
     if request is not None:
         read_ahead(name, request)
-    if robot is None:
-        shared_planner(name)
-    else:
-        shared_planner(name, robot)
+    shared_planner(name, DEFAULT_ROBOT if robot is None else robot)  # the key plan_flip's planner_of uses
     return time.perf_counter() - started
 
 
