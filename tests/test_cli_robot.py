@@ -308,3 +308,9 @@ def test_a_users_own_robot_plans_by_path_and_plays_only_from_its_description(tmp
     assert "planned for robot 'my_iiwa', which this flipopt does not know" in capsys.readouterr().err
     assert main(["play", str(out), "--robot", str(mine / "robot.toml")]) == 0
     assert "\nrobot: my_iiwa\n" in capsys.readouterr().out
+
+
+def test_perceive_looks_with_the_named_robot_in_the_cell(capsys):
+    assert main(["perceive", "--x", "0.5", "--y", "0.1", "--yaw", "0.3", "--robot", "panda"]) == 0
+    seen = json.loads(capsys.readouterr().out)
+    assert seen["robot"] == "panda" and seen["error"]["position_m"] < 0.002
