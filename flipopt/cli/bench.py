@@ -41,6 +41,7 @@ from flipopt.cli.common import (
 )
 from flipopt.cli.output import Report, add_files, progress_printer
 from flipopt.errors import InvalidValueError, RobotDescriptionError
+from flipopt.robot.model import RobotDescription
 from flipopt.scenario import load_problem_set
 from flipopt.sim.executor import RELEASE_DELAY_RANGE_S, ExecutionConfig
 
@@ -92,8 +93,6 @@ def robots_of(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """The robots of ``--robots A,B`` (bench) or ``--robot`` (robustness), each checked
     (:func:`flipopt.cli.common.robot_of`), and their names; refused if two descriptions share a name
     (their results would share a label)."""
-    from flipopt.robot.model import RobotDescription
-
     several = hasattr(args, "robots")
     given = list(args.robots) if several else [args.robot]
     robots = [robot_of(r, "--robots" if several else "--robot") for r in given]

@@ -16,7 +16,7 @@ from flipopt.errors import InvalidValueError, RobotDescriptionError
 from flipopt.objects import catalogue_box
 from flipopt.perception.segmentation import SegmentationConfig
 from flipopt.planning import read_ahead, shared_planner
-from flipopt.robot.model import DEFAULT_ROBOT
+from flipopt.robot.model import DEFAULT_ROBOT, RobotDescription
 from flipopt.sim.executor import RELEASE_DELAY_RANGE_S
 from flipopt.validation import random_seed
 
@@ -139,8 +139,6 @@ def robot_of(text: str, option: str = "--robot") -> str:
         RobotDescriptionError: naming the option: a name not in ``robots/`` (with the robots that are), a
             path with no ``robot.toml``, or a description that does not read (the file and the key).
     """
-    from flipopt.robot.model import RobotDescription
-
     try:
         RobotDescription.load(text)
     except RobotDescriptionError as exc:

@@ -113,7 +113,6 @@ def add_robot_arguments(parser: argparse.ArgumentParser, *, several: bool = Fals
                            help=f"the robot: a name in robots/ or a description's path (default: {DEFAULT_ROBOT})")
 
 
-
 def add_box_pose_arguments(parser: argparse.ArgumentParser) -> None:
     """--x, --y (required) and --yaw: where the box lies."""
     parser.epilog = "A negative number may follow its option (--yaw -1.5, --y -1e-1) or be joined to it (--yaw=-1.5)."
