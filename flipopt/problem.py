@@ -145,7 +145,7 @@ class RobotIdentity:
         description, lim = robot.description, robot.limits
         return cls(
             name=description.name,
-            files_sha256=files_fingerprint(str(description.urdf_path), str(description.toml_path)),
+            files_sha256=files_fingerprint(str(description.urdf_source), str(description.toml_path)),
             limits=tuple(tuple(float(v) for v in np.asarray(getattr(lim, n), dtype=float))
                          for n in ("lower", "upper", "velocity", "acceleration", "jerk")),
             T_world_base=matrix_key(robot.T_world_base), joints=tuple(lim.names))

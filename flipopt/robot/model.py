@@ -46,6 +46,8 @@ class RobotDescription:
         name: the robot's name, as written in exported files.
         urdf_path: the URDF (position, velocity and effort limits inside), as flipopt loads it
             (:func:`flipopt.robot.urdf.loadable`: package URIs resolved).
+        urdf_source: the URDF the description names, before that (what its identity hashes: the same
+            on every machine).
         toml_path: the ``robot.toml`` (acceleration and jerk limits, the gripper, the keys below).
         arm_joints: the arm's joints in chain order.
         finger_joints: the gripper's two prismatic joints (left, right); gap = sum of both.
@@ -59,6 +61,7 @@ class RobotDescription:
 
     name: str
     urdf_path: Path
+    urdf_source: Path
     toml_path: Path
     arm_joints: tuple[str, ...]
     finger_joints: tuple[str, str]
@@ -96,14 +99,15 @@ class RobotDescription:
         arm, gripper = table.table("arm"), table.table("gripper")
         joints = arm.names("joints")
         try:
-            urdf = loadable(locate(table.text("urdf"), path.parent))
+            source = locate(table.text("urdf"), path.parent)
+            urdf = loadable(source)
         except RobotDescriptionError as exc:
             raise RobotDescriptionError(f"{path}: {exc}") from exc
         fingers = gripper.names("finger_joints")
         if len(fingers) != 2:
             raise RobotDescriptionError(f"{path}: [gripper] finger_joints must name 2 prismatic joints, "
                                         f"got {len(fingers)}")
-        return cls(name=table.text("name"), urdf_path=urdf, toml_path=path, arm_joints=joints,
+        return cls(name=table.text("name"), urdf_path=urdf, urdf_source=source, toml_path=path, arm_joints=joints,
                    finger_joints=(fingers[0], fingers[1]), base_frame=arm.text("base_frame"),
                    link7_frame=arm.text("link7_frame"), flange_frame=arm.text("flange_frame"),
                    tcp_frame=arm.text("tcp_frame"), home_q=arm.posture("home_rad", len(joints)),

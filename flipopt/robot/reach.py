@@ -168,7 +168,7 @@ def band_key(robot: RobotModel, tcp_heights: Iterable[float], *, seed: Sequence[
     base, heights = _base_and_heights(robot, _heights(tcp_heights))
     inputs = {
         "code": _code_fingerprint(),
-        "robot": [description.name, files_fingerprint(str(description.urdf_path), str(description.toml_path)),
+        "robot": [description.name, files_fingerprint(str(description.urdf_source), str(description.toml_path)),
                   list(description.arm_joints), description.tcp_frame,
                   [float(v) for v in limits.lower], [float(v) for v in limits.upper]],
         "base": base,

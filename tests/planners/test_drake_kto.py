@@ -99,7 +99,7 @@ def test_urdf_with_unresolvable_meshes_and_mimic_joints_parses(robot, tmp_path, 
     assert "package://" in text and "<mimic" in text
     urdf = tmp_path / "iiwa14_wsg50.urdf"
     urdf.write_text(text)
-    description = dataclasses.replace(robot.description, urdf_path=urdf)
+    description = dataclasses.replace(robot.description, urdf_path=urdf, urdf_source=urdf)
     arm = DrakeArm(RobotModel(description))
     q = robot.random_configuration(rng)
     assert np.allclose(arm.frame_pose(q, arm.tcp), robot.frame_pose(q, "tcp"), atol=1e-12)
