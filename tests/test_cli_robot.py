@@ -53,7 +53,7 @@ def test_every_command_that_plans_simulates_perceives_or_benchmarks_takes_a_robo
     assert parser.parse_args(["play", "out"]).robot is None  # the file's robot
     assert parser.parse_args(["play", "out", "--robot", "panda"]).robot == "panda"
     bench = ["bench", "--problems", "random200"]
-    assert parser.parse_args(bench).robots == (DEFAULT_ROBOT,)
+    assert parser.parse_args(bench).robots is None  # the problem set's [scene] robot
     assert parser.parse_args([*bench, "--robots", "iiwa14_wsg50, panda"]).robots == ("iiwa14_wsg50", "panda")
 
 
@@ -314,3 +314,14 @@ def test_perceive_looks_with_the_named_robot_in_the_cell(capsys):
     assert main(["perceive", "--x", "0.5", "--y", "0.1", "--yaw", "0.3", "--robot", "panda"]) == 0
     seen = json.loads(capsys.readouterr().out)
     assert seen["robot"] == "panda" and seen["error"]["position_m"] < 0.002
+
+
+def test_bench_flies_the_robot_its_problem_set_names_unless_robots_says(monkeypatch, tmp_path):
+    """random200_panda names the Panda: bench takes it without --robots, and --robots overrides it."""
+    from flipopt.cli.bench import prepare
+
+    args = build_parser().parse_args(["bench", "--problems", "random200_panda", "--out", str(tmp_path / "a")])
+    assert prepare(args).robot_names == ["panda"]
+    args = build_parser().parse_args(["bench", "--problems", "random200_panda", "--robots", "iiwa14_wsg50",
+                                      "--out", str(tmp_path / "b")])
+    assert prepare(args).robot_names == ["iiwa14_wsg50"]

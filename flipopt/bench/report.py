@@ -121,6 +121,12 @@ SUITE = (
                f"Simulated half flips of the YCB {name[4:].replace('-', ' ')}: the default planner, its own poses",
                object_set_name(name), ("auto",), simulate=True, flip="half", object=name)
       for name in OBJECT_SETS),
+    SuiteRun("random200-panda-sim", "The Franka Panda: simulated flips, the default planner on its own random set",
+             "random200_panda", ("auto",), simulate=True),
+    SuiteRun("random200-panda-sim-half", "The Franka Panda: simulated half flips, the default planner",
+             "random200_panda", ("auto",), simulate=True, flip="half"),
+    SuiteRun("random200-panda-sim-three-quarter", "The Franka Panda: the paper's three-quarter flip, simulated, "
+             "the default planner", "random200_panda", ("auto",), simulate=True, flip="three-quarter"),
     SuiteRun("random100-sim-com-offset", "Simulated flips of a box heavy at one end, planned for it from its true "
              "pose: the default planner", "random100", ("auto",), simulate=True, perceive=False,
              com_offset=HEAVY_END_OFFSET_M, engine="both"),

@@ -75,8 +75,8 @@ class Study:
 def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
     """The shared part of ``bench`` and ``robustness``, after each command's own checks."""
     check_out_dir(args.out)
-    robots, robot_names = robots_of(args)
     problems = load_problem_set(args.problems)
+    robots, robot_names = robots_of(args, problems.base.robot)
     if args.flip is not None:
         problems = problems.with_turn(turn_of(args.flip))
     box = object_of(args, problems.base.box)
@@ -89,12 +89,12 @@ def prepare(args: argparse.Namespace, limit: int | None = None) -> Study:
                  Path(args.out), command, time.perf_counter())
 
 
-def robots_of(args: argparse.Namespace) -> tuple[list[str], list[str]]:
-    """The robots of ``--robots A,B`` (bench) or ``--robot`` (robustness), each checked
-    (:func:`flipopt.cli.common.robot_of`), and their names; refused if two descriptions share a name
-    (their results would share a label)."""
+def robots_of(args: argparse.Namespace, set_robot: str) -> tuple[list[str], list[str]]:
+    """The robots of ``--robots A,B`` (bench; default the problem set's ``set_robot``) or ``--robot``
+    (robustness), each checked (:func:`flipopt.cli.common.robot_of`), and their names; refused if two
+    descriptions share a name (their results would share a label)."""
     several = hasattr(args, "robots")
-    given = list(args.robots) if several else [args.robot]
+    given = (list(args.robots) if args.robots is not None else [set_robot]) if several else [args.robot]
     robots = [robot_of(r, "--robots" if several else "--robot") for r in given]
     names = [RobotDescription.load(r).name for r in robots]
     twice = sorted({n for n in names if names.count(n) > 1})

@@ -101,9 +101,9 @@ def add_robot_arguments(parser: argparse.ArgumentParser, *, several: bool = Fals
     group = parser.add_argument_group("robot", "the robot (docs/robots.md); a name in robots/ or the path of a "
                                       "robot.toml or of the folder holding one")
     if several:
-        group.add_argument("--robots", type=robot_list, default=(DEFAULT_ROBOT,), metavar="NAME|PATH,...",
-                           help=f"comma-separated robots, every planner on each (default: {DEFAULT_ROBOT}); the "
-                           "results have a robot column")
+        group.add_argument("--robots", type=robot_list, default=None, metavar="NAME|PATH,...",
+                           help="comma-separated robots, every planner on each (default: the problem set's [scene] "
+                           f"robot, {DEFAULT_ROBOT} unless it names another); the results have a robot column")
     elif recorded:
         group.add_argument("--robot", default=None, metavar="NAME|PATH",
                            help="the description to play on (default: the robot flip.json names, by its name in "

@@ -149,12 +149,17 @@ def test_415_mm_is_refused_by_the_check_before_any_planners_ik(robot, iiwa_heigh
 
 
 def test_every_shipped_problem_set_lies_inside_the_band(robot):
+    """Each set's poses, for the robot the set names."""
     names = sorted(path.stem for path in data_dir("problems").glob("*.toml"))
     assert len(names) >= 13
+    models = {robot.name: robot}
     for name in names:
         problems = load_problem_set(name)
+        if problems.base.robot not in models:
+            models[problems.base.robot] = RobotModel(RobotDescription.load(problems.base.robot))
+        arm = models[problems.base.robot]
         for _, pose in problems.poses:
-            plan_grasp(problems.base.box, pose, robot, table_height=problems.base.table_height)  # no UnreachableError
+            plan_grasp(problems.base.box, pose, arm, table_height=problems.base.table_height)  # no UnreachableError
 
 
 def test_new_object_sets_are_drawn_inside_the_measured_band(robot):

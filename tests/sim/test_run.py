@@ -39,7 +39,7 @@ def test_perceive_command_prints_one_json_line(capsys, estimator):
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 1
     doc = json.loads(lines[0])
-    assert set(doc) == {"estimate", "truth", "error"} and doc["estimate"]["estimator"] == estimator
+    assert set(doc) == {"estimate", "truth", "error", "robot"} and doc["estimate"]["estimator"] == estimator
     assert doc["error"]["position_m"] < 0.01
 
 
