@@ -1,4 +1,4 @@
-"""flipopt: plan, check, simulate and export box flips for a KUKA LBR iiwa 14 with a WSG-50 gripper.
+"""flipopt: plan, check, simulate and export box flips for 7-DoF arms with a parallel gripper.
 
 The public names below are imported lazily: ``import flipopt`` loads no Pinocchio, CasADi, SciPy or
 PyBullet; the first use of a name imports the module that defines it.

@@ -1,4 +1,4 @@
-"""Plan, check and simulate box flips with a KUKA iiwa 14 and a WSG-50 gripper.
+"""Plan, check and simulate box flips with a 7-DoF arm and a parallel gripper (the iiwa 14 + WSG-50, the Panda).
 
 The ``flipopt`` command (docs/cli.md): it parses and checks the arguments (everything that can be
 refused is refused before any long work), calls the library and prints

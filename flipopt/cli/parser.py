@@ -13,7 +13,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-DESCRIPTION = "Plan, check and simulate box flips with a KUKA iiwa 14 and a WSG-50 gripper."
+DESCRIPTION = ("Plan, check and simulate box flips with a 7-DoF arm and a parallel gripper: a KUKA iiwa 14 with a "
+               "WSG-50 (the default), the Franka Panda, or a robot of your own (--robot).")
 
 PLANNER_HELP = "auto (default), opt, ik, ruckig, or drake-kto (the paper's Drake/SNOPT set-up; needs the drake extra)"
 DEFAULT_ROBOT = "iiwa14_wsg50"
