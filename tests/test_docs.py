@@ -119,6 +119,9 @@ def _benchmark_figures() -> list[tuple[str, str]]:
     quarter = {o: _upright(_rows(f"random100-sim-{o}")) for o in (*boxes, "tomato-soup-can", "cracker-box")}
     figures.append((", ".join(f"{o.replace('-', ' ')} {quarter[o]}" for o in boxes), "random100-sim-<object>"))
     figures.append((f"tomato soup can (a cylinder) {quarter['tomato-soup-can']}", "random100-sim-tomato-soup-can"))
+    panda = [_upright(_rows(f"random200-panda-sim{suffix}")) for suffix in ("", "-half", "-three-quarter")]
+    figures.append((f"quarter {panda[0]}, half {panda[1]}, the paper's three-quarter flip {panda[2]}",
+                    "random200-panda-sim, -half and -three-quarter"))
     cracker_half = _upright(_rows("random100-sim-half-cracker-box"))
     figures.append((f"the cracker box, the paper's object, {quarter['cracker-box']} (held above its centre; the half "
                     f"flip {cracker_half})", "random100-sim-cracker-box and random100-sim-half-cracker-box"))
