@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 
 from flipopt.box import Box, BoxPose
 from flipopt.errors import InvalidValueError
+from flipopt.grasp import GripperGeometry
 from flipopt.physics import BoxState
 from flipopt.placement import TABLE_HALF_SIZE_M
 from flipopt.robot.model import RobotModel
@@ -200,12 +201,14 @@ class Scene:
         pb.changeConstraint(gear, gearRatio=-1, maxForce=1000, erp=0.8, physicsClientId=c)
         self._gear = gear
         pb.setJointMotorControl2(self.robot_id, right, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
+        gripper = GripperGeometry.of(self.robot)  # the keys the grasp reads too, read once
+        self.pad_friction, self.finger_speed = gripper.pad_friction, gripper.finger_speed
         table = tomllib.loads(d.toml_path.read_text()).get("gripper", {})
-        self.pad_friction = float(table.get("pad_friction", 0.8))
-        self.finger_force = float(table.get("grip_force", table.get("finger_force", 80.0)))
-        self.finger_speed = float(table.get("finger_speed", 0.42))
-        self.pad_stiffness = float(table.get("pad_stiffness", 1.0e5))
-        self.pad_damping = float(table.get("pad_damping", 300.0))
+        try:  # the cell's own: no robot's figures as defaults
+            self.finger_force, self.pad_stiffness, self.pad_damping = (
+                float(table[key]) for key in ("finger_force", "pad_stiffness", "pad_damping"))
+        except KeyError as exc:
+            raise InvalidValueError(f"{d.toml_path}: [gripper] needs {exc.args[0]!r} (docs/robots.md)") from exc
         for i in self.finger_joints:
             pb.changeDynamics(self.robot_id, i, lateralFriction=self.pad_friction, contactStiffness=self.pad_stiffness,
                               contactDamping=self.pad_damping, physicsClientId=c)
