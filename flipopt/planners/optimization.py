@@ -60,7 +60,7 @@ from flipopt.release.brake import (
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
 from flipopt.release.programme import VELOCITY_ROUND_OFF
-from flipopt.release.window import BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window, after_release_s
+from flipopt.release.window import AFTER_S, BEFORE_S, MISMATCH_WEIGHT, ReleaseWindow, add_release_window
 from flipopt.robot.symbolic import SymbolicKinematics
 from flipopt.runtime.interrupts import raise_if_interrupted
 from flipopt.runtime.solver_threads import limit_solver_threads
@@ -299,8 +299,7 @@ class WindowAtRelease:
         lim = build.kin.robot.limits
         build.window = add_release_window(build.opti, build.kin, q, qd, com_frame(build.params["T_link7_box"],
                                           build.geometry), build.lower, build.upper, build.vmax,
-                                          build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk,
-                                          after_s=_after_s(build.kin.robot, build.problem))
+                                          build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
         build.opti.subject_to(build.phases["hold_in"].A[:, 0] == build.window.qdd)
 
 
@@ -331,7 +330,7 @@ class BrakeClearOfTheBox:
     def add_to(self, build: FlipBuild) -> None:
         lim, problem = build.kin.robot.limits, build.problem
         q_out, qd_out = build.window.end
-        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=build.window.after_s)
+        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=AFTER_S)
         limits = BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD,
                              build.vmax, build.amax, problem.table_height)
         add_brake(build.opti, build.kin, build.brake, build.launch, problem.box, problem.spin_axis,
@@ -351,7 +350,7 @@ def flip_cost(build: FlipBuild) -> tuple[Any, Any]:
 
     launch, W = build.launch, COST_WEIGHTS
     impact2 = launch.impact_vz**2 + launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
-    duration = sum(ph.T for ph in build.phases.values()) + build.window.after_s + build.brake.total
+    duration = sum(ph.T for ph in build.phases.values()) + AFTER_S + build.brake.total
     horizontal2 = launch.centre_velocity[0] ** 2 + launch.centre_velocity[1] ** 2
     cost = (W["duration"] * duration + W["smoothness"] * build.smoothness + W["impact_speed"] * impact2
             + W["spin"] * launch.spin**2 + W["horizontal_speed"] * horizontal2
@@ -446,15 +445,13 @@ class FlipSolver:
     Args:
         functions: the programme's functions (:meth:`FlipProgramme.functions`, or read from the store).
         grasp_dwell_s: the grasp dwell it was built with [s]; land_at: whether it has a target.
-        after_s: how long its release window lasts after the release [s] (:func:`_after_s`).
         exact_hessian: whether its Hessian is the exact one (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`);
             the iteration limit follows it (:data:`MAX_ITERATIONS`, else :data:`PARTIAL_HESSIAN_MAX_ITERATIONS`).
     """
 
-    def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool,
-                 after_s: float):
+    def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool):
         self.functions = functions
-        self.grasp_dwell_s, self.after_s = grasp_dwell_s, after_s
+        self.grasp_dwell_s = grasp_dwell_s
         self.land_at = land_at
         self.exact_hessian = exact_hessian
         self.intervals = {name: functions.variables[f"{name}.A"].shape[1] for name in INTERVALS}
@@ -476,7 +473,7 @@ class FlipSolver:
     def exact(self) -> FlipSolver:
         """The same programme with the exact Hessian (built from this one's functions, about 1 s)."""
         return FlipSolver(self.functions.with_exact_hessian(), grasp_dwell_s=self.grasp_dwell_s,
-                          land_at=self.land_at, exact_hessian=True, after_s=self.after_s)
+                          land_at=self.land_at, exact_hessian=True)
 
     def set_problem(self, start: np.ndarray, grasp: Grasp, end: int = 1,
                     land_at: tuple[float, float] | None = None) -> None:
@@ -545,10 +542,10 @@ class FlipSolver:
                 out[-1] = _replace_last(out[-1], q_pick)
                 out.append(hold("grasp", q_pick, self.grasp_dwell_s))
         window = ReleaseWindow(v["window.q"].ravel(), v["window.qd"].ravel(), v["window.qdd"].ravel(), BEFORE_S,
-                               self.after_s, v["window.mismatch"].ravel())
+                               AFTER_S, v["window.mismatch"].ravel())
         out += [seg for seg in window.segments() if seg.phase == "brake"]  # after the release
         brake = Brake(v["brake.q"].ravel(), v["brake.qd"].ravel(), v["brake.q_rest"].ravel(), COAST_S, LINE_BRAKE_S,
-                      solution.value("brake.line_ratio"), solution.value("brake.duration"), self.after_s)
+                      solution.value("brake.line_ratio"), solution.value("brake.duration"), AFTER_S)
         out.append(brake_segment(brake))
         return out
 
@@ -596,19 +593,13 @@ class BrakeGuess:
     line_ratio: float
 
 
-def _after_s(robot: RobotModel, problem: FlipProblem) -> float:
-    """How long the release window lasts after the release for this robot's hand and box [s]
-    (:func:`flipopt.release.window.after_release_s`)."""
-    return after_release_s(robot, float(problem.box.size[problem.spin_axis]))
-
-
-def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS, after_s: float = 0.0
+def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS
                ) -> tuple[dict[str, tuple[float, np.ndarray, np.ndarray]], BrakeGuess]:
     """Sample a flip trajectory at each programme phase's knots, and read its brake: a warm start.
 
     Phase boundaries follow :func:`flipopt.planners.assembly.assemble`: a phase runs from the last
     sample of the phase before it (the shared sample) to its own last sample; the throw ends at the
-    release instant; the brake begins ``after_s`` [s] after it, at the release window's end.
+    release instant, where the brake begins.
     """
     last = {}
     for i, phase in enumerate(trajectory.phase):
@@ -632,7 +623,7 @@ def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS, af
         guess[name] = (t1 - t0, np.asarray(samples.q), np.asarray(samples.qd))
     # the brake (from the window's end): at rest at the trajectory's end; the line brake's end velocity along
     # its start velocity
-    start = release + after_s
+    start = release + AFTER_S
     at = trajectory.at_times(np.array([start, start + COAST_S + LINE_BRAKE_S]))
     qd0, qd1 = np.asarray(at.qd)
     ratio = float(np.clip(np.dot(qd1, qd0) / max(float(np.dot(qd0, qd0)), 1e-12), 0.0, 1.0))
@@ -669,8 +660,7 @@ class OptimizationPlanner(Planner):
                 programme = FlipProgramme(self.robot, problem, grasp_dwell_s=dwell, land_at=land_at)
                 functions = programme.functions(opt_key.EXACT_HESSIAN)
                 nlp_functions.save(key, functions)
-            solver = FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN,
-                                after_s=_after_s(self.robot, problem))
+            solver = FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN)
         self._solvers[kept] = solver
         while len(self._solvers) > SOLVERS_KEPT:
             self._solvers.popitem(last=False)
@@ -703,10 +693,9 @@ class OptimizationPlanner(Planner):
         On each end a solve without the flat clearances' curvature that fails is solved again with the
         exact Hessian (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`)."""
         warm = self.warm_start(request, grasp)  # for a flip to a place, ik refuses a target out of reach
-        problem = self.releases.problem(request, grasp)
-        target = self.releases.best(problem)
+        target = self.releases.best(self.releases.problem(request, grasp))
         preferred = target.end
-        guess, brake = knot_guess(warm, after_s=_after_s(self.robot, problem))
+        guess, brake = knot_guess(warm)
         started = time.perf_counter()
         first_error: PlanningError | None = None
         hessians = (True,) if opt_key.EXACT_HESSIAN else (False, True)

@@ -36,7 +36,7 @@ import numpy as np
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
 from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
-from flipopt.release.window import ReleaseWindow, add_release_window, after_release_s
+from flipopt.release.window import ReleaseWindow, add_release_window
 from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
 from flipopt.robot.symbolic import SymbolicKinematics
 from flipopt.runtime.interrupts import raise_if_interrupted
@@ -311,12 +311,9 @@ class Window:
 
     def add_to(self, build: ReleaseBuild) -> None:
         geometry, lim = build.geometry, build.kin.robot.limits
-        problem = build.problem
-        after_s = after_release_s(build.kin.robot, float(problem.box.size[problem.spin_axis]))
         build.window = add_release_window(build.opti, build.kin, build.q, build.qd,
-                                          com_frame(problem.grasp_frame, geometry), build.lower, build.upper,
-                                          build.vmax, build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk,
-                                          after_s=after_s)
+                                          com_frame(build.problem.grasp_frame, geometry), build.lower, build.upper,
+                                          build.vmax, build.amax * (1.0 - VELOCITY_ROUND_OFF), lim.jerk)
 
 
 @dataclass(frozen=True)

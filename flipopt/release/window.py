@@ -18,13 +18,9 @@ limits over the whole window. The arm cannot always fall with the box (joint 2's
 of what a 9.81 m/s^2 drop at 0.7 m needs), so the mismatch is weighed against the release's other costs,
 not zeroed, and reported.
 
-After the release a fast hand's brake starts at once (``after_s`` = 0): it slows the hand along its
-velocity, so the hand falls away from the box and the WSG-50's pads let go cleanly. Carrying the box on for
-15 ms more (``after_s`` = 0.015) measured worse on random200: 191/200 upright on time against 194
-(docs/simulation.md). A slow hand's window lasts :data:`SLOW_HAND_AFTER_S` after the release
-(:func:`after_release_s`): the Franka Hand's fingers leave the pads' squeeze at 0.05 m/s, and a brake
-that slowed the hand meanwhile dragged the pads round the box's faces and changed its spin by up to 12 %
-(docs/robots.md, "The Franka Hand's slow fingers").
+After the release the brake starts at once (``after_s`` = 0): it slows the hand along its velocity, so
+the hand falls away from the box and the pads let go cleanly. Carrying the box on for 15 ms more
+(``after_s`` = 0.015) measured worse on random200: 191/200 upright on time against 194 (docs/simulation.md).
 
 The window is the run-up's end and the brake's start (:mod:`flipopt.release.brake`): the planners time
 their run-up to ``(q_in, qd_in)`` at ``-before_s`` and start the brake at ``(q_out, qd_out)`` at
@@ -39,29 +35,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flipopt.grasp import GripperGeometry
-from flipopt.release.brake import FINGER_CHECK_S, GRAVITY, fingers_clear_s
+from flipopt.release.brake import GRAVITY
 from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
 from flipopt.segment import Segment, sample_times
 
 if TYPE_CHECKING:
     import casadi as ca
 
-    from flipopt.robot.model import RobotModel
-
 BEFORE_S = 0.010
 """How long before the release the joints keep the window's acceleration [s]: a release up to this early
 leaves from the window (the issue's target is 5 ms; 10 ms is reported)."""
 
 AFTER_S = 0.0
-"""How long after the release a fast hand's window lasts [s]: 0, the brake starts at the release (see above)."""
-
-SLOW_HAND_AFTER_S = 0.02
-"""How long after the release a slow hand's window lasts [s] (:func:`after_release_s`): the hand carries on
-with the box's free flight while its fingers unload the pads; then the brake. Chosen from the Panda's
-three-quarter flip on 20 poses of its set (13 of 20 stood with the brake at the release, 16 with 20 ms,
-17 with a 20 ms coast at the release velocity instead); docs/robots.md gives the measurement on unseen
-poses and flips."""
+"""How long after the release the window lasts [s]: 0, the brake starts at the release (see above)."""
 
 MISMATCH_WEIGHT = 0.01
 """Weight of the squared free-flight mismatch (m/s^2 and rad/s^2 alike) in the release programmes'
@@ -203,15 +189,6 @@ class SymbolicWindow:
                              vec(self.mismatch))
 
 
-def after_release_s(robot: RobotModel, width: float) -> float:
-    """How long the release window lasts after the release [s] for ``robot``'s gripper letting go of a box
-    ``width`` [m] across its pads: :data:`AFTER_S` for a hand whose fingers clear the box's faces before
-    the finger checks begin (:data:`flipopt.release.brake.FINGER_CHECK_S`: the WSG-50's, in 14 ms), else
-    :data:`SLOW_HAND_AFTER_S` (the Franka Hand's need 0.12 s)."""
-    slow = fingers_clear_s(GripperGeometry.of(robot), width) > FINGER_CHECK_S[0]
-    return SLOW_HAND_AFTER_S if slow else AFTER_S
-
-
 def add_release_window(opti: Any, kin: Any, q: Any, qd: Any, T_link7_box: Any, lower: np.ndarray, upper: np.ndarray,
                        velocity: np.ndarray, acceleration: np.ndarray, jerk: np.ndarray,
                        before_s: float = BEFORE_S, after_s: float = AFTER_S) -> SymbolicWindow:
@@ -240,5 +217,5 @@ def add_release_window(opti: Any, kin: Any, q: Any, qd: Any, T_link7_box: Any, l
     return window
 
 
-__all__ = ["AFTER_S", "BEFORE_S", "MISMATCH_WEIGHT", "SLOW_HAND_AFTER_S", "ReleaseWindow", "SymbolicWindow",
-           "add_release_window", "after_release_s", "mismatch_function"]
+__all__ = ["AFTER_S", "BEFORE_S", "MISMATCH_WEIGHT", "ReleaseWindow", "SymbolicWindow", "add_release_window",
+           "mismatch_function"]

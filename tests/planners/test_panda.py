@@ -15,15 +15,12 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.grasp import GripperGeometry, plan_grasp
-from flipopt.held_box import box_state_at
 from flipopt.physics import FlipSpec
-from flipopt.physics.flight import GRAVITY, rotation_about_axis
 from flipopt.planners.base import PlanRequest, check_contract
 from flipopt.planners.registry import get_planner
 from flipopt.release.brake import FINGER_CHECK_S, finger_check_times, fingers_clear_s
 from flipopt.release.programme import seed_range
 from flipopt.release.targets import ReleaseTargets
-from flipopt.release.window import AFTER_S, SLOW_HAND_AFTER_S, after_release_s
 from flipopt.robot.model import RobotDescription, RobotModel
 
 FRANKA_VELOCITY = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)  # rad/s, Franka's "limits in the joint space"
@@ -136,35 +133,3 @@ def test_a_slow_hand_s_finger_checks_start_once_its_fingers_can_clear_the_box():
     assert len(clear) == len(FINGER_CHECK_S) and clear[0] >= 0.12 and clear[0] - 0.12 <= 0.01 + 1e-9
     assert np.allclose(np.diff(clear), np.diff(FINGER_CHECK_S))
     assert sliding == tuple(t for t in FINGER_CHECK_S if t < clear[0]) and sliding[0] == FINGER_CHECK_S[0]
-
-
-def test_a_slow_hand_s_release_window_lasts_on_after_the_release():
-    """The WSG-50's brake starts at the release; the Franka Hand's window carries on SLOW_HAND_AFTER_S after
-    it, so that the pads unload while the hand moves with the box's free flight."""
-    width = Box().size[1]
-    iiwa, panda = (RobotModel(RobotDescription.load(n)) for n in ("iiwa14_wsg50", "panda"))
-    assert after_release_s(iiwa, width) == AFTER_S == 0.0
-    assert after_release_s(panda, width) == SLOW_HAND_AFTER_S > 0
-
-
-@pytest.mark.parametrize("name", ("ik", "opt"))
-def test_the_panda_carries_the_box_in_its_free_flight_while_the_pads_unload(panda, panda_planners, name):
-    """Over the SLOW_HAND_AFTER_S after the release the joints keep the window's one acceleration, and the
-    box held in the hand stays within the fingers' opening of the box flying freely from the release state
-    (each finger opens at the gripper's speed: the pads part from its faces); the brake then starts."""
-    plan = plan_and_check(panda, panda_planners, name, POSES[0])
-    traj, r = plan.trajectory, plan.release_time
-    after = (traj.t > r - 0.005) & (traj.t < r + SLOW_HAND_AFTER_S - 1e-6)
-    qdd = np.asarray(traj.qdd)[after]
-    np.testing.assert_allclose(qdd, np.broadcast_to(qdd[0], qdd.shape), atol=1e-9)
-    later = np.asarray(traj.qdd)[(traj.t > r + SLOW_HAND_AFTER_S + 1e-3) & (traj.t < r + 0.03)]
-    assert np.abs(later - qdd[0]).max() > 0.1  # braking
-    start = box_state_at(panda, traj, plan.T_link7_box, r)
-    speed = GripperGeometry.of(panda).finger_speed
-    for dt in np.linspace(0.002, SLOW_HAND_AFTER_S, 10):
-        held = box_state_at(panda, traj, plan.T_link7_box, r + dt)
-        R_free = rotation_about_axis(start.omega_world, np.linalg.norm(start.omega_world) * dt) @ start.R_world_box
-        p_free = start.position + start.velocity * dt + 0.5 * np.array([0.0, 0.0, -GRAVITY]) * dt**2
-        for corner in Box().corners():  # the held box's corners against the free box's, across the grip
-            drift = abs(float((R_free.T @ (held.position + held.R_world_box @ corner - p_free) - corner)[1]))
-            assert drift < speed * dt, (name, dt, drift)
