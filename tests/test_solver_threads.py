@@ -35,7 +35,7 @@ def test_the_opt_programme_limits_the_threads_before_it_solves():
             "robot = get_planner('ruckig')().robot\n"
             "problem = FlipProblem(RobotIdentity.of(robot), Box(), FlipSpec('quarter'), (0.0,) * 16, 1)\n"
             "functions = FlipProgramme(robot, problem).functions()\n"
-            "FlipSolver(functions, grasp_dwell_s=0.3, land_at=False, exact_hessian=False)\n"
+            "FlipSolver(functions, grasp_dwell_s=0.3, land_at=False, exact_hessian=False, coast_s=0.0)\n"
             "print(limit_solver_threads.cache_info().currsize, "
             "ctypes.CDLL(limit_solver_threads()).openblas_get_num_threads())")
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}

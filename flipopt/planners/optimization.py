@@ -56,6 +56,7 @@ from flipopt.release.brake import (
     SymbolicBrake,
     add_brake,
     add_table_clearance,
+    release_coast_s,
 )
 from flipopt.release.condition import LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.programme import POSITION_MARGIN_RAD as RELEASE_POSITION_MARGIN_RAD
@@ -330,7 +331,8 @@ class BrakeClearOfTheBox:
     def add_to(self, build: FlipBuild) -> None:
         lim, problem = build.kin.robot.limits, build.problem
         q_out, qd_out = build.window.end
-        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=AFTER_S)
+        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=AFTER_S,
+                                       coast_s=_coast_s(build.kin.robot, problem))
         limits = BrakeLimits(lim.lower + BRAKE_POSITION_MARGIN_RAD, lim.upper - BRAKE_POSITION_MARGIN_RAD,
                              build.vmax, build.amax, problem.table_height)
         add_brake(build.opti, build.kin, build.brake, build.launch, problem.box, problem.spin_axis,
@@ -445,13 +447,15 @@ class FlipSolver:
     Args:
         functions: the programme's functions (:meth:`FlipProgramme.functions`, or read from the store).
         grasp_dwell_s: the grasp dwell it was built with [s]; land_at: whether it has a target.
+        coast_s: how long its brake coasts at the release velocity [s] (:func:`_coast_s`).
         exact_hessian: whether its Hessian is the exact one (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`);
             the iteration limit follows it (:data:`MAX_ITERATIONS`, else :data:`PARTIAL_HESSIAN_MAX_ITERATIONS`).
     """
 
-    def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool):
+    def __init__(self, functions: NlpFunctions, *, grasp_dwell_s: float, land_at: bool, exact_hessian: bool,
+                 coast_s: float):
         self.functions = functions
-        self.grasp_dwell_s = grasp_dwell_s
+        self.grasp_dwell_s, self.coast_s = grasp_dwell_s, coast_s
         self.land_at = land_at
         self.exact_hessian = exact_hessian
         self.intervals = {name: functions.variables[f"{name}.A"].shape[1] for name in INTERVALS}
@@ -473,7 +477,7 @@ class FlipSolver:
     def exact(self) -> FlipSolver:
         """The same programme with the exact Hessian (built from this one's functions, about 1 s)."""
         return FlipSolver(self.functions.with_exact_hessian(), grasp_dwell_s=self.grasp_dwell_s,
-                          land_at=self.land_at, exact_hessian=True)
+                          land_at=self.land_at, exact_hessian=True, coast_s=self.coast_s)
 
     def set_problem(self, start: np.ndarray, grasp: Grasp, end: int = 1,
                     land_at: tuple[float, float] | None = None) -> None:
@@ -544,8 +548,8 @@ class FlipSolver:
         window = ReleaseWindow(v["window.q"].ravel(), v["window.qd"].ravel(), v["window.qdd"].ravel(), BEFORE_S,
                                AFTER_S, v["window.mismatch"].ravel())
         out += [seg for seg in window.segments() if seg.phase == "brake"]  # after the release
-        brake = Brake(v["brake.q"].ravel(), v["brake.qd"].ravel(), v["brake.q_rest"].ravel(), COAST_S, LINE_BRAKE_S,
-                      solution.value("brake.line_ratio"), solution.value("brake.duration"), AFTER_S)
+        brake = Brake(v["brake.q"].ravel(), v["brake.qd"].ravel(), v["brake.q_rest"].ravel(), self.coast_s,
+                      LINE_BRAKE_S, solution.value("brake.line_ratio"), solution.value("brake.duration"), AFTER_S)
         out.append(brake_segment(brake))
         return out
 
@@ -593,13 +597,19 @@ class BrakeGuess:
     line_ratio: float
 
 
-def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS
+def _coast_s(robot: RobotModel, problem: FlipProblem) -> float:
+    """How long the brake coasts at the release velocity for this robot's hand and box [s]
+    (:func:`flipopt.release.brake.release_coast_s`)."""
+    return release_coast_s(robot, float(problem.box.size[problem.spin_axis]))
+
+
+def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS, coast_s: float = COAST_S
                ) -> tuple[dict[str, tuple[float, np.ndarray, np.ndarray]], BrakeGuess]:
     """Sample a flip trajectory at each programme phase's knots, and read its brake: a warm start.
 
     Phase boundaries follow :func:`flipopt.planners.assembly.assemble`: a phase runs from the last
     sample of the phase before it (the shared sample) to its own last sample; the throw ends at the
-    release instant, where the brake begins.
+    release instant, where the brake begins (coasting ``coast_s`` [s] at the release velocity first).
     """
     last = {}
     for i, phase in enumerate(trajectory.phase):
@@ -624,10 +634,10 @@ def knot_guess(trajectory: Trajectory, intervals: dict[str, int] = INTERVALS
     # the brake (from the window's end): at rest at the trajectory's end; the line brake's end velocity along
     # its start velocity
     start = release + AFTER_S
-    at = trajectory.at_times(np.array([start, start + COAST_S + LINE_BRAKE_S]))
+    at = trajectory.at_times(np.array([start, start + coast_s + LINE_BRAKE_S]))
     qd0, qd1 = np.asarray(at.qd)
     ratio = float(np.clip(np.dot(qd1, qd0) / max(float(np.dot(qd0, qd0)), 1e-12), 0.0, 1.0))
-    duration = float(np.clip(last["brake"] - start - COAST_S - LINE_BRAKE_S, BRAKE_MIN_S, BRAKE_TIME_S[1]))
+    duration = float(np.clip(last["brake"] - start - coast_s - LINE_BRAKE_S, BRAKE_MIN_S, BRAKE_TIME_S[1]))
     return guess, BrakeGuess(np.asarray(trajectory.q[-1], dtype=float), duration, ratio)
 
 
@@ -660,7 +670,8 @@ class OptimizationPlanner(Planner):
                 programme = FlipProgramme(self.robot, problem, grasp_dwell_s=dwell, land_at=land_at)
                 functions = programme.functions(opt_key.EXACT_HESSIAN)
                 nlp_functions.save(key, functions)
-            solver = FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN)
+            solver = FlipSolver(functions, grasp_dwell_s=dwell, land_at=land_at, exact_hessian=opt_key.EXACT_HESSIAN,
+                                coast_s=_coast_s(self.robot, problem))
         self._solvers[kept] = solver
         while len(self._solvers) > SOLVERS_KEPT:
             self._solvers.popitem(last=False)
@@ -693,9 +704,10 @@ class OptimizationPlanner(Planner):
         On each end a solve without the flat clearances' curvature that fails is solved again with the
         exact Hessian (:data:`~flipopt.planners.opt_key.EXACT_HESSIAN`)."""
         warm = self.warm_start(request, grasp)  # for a flip to a place, ik refuses a target out of reach
-        target = self.releases.best(self.releases.problem(request, grasp))
+        problem = self.releases.problem(request, grasp)
+        target = self.releases.best(problem)
         preferred = target.end
-        guess, brake = knot_guess(warm)
+        guess, brake = knot_guess(warm, coast_s=_coast_s(self.robot, problem))
         started = time.perf_counter()
         first_error: PlanningError | None = None
         hessians = (True,) if opt_key.EXACT_HESSIAN else (False, True)

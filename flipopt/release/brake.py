@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
     from flipopt.box import Box
     from flipopt.release.condition import LaunchExpressions
+    from flipopt.robot.model import RobotModel
     from flipopt.robot.symbolic import SymbolicKinematics
 
 _Tau = TypeVar("_Tau", float, "np.ndarray", "ca.MX")
@@ -43,8 +44,16 @@ WRIST_CLEARANCE_M = 0.10
 """Least height of the link-7 origin above the table along the run-up and the brake [m]."""
 
 COAST_S = 0.0
-"""How long the joints keep the release velocity before braking [s]; 0: the brake slows along the
+"""How long a fast hand's joints keep the release velocity before braking [s]; 0: the brake slows along the
 release velocity from the release on (docs/notebook/experiments.md)."""
+
+SLOW_HAND_COAST_S = 0.02
+"""How long a slow hand's joints keep the release velocity before braking [s] (:func:`release_coast_s`): the
+Franka Hand's fingers leave the pads' squeeze at 0.05 m/s, and a hand that braked meanwhile turned slower
+than the spinning box, so the pads still touching it dragged it round and changed its spin by up to 12 %.
+Coasting, the hand turns with the box while the pads unload. Chosen on 20 poses of the Panda's three-quarter
+flip and 40 of its half flip (docs/robots.md, "The Franka Hand's slow fingers", which also gives unseen
+poses)."""
 
 LINE_BRAKE_S = 0.04
 """After the coast the joints first decelerate along the release velocity (a straight joint-space line,
@@ -111,6 +120,15 @@ def hermite_basis(tau: _Tau) -> tuple[tuple[_Tau, _Tau, _Tau], tuple[_Tau, _Tau,
     first = (6 * t2 - 6 * tau, 3 * t2 - 4 * tau + 1, -6 * t2 + 6 * tau)
     second = (12 * tau - 6, 6 * tau - 4, -12 * tau + 6)
     return value, first, second
+
+
+def release_coast_s(robot: RobotModel, width: float) -> float:
+    """How long the joints coast at the release velocity before braking [s] for ``robot``'s gripper letting
+    go of a box ``width`` [m] across its pads: :data:`COAST_S` for a hand whose fingers clear the box's faces
+    before the finger checks begin (:data:`FINGER_CHECK_S`: the WSG-50's, in 14 ms), else
+    :data:`SLOW_HAND_COAST_S` (the Franka Hand's need 0.12 s)."""
+    slow = fingers_clear_s(GripperGeometry.of(robot), width) > FINGER_CHECK_S[0]
+    return SLOW_HAND_COAST_S if slow else COAST_S
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,8 +221,9 @@ def add_table_clearance(opti: ca.Opti, kin: SymbolicKinematics, qk: ca.MX, T_lin
 @dataclass(frozen=True, eq=False)
 class SymbolicBrake:
     """A :class:`Brake` as CasADi expressions from a symbolic start state ``(q, qd)`` (the release
-    window's end, ``start_s`` after the release): its decision variables are ``q_rest`` (7), ``duration``
-    [s] and ``line_ratio`` [-]; made by :meth:`of`, constrained by :func:`add_brake`."""
+    window's end, ``start_s`` after the release), coasting ``coast_s`` [s] first: its decision variables are
+    ``q_rest`` (7), ``duration`` [s] and ``line_ratio`` [-]; made by :meth:`of`, constrained by
+    :func:`add_brake`."""
 
     opti: ca.Opti
     q: ca.MX
@@ -213,21 +232,22 @@ class SymbolicBrake:
     duration: ca.MX
     line_ratio: ca.MX
     start_s: float = 0.0
+    coast_s: float = COAST_S
 
     @classmethod
-    def of(cls, opti: ca.Opti, q: ca.MX, qd: ca.MX, start_s: float = 0.0) -> SymbolicBrake:
-        """New brake variables in ``opti`` from the state ``(q, qd)`` ``start_s`` [s] after the release;
-        constrain with :func:`add_brake`."""
-        return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable(), start_s)
+    def of(cls, opti: ca.Opti, q: ca.MX, qd: ca.MX, start_s: float = 0.0, coast_s: float = COAST_S) -> SymbolicBrake:
+        """New brake variables in ``opti`` from the state ``(q, qd)`` ``start_s`` [s] after the release,
+        coasting ``coast_s`` [s] (:func:`release_coast_s`); constrain with :func:`add_brake`."""
+        return cls(opti, q, qd, opti.variable(7), opti.variable(), opti.variable(), start_s, coast_s)
 
     @property
     def total(self) -> ca.MX:
         """The brake's start to rest [s] (symbolic)."""
-        return COAST_S + LINE_BRAKE_S + self.duration
+        return self.coast_s + LINE_BRAKE_S + self.duration
 
     def line_start(self) -> ca.MX:
         """Configuration at the start of the Hermite (end of the coast and the line brake)."""
-        return self.q + COAST_S * self.qd + self.qd * LINE_BRAKE_S * 0.5 * (1 + self.line_ratio)
+        return self.q + self.coast_s * self.qd + self.qd * LINE_BRAKE_S * 0.5 * (1 + self.line_ratio)
 
     def hermite(self, tau: _SymbolicTau) -> tuple[ca.MX, ca.MX, ca.MX]:
         """(q, qd, qdd) of the Hermite at ``tau`` in [0, 1] (numeric or symbolic)."""
@@ -246,15 +266,15 @@ class SymbolicBrake:
             if t < self.start_s - 1e-12:
                 raise ValueError(f"arm_at({t}) is inside the release window (the brake starts at {self.start_s} s)")
         t = t - self.start_s
-        q, qd, r = self.q, self.qd, self.line_ratio
-        if isinstance(t, (int, float)) and t <= COAST_S:
+        q, qd, r, coast = self.q, self.qd, self.line_ratio, self.coast_s
+        if isinstance(t, (int, float)) and t <= coast:
             return q + t * qd
-        if isinstance(t, (int, float)) and t <= COAST_S + LINE_BRAKE_S:
-            u = t - COAST_S
-            return q + COAST_S * qd + qd * (u - 0.5 * (1 - r) / LINE_BRAKE_S * u**2)
+        if isinstance(t, (int, float)) and t <= coast + LINE_BRAKE_S:
+            u = t - coast
+            return q + coast * qd + qd * (u - 0.5 * (1 - r) / LINE_BRAKE_S * u**2)
         if isinstance(t, (int, float)):
-            return self.hermite(ca.fmin((t - COAST_S - LINE_BRAKE_S) / self.duration, 1))[0]
-        return self.hermite(ca.fmin(ca.fmax(t - COAST_S - LINE_BRAKE_S, 0) / self.duration, 1))[0]
+            return self.hermite(ca.fmin((t - coast - LINE_BRAKE_S) / self.duration, 1))[0]
+        return self.hermite(ca.fmin(ca.fmax(t - coast - LINE_BRAKE_S, 0) / self.duration, 1))[0]
 
     def set_initial(self, q_rest: np.ndarray, duration_s: float, line_ratio: float = 0.5) -> None:
         """Warm start of the brake's variables."""
@@ -267,7 +287,7 @@ class SymbolicBrake:
         def vec(x: ca.MX) -> np.ndarray:
             return np.asarray(sol.value(x), dtype=float).ravel()
 
-        return Brake(vec(self.q), vec(self.qd), vec(self.q_rest), COAST_S, LINE_BRAKE_S,
+        return Brake(vec(self.q), vec(self.qd), vec(self.q_rest), self.coast_s, LINE_BRAKE_S,
                      float(sol.value(self.line_ratio)), float(sol.value(self.duration)), self.start_s)
 
 

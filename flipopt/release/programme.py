@@ -34,7 +34,9 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from flipopt.errors import InfeasibleFlipError, InvalidValueError
-from flipopt.release.brake import Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance
+from flipopt.release.brake import (
+    Brake, BrakeLimits, SymbolicBrake, add_brake, add_table_clearance, release_coast_s,
+)
 from flipopt.release.condition import LANDING_ENDS, LaunchGeometry, add_launch_constraints, com_frame, rest_point
 from flipopt.release.window import ReleaseWindow, add_release_window
 from flipopt.robot.model import SHOULDER_MIRROR_SIGNS
@@ -346,7 +348,8 @@ class BrakeToRest:
     def add_to(self, build: ReleaseBuild) -> None:
         q_out, qd_out = build.window.end
         problem = build.problem
-        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=build.window.after_s)
+        coast = release_coast_s(build.kin.robot, float(problem.box.size[problem.spin_axis]))
+        build.brake = SymbolicBrake.of(build.opti, q_out, qd_out, start_s=build.window.after_s, coast_s=coast)
         limits = BrakeLimits(build.lower, build.upper, build.vmax, build.amax, problem.table_height)
         add_brake(build.opti, build.kin, build.brake, build.launch, problem.box, problem.spin_axis,
                   problem.grasp_frame, limits, in_flight_clearance=self.in_flight_clearance)

@@ -37,7 +37,8 @@ def solved(robot, programme):
     planner = get_planner("opt")(robot)
     target = planner.releases.best(planner.releases.problem(REQUEST, grasp))
     guess, brake = knot_guess(planner.warm_start(REQUEST, grasp))
-    partial = FlipSolver(prog.functions(), grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
+    partial = FlipSolver(prog.functions(), grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False,
+                         coast_s=0.0)
     out = {}
     for exact, solver in ((False, partial), (True, partial.exact())):
         solver.set_problem(REQUEST.start_of(robot), grasp, target.end)

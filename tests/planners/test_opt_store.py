@@ -77,7 +77,7 @@ def test_a_programme_of_bounds_and_rows_solves_to_its_closed_form(tiny):
 
 
 def _solve(functions: NlpFunctions, problem):
-    solver = FlipSolver(functions, grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False)
+    solver = FlipSolver(functions, grasp_dwell_s=REQUEST.grasp_dwell_s, land_at=False, exact_hessian=False, coast_s=0.0)
     solver.set_problem(REQUEST.start_of(RobotModel()), problem["grasp"], problem["target"].end)
     solver.set_initial_guess(problem["guess"], flight_time=problem["target"].flight_time, brake=problem["brake"])
     return solver, solver.solve()

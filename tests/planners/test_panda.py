@@ -15,10 +15,13 @@ import pytest
 
 from flipopt.box import Box, BoxPose
 from flipopt.grasp import GripperGeometry, plan_grasp
+from flipopt.held_box import box_state_at
 from flipopt.physics import FlipSpec
 from flipopt.planners.base import PlanRequest, check_contract
 from flipopt.planners.registry import get_planner
-from flipopt.release.brake import FINGER_CHECK_S, finger_check_times, fingers_clear_s
+from flipopt.release.brake import (
+    COAST_S, FINGER_CHECK_S, SLOW_HAND_COAST_S, finger_check_times, fingers_clear_s, release_coast_s,
+)
 from flipopt.release.programme import seed_range
 from flipopt.release.targets import ReleaseTargets
 from flipopt.robot.model import RobotDescription, RobotModel
@@ -133,3 +136,30 @@ def test_a_slow_hand_s_finger_checks_start_once_its_fingers_can_clear_the_box():
     assert len(clear) == len(FINGER_CHECK_S) and clear[0] >= 0.12 and clear[0] - 0.12 <= 0.01 + 1e-9
     assert np.allclose(np.diff(clear), np.diff(FINGER_CHECK_S))
     assert sliding == tuple(t for t in FINGER_CHECK_S if t < clear[0]) and sliding[0] == FINGER_CHECK_S[0]
+
+
+def test_a_slow_hand_coasts_at_the_release_velocity_before_braking():
+    """The WSG-50's brake starts at the release; the Franka Hand's joints first coast SLOW_HAND_COAST_S at
+    the release velocity, so that the hand turns with the box while its pads unload."""
+    width = Box().size[1]
+    iiwa, panda = (RobotModel(RobotDescription.load(n)) for n in ("iiwa14_wsg50", "panda"))
+    assert release_coast_s(iiwa, width) == COAST_S == 0.0
+    assert release_coast_s(panda, width) == SLOW_HAND_COAST_S > 0
+
+
+@pytest.mark.parametrize("name", ("ik", "opt"))
+def test_the_panda_turns_with_the_box_while_the_pads_unload(panda, panda_planners, name):
+    """Over the coast the joints keep the release velocity and the hand turns about the grip axis within 2 %
+    of the box's spin (the pads still touching it do not drag it round); after it the brake slows it."""
+    plan = plan_and_check(panda, panda_planners, name, POSES[0])
+    traj, r = plan.trajectory, plan.release_time
+    release = traj.at_time(r)
+    start = box_state_at(panda, traj, plan.T_link7_box, r)
+    spin = float(np.linalg.norm(start.omega_world))
+    axis = start.omega_world / spin
+    for dt in np.linspace(0.0, SLOW_HAND_COAST_S, 5)[1:]:
+        np.testing.assert_allclose(traj.at_time(r + dt).qd, release.qd, rtol=0, atol=1e-9)
+        turning = float(box_state_at(panda, traj, plan.T_link7_box, r + dt).omega_world @ axis)
+        assert abs(turning / spin - 1) < 0.02, (name, dt, turning, spin)
+    braked = float(box_state_at(panda, traj, plan.T_link7_box, r + SLOW_HAND_COAST_S + 0.02).omega_world @ axis)
+    assert braked / spin < 0.98
