@@ -65,6 +65,22 @@ class TrajectoryLimitError(FlipoptError):
         super().__init__(message)
 
 
+class StreamLimitError(TrajectoryLimitError):
+    """A fixed-rate command stream goes beyond the robot's limits as a position-only driver sees it (its
+    velocities and accelerations by finite differences of the streamed positions). Carries ``joint`` (its
+    name), ``quantity`` (``position``, ``velocity`` or ``acceleration``), ``tick`` (0-based tick index),
+    ``time_s`` (the tick's time [s]), ``value`` and ``limit`` (in ``unit``); ``column`` and ``row`` as a
+    :class:`TrajectoryLimitError`'s (``q3``/``qd3``/``qdd3``, the tick)."""
+
+    def __init__(self, message: str, *, joint: str, quantity: str, tick: int, time_s: float, value: float,
+                 limit: float, unit: str, column: str):
+        self.joint = joint
+        self.quantity = quantity
+        self.tick = tick
+        self.time_s = time_s
+        super().__init__(message, column=column, row=tick, value=value, limit=limit, unit=unit)
+
+
 class InvalidSampleError(InvalidValueError, TrajectoryFormatError):
     """One sample of a trajectory is invalid (not finite, time not increasing, negative gripper gap,
     bad phase label). Carries ``column`` (e.g. ``"qd3"``) and ``row`` (0-based sample index)."""
