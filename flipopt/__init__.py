@@ -43,6 +43,9 @@ _PUBLIC = {
     "FlipRecord": "flipopt.records",
     "read_flip": "flipopt.io.flipfile",
     "write_flip": "flipopt.io.flipfile",
+    "export_flip": "flipopt.cli.export",
+    "command_stream": "flipopt.io.streams",
+    "CommandStream": "flipopt.io.streams",
     # errors
     "FlipoptError": "flipopt.errors",
     "InvalidValueError": "flipopt.errors",
@@ -57,6 +60,7 @@ _PUBLIC = {
     "PerceptionError": "flipopt.errors",
     "StandingObjectError": "flipopt.errors",
     "TrackingError": "flipopt.errors",
+    "StreamLimitError": "flipopt.errors",
     "FailureKind": "flipopt.errors",
     "SolverStatus": "flipopt.errors",
 }

@@ -7,7 +7,7 @@ refused is refused before any long work), calls the library and prints
 
 Layout: :mod:`~flipopt.cli.parser` (the argument tree and the groups commands share),
 :mod:`~flipopt.cli.common` (checks and values several commands use), one module per command
-(``demo``, ``flip``, ``play``, ``perceive``, ``bench`` with ``robustness``, ``report``, ``feasibility``,
+(``demo``, ``flip``, ``play``, ``export``, ``perceive``, ``bench`` with ``robustness``, ``report``, ``feasibility``,
 ``robot``) and :mod:`~flipopt.cli.output`.
 """
 

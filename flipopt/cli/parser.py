@@ -235,6 +235,21 @@ def add_play_and_perceive(sub: Commands) -> None:
     per.set_defaults(run=command("perceive", "run"))
 
 
+def add_export(sub: Commands) -> None:
+    exp = sub.add_parser("export", help="a flip.csv (+ flip.json) as a fixed-rate command stream for a controller: "
+                         "stream.csv + gripper.csv, a rosbag2 and a FollowJointTrajectory goal "
+                         "(docs/exchange-format.md)")
+    exp.add_argument("flip", help="flip.csv, flip.json or the directory holding both")
+    exp.add_argument("--rate", type=float, default=None, metavar="HZ",
+                     help="ticks per second, in (0, 10000] (default: the robot description's controller rate)")
+    exp.add_argument("--format", choices=("csv", "ros2", "all"), default="all",
+                     help="csv (stream.csv, gripper.csv), ros2 (rosbag2/, trajectory.yaml) or all (default)")
+    exp.add_argument("--out", default=None, metavar="DIR", help="output directory (default: export/ beside flip.json)")
+    add_robot_arguments(exp, recorded=True)
+    add_output_arguments(exp)
+    exp.set_defaults(run=command("export", "run"))
+
+
 def add_problem_set_arguments(parser: argparse.ArgumentParser, problems: str | None, planners: str) -> None:
     """--problems, --planners, --flip and the object: what ``bench`` and ``robustness`` run."""
     if problems is None:
@@ -327,7 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flipopt`` command."""
     parser = argparse.ArgumentParser(prog="flipopt", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (add_demo, add_flip, add_play_and_perceive, add_bench, add_report, add_feasibility_and_robot):
+    for add in (add_demo, add_flip, add_play_and_perceive, add_export, add_bench, add_report,
+                add_feasibility_and_robot):
         add(sub)
     for command in sub.choices.values():  # what common.command_line writes a run's command back from
         command.set_defaults(command_parser=command)

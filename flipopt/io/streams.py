@@ -41,6 +41,9 @@ from flipopt.trajectory import LimitPeak, Trajectory
 MAX_RATE_HZ = 10_000.0
 """The highest stream rate :func:`command_stream` takes [Hz] (rates lie in (0, 10 kHz])."""
 
+MAX_TICK_S = 2**31 - 1
+"""The longest tick period [s]: a ``builtin_interfaces/msg/Duration``'s ``sec`` is an int32."""
+
 LIMIT_TOLERANCE = 1e-6
 """Relative slack of the stream's check, as :func:`flipopt.trajectory.first_limit_violation`'s."""
 
@@ -75,6 +78,9 @@ def check_rate(rate_hz: object, option: str = "--rate") -> float:
         raise InvalidValueError(f"{option} {rate!r}: the stream's rate must lie in (0, {MAX_RATE_HZ:g}] Hz (a "
                                 f"controller's command rate: 1000 for KUKA FRI and libfranka, 200 for Drake's iiwa "
                                 f"driver), e.g. {option} 1000")
+    if 1.0 / rate > MAX_TICK_S:
+        raise InvalidValueError(f"{option} {rate!r}: one tick would last {1.0 / rate:.3g} s, longer than a ROS "
+                                f"Duration holds ({MAX_TICK_S} s); give a controller's rate, e.g. {option} 1000")
     return rate
 
 
