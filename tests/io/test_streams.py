@@ -21,7 +21,7 @@ import pytest
 
 import flipopt
 import flipopt.cli as cli
-from flipopt.errors import InvalidValueError, StreamLimitError, TrajectoryFormatError
+from flipopt.errors import InvalidValueError, RobotDescriptionError, StreamLimitError, TrajectoryFormatError
 from flipopt.io import read_flip, write_flip
 from flipopt.io.streams import (
     BAG_DIR,
@@ -302,14 +302,18 @@ def test_an_out_that_cannot_be_written_is_refused_with_nothing_left(flips, tmp_p
     locked.mkdir()
     locked.chmod(0o500)
     try:
-        if os.access(locked, os.W_OK):
-            pytest.skip("running as root: a read-only directory stays writable (test_an_out_that_is_a_file_or_"
-                        "below_one_is_refused covers --out for root)")
-        with pytest.raises(InvalidValueError, match=r"--out .*not writable"):
-            flipopt.export_flip(folder, out=locked)
-        with pytest.raises(InvalidValueError, match="--out"):
-            flipopt.export_flip(folder, out=locked / "sub")
-        assert os.listdir(locked) == []
+        if not os.access(locked, os.W_OK):
+            with pytest.raises(InvalidValueError, match=r"--out .*not writable"):
+                flipopt.export_flip(folder, out=locked)
+            with pytest.raises(InvalidValueError, match="--out"):
+                flipopt.export_flip(folder, out=locked / "sub")
+            assert os.listdir(locked) == []
+        elif Path("/proc").is_dir():  # root writes a read-only directory; nobody makes one in /proc
+            with pytest.raises(InvalidValueError, match="--out /proc/flipopt-export: cannot make the directory"):
+                flipopt.export_flip(folder, out="/proc/flipopt-export")
+        else:
+            pytest.skip("running as root without /proc: a read-only directory stays writable "
+                        "(test_an_out_that_is_a_file_or_below_one_is_refused covers --out for root)")
     finally:
         locked.chmod(0o700)
 
@@ -357,6 +361,9 @@ def test_a_panda_flip_exports_with_its_joint_names_at_its_controller_rate(tmp_pa
         connection = next(c for c in reader.connections if c.topic == TRAJECTORY_TOPIC)
         message = store.deserialize_cdr(next(raw for _, _, raw in reader.messages([connection])), connection.msgtype)
     assert tuple(message.joint_names) == names
+    with pytest.raises(RobotDescriptionError, match="planned for robot 'panda'"):  # play's lookup, reused
+        flipopt.export_flip(tmp_path / "flip", out=tmp_path / "never", robot="iiwa14_wsg50")
+    assert not (tmp_path / "never").exists()
     gripper = _gripper_table("panda")
     assert {(e.speed_m_s, e.force_n) for e in done.stream.gripper_events} == {
         (2 * gripper["finger_speed"], 2 * gripper["finger_force"])}
