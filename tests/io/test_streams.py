@@ -157,7 +157,7 @@ def _gripper_table(robot: str) -> dict:
 
 def test_rates_outside_0_to_10_khz_are_refused_naming_the_option(flips, iiwa, capsys):
     trajectory, folder = flips["quarter"]
-    for rate in (0, -5, math.nan, math.inf, 20000, 10000.5):
+    for rate in (0, -5, math.nan, math.inf, 20000, 10000.5, 1e-12):
         with pytest.raises(InvalidValueError, match="--rate"):
             command_stream(trajectory, iiwa, rate)
         with pytest.raises(InvalidValueError, match="--rate"):
