@@ -20,7 +20,7 @@ import numpy as np
 from flipopt.bench.first_plan import FirstPlan
 from flipopt.bench.summary import read_results, summarise, wilson_interval
 from flipopt.box import offset_mm
-from flipopt.errors import ResultsFileError, UnknownNameError
+from flipopt.errors import InvalidValueError, ResultsFileError, UnknownNameError
 from flipopt.grasp import GripperGeometry, choose_grip_axis
 from flipopt.objects import catalogue_box
 from flipopt.physics import window_top_for_spin
@@ -57,6 +57,8 @@ class SuiteRun:
         perceive: with ``simulate``, perception in the loop (else ``--no-perception``: the true pose).
         com_offset: the planned-for object's centre of mass off its centre, box frame [m] (``--com-offset``);
             cell_com_offset: the cell's box's, which the plan is not told (``--cell-com-offset``).
+        robots: the robots flown (``bench --robots``; an envelope run's one robot, ``feasibility --robot``);
+            empty: the problem set's own (the default robot for an envelope).
     """
 
     name: str
@@ -77,6 +79,11 @@ class SuiteRun:
     perceive: bool = True
     com_offset: tuple[float, float, float] | None = None
     cell_com_offset: tuple[float, float, float] | None = None
+    robots: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.envelope and len(self.robots) > 1:
+            raise InvalidValueError(f"suite run {self.name!r}: an envelope is one robot's, got {self.robots}")
 
 
 HEAVY_END_OFFSET_M = (0.025, 0.0, 0.0)
@@ -90,6 +97,7 @@ ENVELOPE_FILE = "envelope.json"
 
 SUITE = (
     SuiteRun("envelope", "The flip envelope of the iiwa 14", "", (), envelope=True),
+    SuiteRun("envelope-panda", "The flip envelope of the Franka Panda", "", (), envelope=True, robots=("panda",)),
     SuiteRun("random200-planning", "Planning: the random set", "random200", ("opt", "ik", "ruckig")),
     SuiteRun("random200-sim-default", "Simulated flips: the default planner on the random set", "random200",
              ("auto",), simulate=True, engine="both"),
@@ -127,6 +135,8 @@ SUITE = (
              "random200_panda", ("auto",), simulate=True, flip="half"),
     SuiteRun("random200-panda-sim-three-quarter", "The Franka Panda: the paper's three-quarter flip, simulated, "
              "the default planner", "random200_panda", ("auto",), simulate=True, flip="three-quarter"),
+    SuiteRun("random100-planning-robots", "Planning: the iiwa 14 and the Panda side by side on one set", "random100",
+             ("opt", "ik", "ruckig"), robots=("iiwa14_wsg50", "panda")),
     SuiteRun("random100-sim-com-offset", "Simulated flips of a box heavy at one end, planned for it from its true "
              "pose: the default planner", "random100", ("auto",), simulate=True, perceive=False,
              com_offset=HEAVY_END_OFFSET_M, engine="both"),
@@ -188,13 +198,16 @@ def suite_commands(results: Path, workers: int, drake: bool,
     out = []
     for run in runs:
         if run.envelope:
-            out.append((run, ["feasibility", "--margins", *ENVELOPE_MARGINS, "--out", str(results / run.name)]))
+            robot = ["--robot", *run.robots] if run.robots else []
+            out.append((run, ["feasibility", *robot, "--margins", *ENVELOPE_MARGINS, "--out", str(results / run.name)]))
             continue
         n = workers if run.simulate or run.study else 1
         args = ["robustness" if run.study else "bench", "--problems", run.problems, "--planners",
                 ",".join(run.planners), "--workers", str(n), "--out", str(results / run.name)]
         if run.flip is not None:
             args += ["--flip", run.flip]
+        if run.robots:
+            args += ["--robots", ",".join(run.robots)]
         if run.object is not None:
             args += ["--object", run.object]
         if run.com_offset is not None:
