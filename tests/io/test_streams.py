@@ -45,16 +45,29 @@ FLIPS = {"quarter": {"flip": "quarter"}, "half": {"flip": "half"}, "place": {"la
 RATES = (1000.0, 500.0, 200.0)
 
 
+NAMES = ("quarter", "half", pytest.param("place", marks=pytest.mark.slow))
+"""The flips the tests parametrize over: a flip to a place solves releases of its own (about 20 s the first
+time on a machine), so its cases run with the slower tests."""
+
+
+class _Planned(dict):
+    """Each flip's trajectory and the folder its flip.csv + flip.json are written to, planned on first use."""
+
+    def __init__(self, factory: pytest.TempPathFactory):
+        super().__init__()
+        self.factory = factory
+
+    def __missing__(self, name: str) -> tuple[Trajectory, Path]:
+        plan = flipopt.plan_flip(POSE, **FLIPS[name])
+        folder = self.factory.mktemp(name)
+        plan.write(folder)
+        self[name] = (plan.trajectory, folder)
+        return self[name]
+
+
 @pytest.fixture(scope="module")
 def flips(tmp_path_factory) -> dict[str, tuple[Trajectory, Path]]:
-    """Each flip's trajectory and the folder its flip.csv + flip.json are written to (planned once)."""
-    out = {}
-    for name, kwargs in FLIPS.items():
-        plan = flipopt.plan_flip(POSE, **kwargs)
-        folder = tmp_path_factory.mktemp(name)
-        plan.write(folder)
-        out[name] = (plan.trajectory, folder)
-    return out
+    return _Planned(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +83,7 @@ def _ticks_inside(trajectory: Trajectory, t: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("rate", RATES)
-@pytest.mark.parametrize("name", FLIPS)
+@pytest.mark.parametrize("name", NAMES)
 def test_ticks_lie_exactly_one_over_the_rate_apart_and_hold_the_plans_interpolant(flips, iiwa, name, rate):
     trajectory, _ = flips[name]
     stream = command_stream(trajectory, iiwa, rate)
@@ -92,7 +105,7 @@ def test_ticks_lie_exactly_one_over_the_rate_apart_and_hold_the_plans_interpolan
 
 
 @pytest.mark.parametrize("rate", RATES)
-@pytest.mark.parametrize("name", FLIPS)
+@pytest.mark.parametrize("name", NAMES)
 def test_every_stream_is_within_the_limits_by_finite_differences(flips, iiwa, name, rate):
     trajectory, _ = flips[name]
     stream = command_stream(trajectory, iiwa, rate)
@@ -173,7 +186,7 @@ def test_rates_outside_0_to_10_khz_are_refused_naming_the_option(flips, iiwa, ca
 
 
 @pytest.mark.parametrize("rate", RATES)
-@pytest.mark.parametrize("name", FLIPS)
+@pytest.mark.parametrize("name", NAMES)
 def test_the_rosbag2_reads_back_with_rosbags(flips, name, rate, tmp_path):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -204,7 +217,7 @@ def test_the_rosbag2_reads_back_with_rosbags(flips, name, rate, tmp_path):
     assert [stamp for stamp, _ in commands] == [round(e.time_s * 1e9) for e in done.stream.gripper_events]
 
 
-@pytest.mark.parametrize("name", FLIPS)
+@pytest.mark.parametrize("name", NAMES)
 def test_the_goal_yaml_parses_into_the_same_points(flips, name, tmp_path):
     _, folder = flips[name]
     done = flipopt.export_flip(folder, rate_hz=200, fmt="ros2", out=tmp_path)
@@ -223,7 +236,7 @@ def test_the_goal_yaml_parses_into_the_same_points(flips, name, tmp_path):
         assert ns == [round(k * 1e9 / 200) for k in range(len(done.stream))]
 
 
-@pytest.mark.parametrize("name", FLIPS)
+@pytest.mark.parametrize("name", NAMES)
 def test_the_csv_reads_back(flips, name, tmp_path):
     _, folder = flips[name]
     done = flipopt.export_flip(folder, rate_hz=200, fmt="csv", out=tmp_path)
@@ -261,7 +274,7 @@ def test_the_command_prints_what_it_wrote_and_the_check(flips, tmp_path, capsys)
 
 
 def test_the_default_out_is_export_beside_flip_json(flips, tmp_path):
-    trajectory, folder = flips["place"]
+    trajectory, folder = flips["quarter"]
     copy = tmp_path / "flip"
     write_flip(copy, trajectory, read_flip(folder)[1])
     done = flipopt.export_flip(copy / "flip.csv", fmt="csv")
@@ -344,6 +357,7 @@ def test_a_failure_while_writing_leaves_nothing_behind(flips, iiwa, tmp_path, mo
 # ----- another robot ----------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_panda_flip_exports_with_its_joint_names_at_its_controller_rate(tmp_path):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
